@@ -1,0 +1,168 @@
+//! Watertight ray/triangle intersection.
+//!
+//! Woop, Benthin & Wald, "Watertight Ray/Triangle Intersection", JCGT 2(1), 2013. The ray is
+//! sheared so that it becomes the +z axis; the three 2-D edge functions of the projected
+//! triangle are then evaluated exactly the same way for every triangle sharing an edge, so a
+//! ray through a shared edge or vertex hits at least one of its triangles (the edge function
+//! is recomputed in `f64` when it rounds to exactly zero, as the paper recommends).
+
+use prism_math::{Ray, Vec3};
+
+/// A ray prepared for [`intersect_triangle`]: the permutation and shear of the paper's
+/// section 3, computed once per ray.
+#[derive(Clone, Copy, Debug)]
+pub struct WatertightRay {
+    origin: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl WatertightRay {
+    /// Prepares `ray` (its direction must be non-zero).
+    #[inline]
+    pub fn new(ray: &Ray) -> Self {
+        let d = ray.dir;
+        let a = d.abs();
+        let kz = if a.x > a.y { if a.x > a.z { 0 } else { 2 } } else if a.y > a.z { 1 } else { 2 };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Keep the winding of the projected triangle: swap when the dominant axis is negative.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        Self { origin: ray.origin, kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
+    }
+}
+
+/// Where a ray hits a triangle: distance along the ray and the barycentric weights of
+/// vertices 1 and 2 (vertex 0 has weight `1 − b1 − b2`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// Ray parameter of the hit, in `(0, t_max)`.
+    pub t: f32,
+    /// Barycentric weight of `v1`.
+    pub b1: f32,
+    /// Barycentric weight of `v2`.
+    pub b2: f32,
+}
+
+/// Intersects the prepared ray with triangle `(v0, v1, v2)`, both sides, accepting hits with
+/// `0 < t < t_max`.
+#[inline]
+pub fn intersect_triangle(
+    ray: &WatertightRay,
+    t_max: f32,
+    v0: Vec3,
+    v1: Vec3,
+    v2: Vec3,
+) -> Option<TriangleHit> {
+    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
+    let a = v0 - ray.origin;
+    let b = v1 - ray.origin;
+    let c = v2 - ray.origin;
+    // Shear and scale the vertices (paper, eq. 4).
+    let ax = a[kx] - ray.sx * a[kz];
+    let ay = a[ky] - ray.sy * a[kz];
+    let bx = b[kx] - ray.sx * b[kz];
+    let by = b[ky] - ray.sy * b[kz];
+    let cx = c[kx] - ray.sx * c[kz];
+    let cy = c[ky] - ray.sy * c[kz];
+    // Scaled barycentrics: the 2-D edge functions.
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let (ax, ay, bx, by, cx, cy) =
+            (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        u = (cx * by - cy * bx) as f32;
+        v = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    // Scaled distance, compared against the scaled interval without dividing (paper, sec. 3).
+    let az = ray.sz * a[kz];
+    let bz = ray.sz * b[kz];
+    let cz = ray.sz * c[kz];
+    let t_scaled = u * az + v * bz + w * cz;
+    let sign = det.signum();
+    let t_signed = t_scaled * sign;
+    if t_signed <= 0.0 || t_signed >= t_max * det.abs() {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let t = t_scaled * inv_det;
+    // Division can round t to t_max or to zero; keep the strict interval.
+    if !(t > 0.0 && t < t_max) {
+        return None;
+    }
+    Some(TriangleHit { t, b1: v * inv_det, b2: w * inv_det })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3]) -> Option<TriangleHit> {
+        let ray = Ray::new(o, d);
+        intersect_triangle(&WatertightRay::new(&ray), f32::INFINITY, tri[0], tri[1], tri[2])
+    }
+
+    #[test]
+    fn barycentrics_reconstruct_the_hit_point() {
+        let tri = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let h = hit(Vec3::new(0.25, 0.5, 2.0), Vec3::new(0.0, 0.0, -1.0), tri).unwrap();
+        assert!((h.t - 2.0).abs() < 1e-6);
+        assert!((h.b1 - 0.25).abs() < 1e-6 && (h.b2 - 0.5).abs() < 1e-6);
+        // Both sides, and not behind the origin.
+        assert!(hit(Vec3::new(0.25, 0.5, -2.0), Vec3::Z, tri).is_some());
+        assert!(hit(Vec3::new(0.25, 0.5, -2.0), -Vec3::Z, tri).is_none());
+        assert!(hit(Vec3::new(1.25, 0.5, 2.0), -Vec3::Z, tri).is_none());
+    }
+
+    /// An octahedron (a closed mesh) with vertices perturbed off the axes.
+    fn octahedron(jitter: f32) -> (Vec<Vec3>, Vec<[usize; 3]>) {
+        let v = vec![
+            Vec3::new(1.0 + jitter, 0.1, -0.05),
+            Vec3::new(-1.0, 0.05 * jitter, 0.1),
+            Vec3::new(0.07, 1.0, 0.03),
+            Vec3::new(-0.02, -1.0 - jitter, 0.05),
+            Vec3::new(0.1, 0.02, 1.0),
+            Vec3::new(-0.03, 0.1 * jitter, -1.0),
+        ];
+        let f = vec![
+            [0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
+            [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5],
+        ];
+        (v, f)
+    }
+
+    proptest! {
+        /// From inside a closed mesh, a ray aimed at any point of any edge or vertex hits the
+        /// mesh: shared edges and vertices do not leak.
+        #[test]
+        fn closed_mesh_does_not_leak(jitter in -0.3f32..0.3, s in 0.0f32..=1.0,
+                                     ox in -0.2f32..0.2, oy in -0.2f32..0.2, oz in -0.2f32..0.2,
+                                     edge in 0usize..24) {
+            let (v, f) = octahedron(jitter);
+            let face = f[edge / 3];
+            let (a, b) = (v[face[edge % 3]], v[face[(edge + 1) % 3]]);
+            let o = Vec3::new(ox, oy, oz);
+            for target in [a + s * (b - a), a] {
+                let d = (target - o).normalize();
+                let hits = f.iter().filter(|t| hit(o, d, [v[t[0]], v[t[1]], v[t[2]]]).is_some()).count();
+                prop_assert!(hits >= 1, "ray toward {target:?} slipped through");
+            }
+        }
+    }
+}

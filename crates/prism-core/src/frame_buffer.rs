@@ -1,0 +1,113 @@
+//! The image a core renders into: linear RGB sums that accumulate over passes.
+
+use crate::{CoreError, MAX_IMAGE_SIDE};
+use prism_math::Rgb;
+
+/// A `width × height` image of linear RGB that accumulates samples: each pass adds every
+/// pixel's sample sum and the number of samples it took. Sums are `f64` so that long
+/// progressive renders do not lose precision. Pixels are row-major, row 0 at the top.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameBuffer {
+    width: u32,
+    height: u32,
+    sums: Vec<[f64; 3]>,
+    samples_per_pixel: u32,
+}
+
+impl FrameBuffer {
+    /// An empty (zero-sample) buffer. Fails unless both sides are in `1..=MAX_IMAGE_SIDE`,
+    /// before any memory is committed.
+    pub fn new(width: u32, height: u32) -> Result<Self, CoreError> {
+        for (name, side) in [("width", width), ("height", height)] {
+            if side == 0 || side > MAX_IMAGE_SIDE {
+                return Err(CoreError::InvalidSettings(format!(
+                    "image {name} {side} is outside 1..={MAX_IMAGE_SIDE}"
+                )));
+            }
+        }
+        Ok(Self {
+            width,
+            height,
+            sums: vec![[0.0; 3]; width as usize * height as usize],
+            samples_per_pixel: 0,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// Samples accumulated in every pixel so far.
+    pub fn samples_per_pixel(&self) -> u32 {
+        self.samples_per_pixel
+    }
+
+    /// Forgets every sample (a restart: the camera or the scene changed).
+    pub fn clear(&mut self) {
+        self.sums.fill([0.0; 3]);
+        self.samples_per_pixel = 0;
+    }
+
+    /// Adds `sum`, the sum of this pass's samples of pixel `(x, y)`.
+    #[inline]
+    pub fn add_to_pixel(&mut self, x: u32, y: u32, sum: [f64; 3]) {
+        let s = &mut self.sums[(y * self.width + x) as usize];
+        s[0] += sum[0];
+        s[1] += sum[1];
+        s[2] += sum[2];
+    }
+
+    /// Closes a pass in which every pixel received `spp` samples.
+    pub fn end_pass(&mut self, spp: u32) {
+        self.samples_per_pixel += spp;
+    }
+
+    /// The mean of pixel `(x, y)`'s samples (black before any sample).
+    pub fn pixel(&self, x: u32, y: u32) -> Rgb {
+        self.mean(self.sums[(y * self.width + x) as usize])
+    }
+
+    /// Every pixel's mean, row-major from the top row.
+    pub fn to_rgb(&self) -> Vec<Rgb> {
+        self.sums.iter().map(|&s| self.mean(s)).collect()
+    }
+
+    fn mean(&self, s: [f64; 3]) -> Rgb {
+        if self.samples_per_pixel == 0 {
+            return Rgb::BLACK;
+        }
+        let n = self.samples_per_pixel as f64;
+        Rgb::new((s[0] / n) as f32, (s[1] / n) as f32, (s[2] / n) as f32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_impossible_sizes() {
+        assert!(FrameBuffer::new(0, 10).is_err());
+        assert!(FrameBuffer::new(10, MAX_IMAGE_SIDE + 1).is_err());
+        assert!(FrameBuffer::new(MAX_IMAGE_SIDE, 1).is_ok());
+    }
+
+    #[test]
+    fn accumulates_means_over_passes() {
+        let mut fb = FrameBuffer::new(2, 1).unwrap();
+        fb.add_to_pixel(1, 0, [1.0, 2.0, 3.0]);
+        fb.end_pass(1);
+        fb.add_to_pixel(1, 0, [3.0, 2.0, 1.0]);
+        fb.end_pass(1);
+        assert_eq!(fb.pixel(1, 0), Rgb::new(2.0, 2.0, 2.0));
+        assert_eq!(fb.pixel(0, 0), Rgb::BLACK);
+        fb.clear();
+        assert_eq!(fb.samples_per_pixel(), 0);
+    }
+}

@@ -1,0 +1,97 @@
+//! Materials of the Whitted model, and what rays that escape the scene see.
+
+use prism_math::{Rgb, Vec3};
+
+/// A reflectance that may vary over a surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Albedo {
+    /// The same everywhere.
+    Constant(Rgb),
+    /// A planar checkerboard in world space: the hit point `p` is projected onto the axes,
+    /// `i = ⌊(p − origin)·u_axis / cell_size⌋`, `k = ⌊(p − origin)·v_axis / cell_size⌋`;
+    /// the cell is `even` when `i + k` is even, else `odd`.
+    Checker {
+        /// Colour of cells with even `i + k`.
+        even: Rgb,
+        /// Colour of cells with odd `i + k`.
+        odd: Rgb,
+        /// Edge length of a cell, > 0.
+        cell_size: f32,
+        /// Where cell (0, 0) starts.
+        origin: Vec3,
+        /// First axis of the board (unit).
+        u_axis: Vec3,
+        /// Second axis of the board (unit).
+        v_axis: Vec3,
+    },
+}
+
+impl Albedo {
+    /// The reflectance at world point `p`.
+    #[inline]
+    pub fn at(&self, p: Vec3) -> Rgb {
+        match *self {
+            Albedo::Constant(c) => c,
+            Albedo::Checker { even, odd, cell_size, origin, u_axis, v_axis } => {
+                let d = p - origin;
+                let i = (d.dot(u_axis) / cell_size).floor() as i64;
+                let k = (d.dot(v_axis) / cell_size).floor() as i64;
+                if (i + k).rem_euclid(2) == 0 { even } else { odd }
+            }
+        }
+    }
+
+    /// The largest reflectance anywhere on the surface, per channel.
+    pub fn max(&self) -> Rgb {
+        match *self {
+            Albedo::Constant(c) => c,
+            Albedo::Checker { even, odd, .. } => {
+                Rgb::new(even.r.max(odd.r), even.g.max(odd.g), even.b.max(odd.b))
+            }
+        }
+    }
+}
+
+/// A surface's response to light, after the lecture's Whitted model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Material {
+    /// Lambertian: BRDF `ρ/π`, lit directly by every visible light.
+    Diffuse {
+        /// Reflectance ρ, each channel in `[0, 1]`.
+        albedo: Albedo,
+    },
+    /// A perfect mirror: the reflected ray's radiance times `tint`; no direct light.
+    Mirror {
+        /// Reflectance per channel, `[0, 1]`.
+        tint: Rgb,
+    },
+    /// The lecture's partially reflective material of specularity `s`:
+    /// `L = s · ρ · L_reflected + (1 − s) · L_diffuse(ρ)`, ρ the albedo.
+    PartialSpecular {
+        /// Reflectance ρ of both parts.
+        albedo: Albedo,
+        /// Specularity `s ∈ [0, 1]`: the mirrored fraction.
+        specularity: f32,
+    },
+    /// A smooth dielectric interface (glass, water) of refractive index `ior` against vacuum,
+    /// with exact Fresnel and Beer absorption `exp(−σa·d)` over the distance `d` inside.
+    Dielectric {
+        /// Index of refraction, ≥ 1.
+        ior: f32,
+        /// Absorption coefficient σa per channel, per scene unit; ≥ 0.
+        absorption: Rgb,
+    },
+}
+
+/// What a ray that leaves the scene sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Environment {
+    /// Constant radiance from every direction, W/(m²·sr).
+    Constant(Rgb),
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment::Constant(Rgb::BLACK)
+    }
+}

@@ -1,0 +1,79 @@
+//! The `RenderCore` trait: the whole contract between the render system and a core.
+
+use crate::{
+    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material,
+    RenderSettings, Shape, View,
+};
+
+/// A render core: it receives plain scene data, keeps its own copy in whatever layout it likes
+/// (acceleration structures included), and renders into a [`FrameBuffer`].
+///
+/// Contract:
+/// - every `set_*` copies its input; the caller may free or reuse its buffers on return;
+/// - each `set_*` replaces the whole previous set of that kind (meshes are replaced one
+///   index at a time);
+/// - references between items (a shape's material, an instance's mesh) are checked when
+///   `render` is called, since items may arrive in any order; a failure is a [`CoreError`],
+///   never a panic;
+/// - `render` adds `settings.spp` samples to every pixel of `frame` (clear the frame to
+///   restart); given the same data, settings and frame contents, the result is identical bit
+///   for bit whatever `settings.threads`.
+pub trait RenderCore: Send {
+    /// A short name for logs ("cpu").
+    fn name(&self) -> &'static str;
+
+    /// Sets mesh `mesh` (replacing it, or appending it when `mesh` equals the number of meshes
+    /// held). `vertices` holds three object-space positions per triangle (`w` is ignored);
+    /// `triangles` holds their shading data, so `vertices.len() == 3 · triangles.len()`.
+    fn set_mesh(
+        &mut self,
+        mesh: u32,
+        vertices: &[[f32; 4]],
+        triangles: &[CoreTri],
+    ) -> Result<(), CoreError>;
+
+    /// Sets the placements of meshes in the world.
+    fn set_instances(&mut self, instances: &[Instance]) -> Result<(), CoreError>;
+
+    /// Sets the analytic shapes (world space).
+    fn set_shapes(&mut self, shapes: &[Shape]) -> Result<(), CoreError>;
+
+    /// Sets the materials; geometry refers to them by index.
+    fn set_materials(&mut self, materials: &[Material]) -> Result<(), CoreError>;
+
+    /// Sets the lights.
+    fn set_lights(&mut self, lights: &[Light]) -> Result<(), CoreError>;
+
+    /// Sets what escaping rays see.
+    fn set_environment(&mut self, environment: &Environment) -> Result<(), CoreError>;
+
+    /// Sets the camera.
+    fn set_view(&mut self, view: &View) -> Result<(), CoreError>;
+
+    /// Renders `settings.spp` more samples per pixel into `frame`, reporting to `progress`.
+    fn render(
+        &mut self,
+        settings: &RenderSettings,
+        frame: &mut FrameBuffer,
+        progress: &dyn RenderProgress,
+    ) -> Result<(), CoreError>;
+
+    /// Statistics of the last `render` call.
+    fn stats(&self) -> CoreStats;
+}
+
+/// Hears how a render call is going; called from worker threads.
+pub trait RenderProgress: Sync {
+    /// The call is about to render `work_units` units (tiles × passes).
+    fn begin(&self, _work_units: u64) {}
+    /// One more unit is done.
+    fn advance(&self, _units: u64) {}
+    /// The call is done.
+    fn finish(&self) {}
+}
+
+/// A [`RenderProgress`] that ignores everything.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoProgress;
+
+impl RenderProgress for NoProgress {}

@@ -1,0 +1,39 @@
+//! The camera, as a core sees it.
+
+use prism_math::{Mat4, Vec3};
+
+/// A pinhole camera. In its own frame it sits at the origin looking down −Z with +Y up
+/// (glTF's convention); `world_from_camera` places it (rotation and translation only).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// Camera space → world space, a rigid transform.
+    pub world_from_camera: Mat4,
+    /// Vertical field of view in radians, in `(0, π)`.
+    pub fov_y: f32,
+}
+
+impl View {
+    /// A camera at `position` looking at `target`, with `up` as the approximate up direction.
+    /// Returns `None` when the three do not define a frame (target at position, or `up`
+    /// parallel to the view direction) or `fov_y` is outside `(0, π)`.
+    pub fn look_at(position: Vec3, target: Vec3, up: Vec3, fov_y: f32) -> Option<Self> {
+        let forward = (target - position).try_normalize()?;
+        let right = forward.cross(up).try_normalize()?;
+        let true_up = right.cross(forward);
+        if !(fov_y > 0.0 && fov_y < std::f32::consts::PI) || !position.is_finite() {
+            return None;
+        }
+        let world_from_camera = Mat4::from_cols(
+            right.extend(0.0),
+            true_up.extend(0.0),
+            (-forward).extend(0.0),
+            position.extend(1.0),
+        );
+        Some(Self { world_from_camera, fov_y })
+    }
+
+    /// The camera's position in the world.
+    pub fn position(&self) -> Vec3 {
+        self.world_from_camera.w_axis.truncate()
+    }
+}

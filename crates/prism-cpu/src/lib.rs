@@ -1,0 +1,1 @@
+//! Prism's CPU render core (in progress).

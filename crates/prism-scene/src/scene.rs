@@ -1,0 +1,43 @@
+//! The scene model the render system owns: everything needed to render, independent of the
+//! file it came from, and independent of any core's layout.
+
+use prism_core::{Environment, Instance, Light, Material, Shape, View};
+use prism_math::{Vec2, Vec3};
+
+/// An indexed triangle mesh in object space.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Mesh {
+    /// Name for messages.
+    pub name: String,
+    /// Vertex positions.
+    pub positions: Vec<Vec3>,
+    /// Unit vertex normals, one per position; `None` for flat (face-normal) shading.
+    pub normals: Option<Vec<Vec3>>,
+    /// Texture coordinates, one per position.
+    pub uvs: Option<Vec<Vec2>>,
+    /// Vertex indices, three per triangle, counter-clockwise seen from the front.
+    pub triangles: Vec<[u32; 3]>,
+    /// Material index of each triangle (same length as `triangles`).
+    pub materials: Vec<u32>,
+}
+
+/// A complete scene: what a loader produces and the render system pushes into a core.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    /// The camera.
+    pub camera: View,
+    /// Materials; shapes and meshes refer to them by index.
+    pub materials: Vec<Material>,
+    /// The name of each material, same order as `materials`.
+    pub material_names: Vec<String>,
+    /// Triangle meshes (object space).
+    pub meshes: Vec<Mesh>,
+    /// Placements of meshes.
+    pub instances: Vec<Instance>,
+    /// Analytic shapes (world space).
+    pub shapes: Vec<Shape>,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// What escaping rays see.
+    pub environment: Environment,
+}
