@@ -32,11 +32,22 @@ impl Albedo {
     pub fn at(&self, p: Vec3) -> Rgb {
         match *self {
             Albedo::Constant(c) => c,
-            Albedo::Checker { even, odd, cell_size, origin, u_axis, v_axis } => {
+            Albedo::Checker {
+                even,
+                odd,
+                cell_size,
+                origin,
+                u_axis,
+                v_axis,
+            } => {
                 let d = p - origin;
                 let i = (d.dot(u_axis) / cell_size).floor() as i64;
                 let k = (d.dot(v_axis) / cell_size).floor() as i64;
-                if (i + k).rem_euclid(2) == 0 { even } else { odd }
+                if (i + k).rem_euclid(2) == 0 {
+                    even
+                } else {
+                    odd
+                }
             }
         }
     }

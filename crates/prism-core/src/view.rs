@@ -29,7 +29,10 @@ impl View {
             (-forward).extend(0.0),
             position.extend(1.0),
         );
-        Some(Self { world_from_camera, fov_y })
+        Some(Self {
+            world_from_camera,
+            fov_y,
+        })
     }
 
     /// The camera's position in the world.

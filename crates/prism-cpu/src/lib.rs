@@ -1,1 +1,246 @@
-//! Prism's CPU render core (in progress).
+//! Prism's CPU render core: it implements [`RenderCore`] with its own copy of the scene,
+//! exact analytic shapes and watertight triangles, the Whitted integrator, and parallel
+//! deterministic tiles.
+
+pub mod accel;
+pub mod camera;
+pub mod integrator;
+pub mod light;
+pub mod optics;
+pub mod render;
+pub mod sampler;
+pub mod shape;
+mod validate;
+pub mod world;
+
+use prism_core::{
+    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, RenderCore,
+    RenderProgress, RenderSettings, Shape, View,
+};
+use prism_math::Vec3;
+use std::time::Instant;
+use world::{World, tri_shading_to_world};
+
+/// One mesh as received: three positions per triangle, and the shading data.
+#[derive(Clone, Debug, Default)]
+struct MeshCopy {
+    positions: Vec<Vec3>,
+    triangles: Vec<CoreTri>,
+}
+
+/// The CPU core. Holds copies of everything it is given; assembles its world (and checks
+/// the references between items) on the first render after a change.
+pub struct CpuCore {
+    meshes: Vec<MeshCopy>,
+    instances: Vec<Instance>,
+    shapes: Vec<Shape>,
+    materials: Vec<Material>,
+    lights: Vec<Light>,
+    environment: Environment,
+    view: Option<View>,
+    world: Option<World>,
+    pools: Vec<(usize, rayon::ThreadPool)>,
+    stats: CoreStats,
+}
+
+impl Default for CpuCore {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl CpuCore {
+    /// An empty core: no geometry, black environment, no camera yet.
+    pub fn new() -> Self {
+        Self {
+            meshes: Vec::new(),
+            instances: Vec::new(),
+            shapes: Vec::new(),
+            materials: Vec::new(),
+            lights: Vec::new(),
+            environment: Environment::default(),
+            view: None,
+            world: None,
+            pools: Vec::new(),
+            stats: CoreStats::default(),
+        }
+    }
+
+    /// The world, assembled from the copies when something changed since the last render.
+    fn world(&mut self) -> Result<&World, CoreError> {
+        if self.world.is_none() {
+            validate::references(
+                &self
+                    .meshes
+                    .iter()
+                    .map(|m| m.triangles.as_slice())
+                    .collect::<Vec<_>>(),
+                &self.instances,
+                &self.shapes,
+                self.materials.len(),
+            )?;
+            let mut triangles = Vec::new();
+            let mut shading = Vec::new();
+            for inst in &self.instances {
+                let mesh = &self.meshes[inst.mesh as usize];
+                let m = inst.world_from_object;
+                let normal_from_object = prism_math::Mat3::from_mat4(m).inverse().transpose();
+                for (t, tri) in mesh.triangles.iter().enumerate() {
+                    let p = &mesh.positions[3 * t..3 * t + 3];
+                    triangles.push([0, 1, 2].map(|i| m.transform_point3(p[i])));
+                    shading.push(tri_shading_to_world(tri, &normal_from_object));
+                }
+            }
+            self.world = Some(World::new(
+                triangles,
+                shading,
+                self.shapes.clone(),
+                self.materials.clone(),
+                self.lights.clone(),
+                self.environment,
+            ));
+        }
+        Ok(self.world.as_ref().expect("assembled above"))
+    }
+
+    fn pool(&mut self, threads: usize) -> Result<usize, CoreError> {
+        let threads = if threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            threads
+        };
+        if !self.pools.iter().any(|(n, _)| *n == threads) {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| {
+                    CoreError::InvalidSettings(format!("cannot start {threads} threads: {e}"))
+                })?;
+            self.pools.push((threads, pool));
+        }
+        Ok(threads)
+    }
+}
+
+impl RenderCore for CpuCore {
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+
+    fn set_mesh(
+        &mut self,
+        mesh: u32,
+        vertices: &[[f32; 4]],
+        triangles: &[CoreTri],
+    ) -> Result<(), CoreError> {
+        let count = self.meshes.len() as u32;
+        if mesh > count {
+            return Err(CoreError::MeshIndexOutOfRange { index: mesh, count });
+        }
+        validate::mesh(mesh, vertices, triangles)?;
+        let copy = MeshCopy {
+            positions: vertices
+                .iter()
+                .map(|v| Vec3::new(v[0], v[1], v[2]))
+                .collect(),
+            triangles: triangles.to_vec(),
+        };
+        if mesh == count {
+            self.meshes.push(copy);
+        } else {
+            self.meshes[mesh as usize] = copy;
+        }
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_instances(&mut self, instances: &[Instance]) -> Result<(), CoreError> {
+        for (i, inst) in instances.iter().enumerate() {
+            validate::transform(i, &inst.world_from_object)?;
+        }
+        self.instances = instances.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_shapes(&mut self, shapes: &[Shape]) -> Result<(), CoreError> {
+        for (i, s) in shapes.iter().enumerate() {
+            validate::shape(i, s)?;
+        }
+        self.shapes = shapes.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_materials(&mut self, materials: &[Material]) -> Result<(), CoreError> {
+        for (i, m) in materials.iter().enumerate() {
+            validate::material(i, m)?;
+        }
+        self.materials = materials.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_lights(&mut self, lights: &[Light]) -> Result<(), CoreError> {
+        for (i, l) in lights.iter().enumerate() {
+            validate::light(i, l)?;
+        }
+        self.lights = lights.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_environment(&mut self, environment: &Environment) -> Result<(), CoreError> {
+        let Environment::Constant(c) = environment;
+        if !c.is_finite() || c.r < 0.0 || c.g < 0.0 || c.b < 0.0 {
+            return Err(CoreError::InvalidSettings(format!(
+                "environment radiance must be finite and ≥ 0, got {c:?}"
+            )));
+        }
+        self.environment = *environment;
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_view(&mut self, view: &View) -> Result<(), CoreError> {
+        validate::view(view)?;
+        self.view = Some(*view);
+        Ok(())
+    }
+
+    fn render(
+        &mut self,
+        settings: &RenderSettings,
+        frame: &mut FrameBuffer,
+        progress: &dyn RenderProgress,
+    ) -> Result<(), CoreError> {
+        validate::settings(settings)?;
+        let view = self
+            .view
+            .ok_or_else(|| CoreError::InvalidView("no camera was set".into()))?;
+        let start = Instant::now();
+        let threads = self.pool(settings.threads)?;
+        self.world()?;
+        let world = self.world.as_ref().expect("assembled by world()");
+        let pool = &self
+            .pools
+            .iter()
+            .find(|(n, _)| *n == threads)
+            .expect("made by pool()")
+            .1;
+        let traced = pool.install(|| render::render_pass(world, &view, settings, frame, progress));
+        self.stats = CoreStats {
+            rays: traced.rays,
+            max_depth_reached: traced.max_depth_reached,
+            rays_cut_by_weight: traced.cut_by_weight,
+            rays_cut_by_depth: traced.cut_by_depth,
+            render_seconds: start.elapsed().as_secs_f64(),
+            threads,
+        };
+        Ok(())
+    }
+
+    fn stats(&self) -> CoreStats {
+        self.stats
+    }
+}

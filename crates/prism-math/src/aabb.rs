@@ -20,7 +20,10 @@ impl Default for Aabb {
 
 impl Aabb {
     /// The box that contains nothing.
-    pub const EMPTY: Aabb = Aabb { min: Vec3::INFINITY, max: Vec3::NEG_INFINITY };
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3::INFINITY,
+        max: Vec3::NEG_INFINITY,
+    };
 
     /// The box with the given corners.
     pub fn new(min: Vec3, max: Vec3) -> Self {
@@ -35,13 +38,19 @@ impl Aabb {
     /// This box grown to contain `p`.
     #[inline]
     pub fn grow(self, p: Vec3) -> Self {
-        Self { min: self.min.min(p), max: self.max.max(p) }
+        Self {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
     }
 
     /// The smallest box containing both boxes.
     #[inline]
     pub fn union(self, other: Aabb) -> Self {
-        Self { min: self.min.min(other.min), max: self.max.max(other.max) }
+        Self {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
     }
 
     /// True when the box contains no point.

@@ -19,7 +19,11 @@ pub struct Ray {
 impl Ray {
     /// An unbounded ray.
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
-        Self { origin, dir, t_max: f32::INFINITY }
+        Self {
+            origin,
+            dir,
+            t_max: f32::INFINITY,
+        }
     }
 
     /// A ray segment ending (exclusively) at `t_max`.

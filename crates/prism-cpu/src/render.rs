@@ -1,0 +1,96 @@
+//! The image loop: the frame is cut into tiles rendered in parallel; each pixel's samples
+//! are summed in a fixed order, so the image does not depend on the thread count.
+
+use crate::camera::PinholeCamera;
+use crate::integrator::TraceStats;
+use crate::integrator::whitted::Whitted;
+use crate::sampler::{IndependentSampler, Sampler};
+use crate::world::World;
+use prism_core::{FrameBuffer, IntegratorKind, RenderProgress, RenderSettings, View};
+use prism_math::Vec2;
+use rayon::prelude::*;
+
+/// Edge length of a square tile, pixels.
+pub const TILE_SIZE: u32 = 16;
+
+/// A rectangle of pixels.
+#[derive(Clone, Copy, Debug)]
+struct Tile {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+/// Renders `settings.spp` samples per pixel of `world` seen through `view` into `frame`,
+/// on the current rayon pool. Returns what was traced.
+pub fn render_pass(
+    world: &World,
+    view: &View,
+    settings: &RenderSettings,
+    frame: &mut FrameBuffer,
+    progress: &dyn RenderProgress,
+) -> TraceStats {
+    let (width, height) = (frame.width(), frame.height());
+    let camera = PinholeCamera::new(view, width, height);
+    let first_sample = frame.samples_per_pixel() as u64;
+    let tiles: Vec<Tile> = (0..height.div_ceil(TILE_SIZE))
+        .flat_map(|ty| {
+            (0..width.div_ceil(TILE_SIZE)).map(move |tx| Tile {
+                x0: tx * TILE_SIZE,
+                y0: ty * TILE_SIZE,
+                x1: ((tx + 1) * TILE_SIZE).min(width),
+                y1: ((ty + 1) * TILE_SIZE).min(height),
+            })
+        })
+        .collect();
+    progress.begin(tiles.len() as u64);
+    let integrator = match settings.integrator {
+        IntegratorKind::Whitted => Whitted::new(world, settings),
+    };
+    let results: Vec<(Tile, Vec<[f64; 3]>, TraceStats)> = tiles
+        .par_iter()
+        .map(|&tile| {
+            let mut stats = TraceStats::default();
+            let mut sums = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
+            for y in tile.y0..tile.y1 {
+                for x in tile.x0..tile.x1 {
+                    let pixel_index = y as u64 * width as u64 + x as u64;
+                    let mut sum = [0.0f64; 3];
+                    for s in 0..settings.spp as u64 {
+                        let mut sampler =
+                            IndependentSampler::new(pixel_index, first_sample + s, settings.seed);
+                        let jitter = if settings.jitter {
+                            sampler.next_2d()
+                        } else {
+                            Vec2::splat(0.5)
+                        };
+                        let ray = camera.ray(Vec2::new(x as f32, y as f32) + jitter);
+                        let l = integrator.radiance(&ray, &mut stats);
+                        sum[0] += l.r as f64;
+                        sum[1] += l.g as f64;
+                        sum[2] += l.b as f64;
+                    }
+                    sums.push(sum);
+                }
+            }
+            progress.advance(1);
+            (tile, sums, stats)
+        })
+        .collect();
+    let mut total = TraceStats::default();
+    for (tile, sums, stats) in results {
+        let mut it = sums.into_iter();
+        for y in tile.y0..tile.y1 {
+            for x in tile.x0..tile.x1 {
+                if let Some(s) = it.next() {
+                    frame.add_to_pixel(x, y, s);
+                }
+            }
+        }
+        total = total.merge(&stats);
+    }
+    frame.end_pass(settings.spp);
+    progress.finish();
+    total
+}

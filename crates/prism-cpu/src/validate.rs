@@ -1,0 +1,261 @@
+//! The checks a core makes on what it receives, so that bad data is a [`CoreError`] at the
+//! boundary rather than a panic or a NaN image later.
+
+use prism_core::{
+    Albedo, CoreError, CoreTri, Instance, Light, Material, RenderSettings, Shape, ShapeGeometry,
+    View,
+};
+use prism_math::{Mat4, Rgb, Vec3};
+
+fn finite3(v: Vec3) -> bool {
+    v.is_finite()
+}
+
+fn unit(v: Vec3) -> bool {
+    v.is_finite() && (v.length() - 1.0).abs() < 1e-3
+}
+
+/// A mesh's arrays: three vertices per triangle, all finite.
+pub fn mesh(mesh: u32, vertices: &[[f32; 4]], triangles: &[CoreTri]) -> Result<(), CoreError> {
+    let bad = |reason: String| CoreError::InvalidMesh { mesh, reason };
+    if vertices.len() != 3 * triangles.len() {
+        return Err(bad(format!(
+            "{} vertices for {} triangles (need 3 per triangle)",
+            vertices.len(),
+            triangles.len()
+        )));
+    }
+    if let Some(i) = vertices
+        .iter()
+        .position(|v| !v[..3].iter().all(|c| c.is_finite()))
+    {
+        return Err(bad(format!("vertex {i} is not finite: {:?}", vertices[i])));
+    }
+    for (t, tri) in triangles.iter().enumerate() {
+        let finite = tri
+            .normals
+            .iter()
+            .flatten()
+            .chain(tri.uvs.iter().flatten())
+            .all(|c| c.is_finite());
+        if !finite {
+            return Err(bad(format!("triangle {t} has a non-finite normal or uv")));
+        }
+    }
+    Ok(())
+}
+
+/// An instance transform: finite and invertible.
+pub fn transform(instance: usize, m: &Mat4) -> Result<(), CoreError> {
+    let det = m.determinant();
+    if !m.is_finite() || det == 0.0 || !det.is_finite() {
+        return Err(CoreError::InvalidInstance {
+            instance,
+            reason: "transform must be finite and invertible".into(),
+        });
+    }
+    Ok(())
+}
+
+/// An analytic shape's parameters.
+pub fn shape(index: usize, s: &Shape) -> Result<(), CoreError> {
+    let bad = |reason: &str| {
+        Err(CoreError::InvalidShape {
+            shape: index,
+            reason: reason.into(),
+        })
+    };
+    match s.geometry {
+        ShapeGeometry::Sphere { center, radius } => {
+            if !finite3(center) || !(radius.is_finite() && radius > 0.0) {
+                return bad("sphere needs a finite centre and a finite radius > 0");
+            }
+        }
+        ShapeGeometry::Plane { point, normal } => {
+            if !finite3(point) || !unit(normal) {
+                return bad("plane needs a finite point and a unit normal");
+            }
+        }
+        ShapeGeometry::Disk {
+            center,
+            normal,
+            radius,
+        } => {
+            if !finite3(center) || !unit(normal) || !(radius.is_finite() && radius > 0.0) {
+                return bad("disk needs a finite centre, a unit normal and a radius > 0");
+            }
+        }
+        ShapeGeometry::Box { min, max } => {
+            if !finite3(min) || !finite3(max) || !min.cmplt(max).all() {
+                return bad("box needs finite corners with min < max on every axis");
+            }
+        }
+    }
+    Ok(())
+}
+
+fn reflectance(c: Rgb) -> bool {
+    c.is_finite() && c.to_array().iter().all(|v| (0.0..=1.0).contains(v))
+}
+
+fn albedo_ok(a: &Albedo) -> bool {
+    match a {
+        Albedo::Constant(c) => reflectance(*c),
+        Albedo::Checker {
+            even,
+            odd,
+            cell_size,
+            origin,
+            u_axis,
+            v_axis,
+        } => {
+            reflectance(*even)
+                && reflectance(*odd)
+                && cell_size.is_finite()
+                && *cell_size > 0.0
+                && finite3(*origin)
+                && finite3(*u_axis)
+                && finite3(*v_axis)
+        }
+    }
+}
+
+/// A material's parameters are in their domains.
+pub fn material(index: usize, m: &Material) -> Result<(), CoreError> {
+    let ok = match m {
+        Material::Diffuse { albedo } => albedo_ok(albedo),
+        Material::Mirror { tint } => reflectance(*tint),
+        Material::PartialSpecular {
+            albedo,
+            specularity,
+        } => albedo_ok(albedo) && (0.0..=1.0).contains(specularity),
+        Material::Dielectric { ior, absorption } => {
+            ior.is_finite()
+                && *ior >= 1.0
+                && absorption.is_finite()
+                && absorption.to_array().iter().all(|s| *s >= 0.0)
+        }
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(CoreError::InvalidMaterial {
+            material: index,
+            reason: format!("parameter out of its domain: {m:?}"),
+        })
+    }
+}
+
+fn radiant(c: Rgb) -> bool {
+    c.is_finite() && c.to_array().iter().all(|v| *v >= 0.0)
+}
+
+/// A light's parameters.
+pub fn light(index: usize, l: &Light) -> Result<(), CoreError> {
+    let ok = match *l {
+        Light::Point {
+            position,
+            intensity,
+        } => finite3(position) && radiant(intensity),
+        Light::Directional {
+            direction,
+            irradiance,
+        } => unit(direction) && radiant(irradiance),
+        Light::Spot {
+            position,
+            direction,
+            intensity,
+            inner_cone,
+            outer_cone,
+        } => {
+            finite3(position)
+                && unit(direction)
+                && radiant(intensity)
+                && inner_cone >= 0.0
+                && inner_cone <= outer_cone
+                && outer_cone <= std::f32::consts::FRAC_PI_2 + 1e-6
+        }
+    };
+    if ok {
+        Ok(())
+    } else {
+        Err(CoreError::InvalidLight {
+            light: index,
+            reason: format!("bad parameters: {l:?}"),
+        })
+    }
+}
+
+/// The camera: finite, with a field of view in `(0, π)`.
+pub fn view(v: &View) -> Result<(), CoreError> {
+    if !v.world_from_camera.is_finite() || v.world_from_camera.determinant().abs() < 1e-6 {
+        return Err(CoreError::InvalidView(
+            "camera transform must be finite and invertible".into(),
+        ));
+    }
+    if !(v.fov_y > 0.0 && v.fov_y < std::f32::consts::PI) {
+        return Err(CoreError::InvalidView(format!(
+            "vertical field of view must be in (0, π) radians, got {}",
+            v.fov_y
+        )));
+    }
+    Ok(())
+}
+
+/// Render settings a core can honour.
+pub fn settings(s: &RenderSettings) -> Result<(), CoreError> {
+    if s.spp == 0 {
+        return Err(CoreError::InvalidSettings("spp must be at least 1".into()));
+    }
+    if !(s.min_weight.is_finite() && s.min_weight >= 0.0) {
+        return Err(CoreError::InvalidSettings(
+            "min_weight must be finite and ≥ 0".into(),
+        ));
+    }
+    if s.threads > 4096 {
+        return Err(CoreError::InvalidSettings(format!(
+            "{} threads is absurd",
+            s.threads
+        )));
+    }
+    Ok(())
+}
+
+/// Cross-references: instances name meshes that exist, geometry names materials that exist.
+pub fn references(
+    meshes: &[&[CoreTri]],
+    instances: &[Instance],
+    shapes: &[Shape],
+    material_count: usize,
+) -> Result<(), CoreError> {
+    let count = material_count as u32;
+    for (i, inst) in instances.iter().enumerate() {
+        if inst.mesh as usize >= meshes.len() {
+            return Err(CoreError::InvalidInstance {
+                instance: i,
+                reason: format!(
+                    "mesh {} does not exist ({} meshes set)",
+                    inst.mesh,
+                    meshes.len()
+                ),
+            });
+        }
+    }
+    for (m, tris) in meshes.iter().enumerate() {
+        if let Some((t, tri)) = tris.iter().enumerate().find(|(_, t)| t.material >= count) {
+            return Err(CoreError::MaterialOutOfRange {
+                what: format!("mesh {m} triangle {t}"),
+                material: tri.material,
+                count,
+            });
+        }
+    }
+    if let Some((i, s)) = shapes.iter().enumerate().find(|(_, s)| s.material >= count) {
+        return Err(CoreError::MaterialOutOfRange {
+            what: format!("shape {i}"),
+            material: s.material,
+            count,
+        });
+    }
+    Ok(())
+}
