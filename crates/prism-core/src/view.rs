@@ -17,12 +17,18 @@ impl View {
     /// Returns `None` when the three do not define a frame (target at position, or `up`
     /// parallel to the view direction) or `fov_y` is outside `(0, π)`.
     pub fn look_at(position: Vec3, target: Vec3, up: Vec3, fov_y: f32) -> Option<Self> {
-        let forward = (target - position).try_normalize()?;
-        let right = forward.cross(up).try_normalize()?;
-        let true_up = right.cross(forward);
-        if !(fov_y > 0.0 && fov_y < std::f32::consts::PI) || !position.is_finite() {
+        let fov_ok = fov_y > 0.0 && fov_y < std::f32::consts::PI;
+        if !fov_ok || !position.is_finite() || !target.is_finite() || !up.is_finite() {
             return None;
         }
+        let forward = (target - position).try_normalize()?;
+        let right = forward.cross(up);
+        // `up` within ~0.006° of the view direction gives no usable frame.
+        if right.length() < 1e-4 * up.length() {
+            return None;
+        }
+        let right = right.normalize();
+        let true_up = right.cross(forward);
         let world_from_camera = Mat4::from_cols(
             right.extend(0.0),
             true_up.extend(0.0),

@@ -76,7 +76,11 @@ pub fn mesh_to_core(mesh: &Mesh) -> (Vec<[f32; 4]>, Vec<CoreTri>) {
             Some(uv) => tri.map(|i| uv[i as usize].to_array()),
             None => [[0.0; 2]; 3],
         };
-        triangles.push(CoreTri { normals, uvs, material: mesh.materials[t] });
+        triangles.push(CoreTri {
+            normals,
+            uvs,
+            material: mesh.materials[t],
+        });
     }
     (vertices, triangles)
 }

@@ -1,0 +1,1012 @@
+//! Prism's native TOML scene format → [`Scene`]: parsing, validation and conversion.
+//!
+//! The format is specified in `docs/scene-format.md`; its serde schema is
+//! [`crate::toml_format`]. This module walks the parsed document (keeping every byte span),
+//! hands each table to the schema struct of its kind, checks what the values mean, and turns
+//! byte spans into `FILE:LINE:COLUMN` in every error and warning.
+
+use crate::error::{LoadReport, SceneError};
+use crate::scene::{Mesh, Scene};
+use crate::source_map::LineIndex;
+use crate::toml_format::{
+    BoxToml, CameraToml, CheckerToml, DielectricToml, DiffuseToml, DirectionalLightToml, DiskToml,
+    MeshToml, MirrorToml, Num, PartialSpecularToml, PlaneToml, PointLightToml, Scale, SphereToml,
+    SpotLightToml, TransformToml, TriangleToml, Triple,
+};
+use prism_core::{Albedo, Environment, Instance, Light, Material, Shape, ShapeGeometry, View};
+use prism_math::{Mat4, Rgb, Vec2, Vec3};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::ops::Range;
+use std::path::Path;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue, ValueDeserializer};
+
+/// The keys allowed at the top level of a scene file.
+const TOP_LEVEL_KEYS: [&str; 5] = ["background", "camera", "materials", "lights", "shapes"];
+/// The values of `type` in `[materials.NAME]`.
+const MATERIAL_TYPES: [&str; 4] = ["diffuse", "mirror", "partial_specular", "dielectric"];
+/// The values of `type` in `[[lights]]`.
+const LIGHT_TYPES: [&str; 3] = ["point", "directional", "spot"];
+/// The values of `type` in `[[shapes]]`.
+const SHAPE_TYPES: [&str; 6] = ["sphere", "plane", "disk", "box", "triangle", "mesh"];
+
+/// Parses a scene in Prism's native TOML format (`docs/scene-format.md`).
+///
+/// `path` is used only to name the file in errors and warnings. Every problem is a
+/// [`SceneError::Invalid`] with the line and column of the offending key or value where the
+/// document has one.
+pub fn parse_toml(text: &str, path: &Path) -> std::result::Result<(Scene, LoadReport), SceneError> {
+    let lines = LineIndex::new(text);
+    let locate = |span: Option<Range<usize>>| match span {
+        Some(s) => {
+            let (line, column) = lines.locate(s.start);
+            (Some(line), Some(column))
+        }
+        None => (None, None),
+    };
+    let mut builder = Builder::default();
+    match builder.document(text) {
+        Ok(scene) => {
+            let warnings = builder
+                .warnings
+                .into_iter()
+                .map(|w| {
+                    let loc = match locate(w.span) {
+                        (Some(l), Some(c)) => format!(":{l}:{c}"),
+                        _ => String::new(),
+                    };
+                    format!("{}{loc}: {}", path.display(), w.message)
+                })
+                .collect();
+            Ok((scene, LoadReport { warnings }))
+        }
+        Err(p) => {
+            let (line, column) = locate(p.span);
+            Err(SceneError::Invalid {
+                path: path.to_owned(),
+                line,
+                column,
+                message: p.message,
+            })
+        }
+    }
+}
+
+/// Something wrong (or worth a warning) at a place in the file.
+#[derive(Debug)]
+struct Problem {
+    /// Byte range in the file, where known.
+    span: Option<Range<usize>>,
+    /// What is wrong, with the context (`shape 3 (sphere): ...`) in front.
+    message: String,
+}
+
+type Result<T> = std::result::Result<T, Problem>;
+
+/// A problem at `span` (`None` where the file has no place for it).
+fn problem(span: impl Into<Option<Range<usize>>>, message: impl Into<String>) -> Problem {
+    Problem {
+        span: span.into(),
+        message: message.into(),
+    }
+}
+
+/// The state of one conversion: what has been built so far and the warnings.
+#[derive(Default)]
+struct Builder {
+    materials: Vec<Material>,
+    material_names: Vec<String>,
+    /// Name → index into `materials`.
+    material_index: HashMap<String, u32>,
+    /// Whether each material is used by some shape.
+    material_used: Vec<bool>,
+    /// Where each material was defined (its key), for warnings.
+    material_spans: Vec<Range<usize>>,
+    shapes: Vec<Shape>,
+    meshes: Vec<Mesh>,
+    /// One placement per mesh.
+    instances: Vec<Instance>,
+    /// All `type = "triangle"` shapes, gathered into one mesh at the end.
+    loose_triangles: Mesh,
+    lights: Vec<Light>,
+    warnings: Vec<Problem>,
+}
+
+impl Builder {
+    /// The whole document.
+    fn document(&mut self, text: &str) -> Result<Scene> {
+        let root = DeTable::parse(text)
+            .map_err(|e| problem(e.span(), format!("TOML syntax error: {}", e.message())))?;
+        let mut root = root.into_inner();
+
+        // Report the first unknown key in file order (the map itself is sorted by name).
+        let unknown = root
+            .keys()
+            .filter(|k| !TOP_LEVEL_KEYS.contains(&k.get_ref().as_ref()))
+            .min_by_key(|k| k.span().start);
+        if let Some(key) = unknown {
+            return Err(problem(
+                key.span(),
+                format!(
+                    "unknown top-level key `{}`; expected one of {}",
+                    key.get_ref(),
+                    list(&TOP_LEVEL_KEYS)
+                ),
+            ));
+        }
+
+        let environment = match root.remove("background") {
+            Some(v) => {
+                let t: Triple = deserialize(v, "background")?;
+                Environment::Constant(radiance(&t, "background", "background")?)
+            }
+            None => Environment::Constant(Rgb::BLACK),
+        };
+        let camera = match root.remove("camera") {
+            Some(v) => self.camera(v)?,
+            None => {
+                return Err(problem(
+                    None,
+                    "missing [camera] table (with position, look_at and fov_y)",
+                ));
+            }
+        };
+        if let Some(v) = root.remove("materials") {
+            self.materials(v)?;
+        }
+        if let Some(v) = root.remove("lights") {
+            for (i, item) in array_of_tables(v, "lights")?.into_iter().enumerate() {
+                self.light(i + 1, item)?;
+            }
+        }
+        if let Some(v) = root.remove("shapes") {
+            for (i, item) in array_of_tables(v, "shapes")?.into_iter().enumerate() {
+                self.shape(i + 1, item)?;
+            }
+        }
+        Ok(self.finish(camera, environment))
+    }
+
+    /// Gathers the parts into a scene, adding the warnings that need the whole picture.
+    fn finish(&mut self, camera: View, environment: Environment) -> Scene {
+        for (i, used) in self.material_used.iter().enumerate() {
+            if !used {
+                self.warnings.push(problem(
+                    self.material_spans[i].clone(),
+                    format!(
+                        "material `{}` is defined but no shape uses it",
+                        self.material_names[i]
+                    ),
+                ));
+            }
+        }
+        if !self.loose_triangles.triangles.is_empty() {
+            self.loose_triangles.name = "triangles".to_owned();
+            let mesh = self.meshes.len() as u32;
+            self.meshes.push(std::mem::take(&mut self.loose_triangles));
+            self.instances.push(Instance {
+                mesh,
+                world_from_object: Mat4::IDENTITY,
+            });
+        }
+        if self.shapes.is_empty() && self.meshes.is_empty() {
+            self.warnings.push(problem(
+                None,
+                "the scene has no shapes: only the background will show",
+            ));
+        }
+        if self.lights.is_empty() {
+            self.warnings.push(problem(
+                None,
+                "the scene has no lights: diffuse surfaces will be black",
+            ));
+        }
+        Scene {
+            camera,
+            materials: std::mem::take(&mut self.materials),
+            material_names: std::mem::take(&mut self.material_names),
+            meshes: std::mem::take(&mut self.meshes),
+            instances: std::mem::take(&mut self.instances),
+            shapes: std::mem::take(&mut self.shapes),
+            lights: std::mem::take(&mut self.lights),
+            environment,
+        }
+    }
+
+    /// `[camera]`.
+    fn camera(&mut self, value: Spanned<DeValue<'_>>) -> Result<View> {
+        let span = value.span();
+        let ctx = "[camera]";
+        if let Some(table) = value.get_ref().as_table() {
+            misplaced_background(table, ctx)?;
+        }
+        let c: CameraToml = deserialize(value, ctx)?;
+        let position = vec3(&c.position);
+        let target = vec3(&c.look_at);
+        let forward = (target - position).try_normalize().ok_or_else(|| {
+            problem(
+                c.look_at.span.clone(),
+                format!(
+                    "{ctx}: look_at must differ from position, both are {}",
+                    show3(position)
+                ),
+            )
+        })?;
+        let up = match &c.up {
+            Some(t) => direction(t, ctx, "up")?,
+            None => Vec3::Y,
+        };
+        // |forward × up| = sin of the angle between them; below 1e-4 (0.006°) the frame is
+        // numerically meaningless.
+        if forward.cross(up).length() < 1e-4 {
+            return Err(problem(
+                c.up.as_ref().map_or(span, |t| t.span.clone()),
+                format!(
+                    "{ctx}: up {} is parallel to the view direction {} (position → look_at); \
+                     choose an up that is not",
+                    show3(up),
+                    show3(forward)
+                ),
+            ));
+        }
+        let fov = c.fov_y.value;
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(problem(
+                c.fov_y.span.clone(),
+                format!("{ctx}: fov_y must be in (0, 180) degrees, got {fov}"),
+            ));
+        }
+        View::look_at(position, target, up, fov.to_radians()).ok_or_else(|| {
+            problem(
+                c.position.span.clone(),
+                format!("{ctx}: these values do not define a camera"),
+            )
+        })
+    }
+
+    /// `[materials.NAME]`, in file order.
+    fn materials(&mut self, value: Spanned<DeValue<'_>>) -> Result<()> {
+        let span = value.span();
+        let DeValue::Table(table) = value.into_inner() else {
+            return Err(problem(
+                span,
+                "`materials` must be a table of named materials: write [materials.NAME]",
+            ));
+        };
+        let mut entries: Vec<_> = table.into_iter().collect();
+        entries.sort_by_key(|(k, _)| k.span().start);
+        for (key, value) in entries {
+            let name = key.get_ref().to_string();
+            let what = format!("material `{name}`");
+            let (kind, body) = split_type(value, &what, &MATERIAL_TYPES)?;
+            let ctx = format!("{what} ({})", kind.get_ref());
+            let material = match kind.get_ref().as_str() {
+                "diffuse" => {
+                    let body_span = body.span();
+                    let m: DiffuseToml = deserialize(body, &ctx)?;
+                    Material::Diffuse {
+                        albedo: albedo(m.color, m.checker, body_span, &ctx)?,
+                    }
+                }
+                "mirror" => {
+                    let m: MirrorToml = deserialize(body, &ctx)?;
+                    let tint = match &m.tint {
+                        Some(t) => reflectance(t, &ctx, "tint")?,
+                        None => Rgb::WHITE,
+                    };
+                    Material::Mirror { tint }
+                }
+                "partial_specular" => {
+                    let body_span = body.span();
+                    let m: PartialSpecularToml = deserialize(body, &ctx)?;
+                    let s = &m.specularity;
+                    if !(0.0..=1.0).contains(&s.value) {
+                        return Err(problem(
+                            s.span.clone(),
+                            format!("{ctx}: specularity must be in [0, 1], got {}", s.value),
+                        ));
+                    }
+                    Material::PartialSpecular {
+                        albedo: albedo(m.color, m.checker, body_span, &ctx)?,
+                        specularity: s.value,
+                    }
+                }
+                _ => {
+                    let m: DielectricToml = deserialize(body, &ctx)?;
+                    dielectric(&m, &ctx)?
+                }
+            };
+            if self.material_index.contains_key(&name) {
+                // TOML itself refuses duplicate keys; this is only a guard.
+                return Err(problem(key.span(), format!("{what} is defined twice")));
+            }
+            self.material_index
+                .insert(name.clone(), self.materials.len() as u32);
+            self.materials.push(material);
+            self.material_names.push(name);
+            self.material_used.push(false);
+            self.material_spans.push(key.span());
+        }
+        Ok(())
+    }
+
+    /// The index of the material a shape names, marking it used.
+    fn material_ref(&mut self, name: &Spanned<String>, ctx: &str) -> Result<u32> {
+        match self.material_index.get(name.get_ref()) {
+            Some(&i) => {
+                self.material_used[i as usize] = true;
+                Ok(i)
+            }
+            None => {
+                let defined = if self.material_names.is_empty() {
+                    "no materials are defined (add a [materials.NAME] table)".to_owned()
+                } else {
+                    format!("defined materials: {}", list(&self.material_names))
+                };
+                Err(problem(
+                    name.span(),
+                    format!("{ctx}: unknown material `{}`; {defined}", name.get_ref()),
+                ))
+            }
+        }
+    }
+
+    /// The `index`-th (from 1) `[[lights]]`.
+    fn light(&mut self, index: usize, value: Spanned<DeValue<'_>>) -> Result<()> {
+        let what = format!("light {index}");
+        let (kind, body) = split_type(value, &what, &LIGHT_TYPES)?;
+        let ctx = format!("{what} ({})", kind.get_ref());
+        let light = match kind.get_ref().as_str() {
+            "point" => {
+                let l: PointLightToml = deserialize(body, &ctx)?;
+                Light::Point {
+                    position: vec3(&l.position),
+                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                }
+            }
+            "directional" => {
+                let l: DirectionalLightToml = deserialize(body, &ctx)?;
+                Light::Directional {
+                    direction: direction(&l.direction, &ctx, "direction")?,
+                    irradiance: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                }
+            }
+            _ => {
+                let l: SpotLightToml = deserialize(body, &ctx)?;
+                // Defaults of KHR_lights_punctual: innerConeAngle 0, outerConeAngle π/4.
+                let inner = l.inner_cone.as_ref().map_or(0.0, |n| n.value);
+                let outer = l.outer_cone.as_ref().map_or(45.0, |n| n.value);
+                let at = |n: &Option<Num>| n.as_ref().map(|n| n.span.clone());
+                if !(outer > 0.0 && outer <= 90.0) {
+                    return Err(problem(
+                        at(&l.outer_cone),
+                        format!("{ctx}: outer_cone must be in (0, 90] degrees, got {outer}"),
+                    ));
+                }
+                if !(inner >= 0.0 && inner < outer) {
+                    return Err(problem(
+                        at(&l.inner_cone).or(at(&l.outer_cone)),
+                        format!(
+                            "{ctx}: inner_cone must be in [0, outer_cone) degrees; got inner_cone \
+                             {inner}, outer_cone {outer}{}",
+                            if l.outer_cone.is_none() {
+                                " (the default)"
+                            } else {
+                                ""
+                            }
+                        ),
+                    ));
+                }
+                Light::Spot {
+                    position: vec3(&l.position),
+                    direction: direction(&l.direction, &ctx, "direction")?,
+                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                    inner_cone: inner.to_radians(),
+                    outer_cone: outer.to_radians(),
+                }
+            }
+        };
+        self.lights.push(light);
+        Ok(())
+    }
+
+    /// `color × intensity` of a light, both ≥ 0.
+    fn strength(&mut self, color: Option<&Triple>, intensity: &Num, ctx: &str) -> Result<Rgb> {
+        let c = match color {
+            Some(t) => radiance(t, ctx, "color")?,
+            None => Rgb::WHITE,
+        };
+        let i = intensity.value;
+        if i < 0.0 {
+            return Err(problem(
+                intensity.span.clone(),
+                format!("{ctx}: intensity must be ≥ 0, got {i}"),
+            ));
+        }
+        let rgb = c * i;
+        if !rgb.is_finite() {
+            return Err(problem(
+                intensity.span.clone(),
+                format!("{ctx}: color × intensity overflows single precision"),
+            ));
+        }
+        if rgb.is_black() {
+            self.warnings.push(problem(
+                intensity.span.clone(),
+                format!("{ctx}: gives no light (color × intensity is zero)"),
+            ));
+        }
+        Ok(rgb)
+    }
+
+    /// The `index`-th (from 1) `[[shapes]]`.
+    fn shape(&mut self, index: usize, value: Spanned<DeValue<'_>>) -> Result<()> {
+        let what = format!("shape {index}");
+        let (kind, body) = split_type(value, &what, &SHAPE_TYPES)?;
+        let ctx = format!("{what} ({})", kind.get_ref());
+        let (geometry, material) = match kind.get_ref().as_str() {
+            "sphere" => {
+                let s: SphereToml = deserialize(body, &ctx)?;
+                let g = ShapeGeometry::Sphere {
+                    center: vec3(&s.center),
+                    radius: positive(&s.radius, &ctx, "radius")?,
+                };
+                (g, self.material_ref(&s.material, &ctx)?)
+            }
+            "plane" => {
+                let s: PlaneToml = deserialize(body, &ctx)?;
+                let g = ShapeGeometry::Plane {
+                    point: vec3(&s.point),
+                    normal: direction(&s.normal, &ctx, "normal")?,
+                };
+                (g, self.material_ref(&s.material, &ctx)?)
+            }
+            "disk" => {
+                let s: DiskToml = deserialize(body, &ctx)?;
+                let g = ShapeGeometry::Disk {
+                    center: vec3(&s.center),
+                    normal: direction(&s.normal, &ctx, "normal")?,
+                    radius: positive(&s.radius, &ctx, "radius")?,
+                };
+                (g, self.material_ref(&s.material, &ctx)?)
+            }
+            "box" => {
+                let s: BoxToml = deserialize(body, &ctx)?;
+                let (min, max) = (vec3(&s.min), vec3(&s.max));
+                for (axis, name) in ["x", "y", "z"].iter().enumerate() {
+                    if min[axis] >= max[axis] {
+                        return Err(problem(
+                            s.max.items[axis].span.clone(),
+                            format!(
+                                "{ctx}: min must be < max on every axis; on {name}, min is {} \
+                                 and max is {}",
+                                min[axis], max[axis]
+                            ),
+                        ));
+                    }
+                }
+                (
+                    ShapeGeometry::Box { min, max },
+                    self.material_ref(&s.material, &ctx)?,
+                )
+            }
+            "triangle" => {
+                let t: TriangleToml = deserialize(body, &ctx)?;
+                return self.triangle(&t, &ctx);
+            }
+            _ => {
+                let m: MeshToml = deserialize(body, &ctx)?;
+                return self.mesh(m, index, &ctx);
+            }
+        };
+        self.shapes.push(Shape { geometry, material });
+        Ok(())
+    }
+
+    /// A `type = "triangle"` shape, added to the mesh of loose triangles.
+    fn triangle(&mut self, t: &TriangleToml, ctx: &str) -> Result<()> {
+        let [a, b, c] = [0, 1, 2].map(|i| vec3(&t.vertices.items[i]));
+        if is_degenerate(a, b, c) {
+            return Err(problem(
+                t.vertices.span.clone(),
+                format!(
+                    "{ctx}: the vertices {}, {}, {} are collinear or coincide (zero area)",
+                    show3(a),
+                    show3(b),
+                    show3(c)
+                ),
+            ));
+        }
+        let material = self.material_ref(&t.material, ctx)?;
+        let mesh = &mut self.loose_triangles;
+        let first = mesh.positions.len() as u32;
+        mesh.positions.extend([a, b, c]);
+        mesh.triangles.push([first, first + 1, first + 2]);
+        mesh.materials.push(material);
+        Ok(())
+    }
+
+    /// A `type = "mesh"` shape.
+    fn mesh(&mut self, m: MeshToml, index: usize, ctx: &str) -> Result<()> {
+        let material = self.material_ref(&m.material, ctx)?;
+        let positions: Vec<Vec3> = m.positions.get_ref().iter().map(vec3).collect();
+        let count = positions.len();
+        if count > u32::MAX as usize {
+            return Err(problem(
+                m.positions.span(),
+                format!("{ctx}: more than 2³² positions"),
+            ));
+        }
+        if m.triangles.get_ref().is_empty() {
+            return Err(problem(
+                m.triangles.span(),
+                format!("{ctx}: triangles is empty"),
+            ));
+        }
+        let mut triangles = Vec::with_capacity(m.triangles.get_ref().len());
+        let mut degenerate: Option<(usize, Range<usize>)> = None;
+        let mut degenerate_count = 0usize;
+        for (t, tri) in m.triangles.get_ref().iter().enumerate() {
+            let idx = [0, 1, 2].map(|k| *tri.items[k].get_ref());
+            for (k, &i) in idx.iter().enumerate() {
+                if i as usize >= count {
+                    return Err(problem(
+                        tri.items[k].span(),
+                        format!(
+                            "{ctx}: triangle {t} refers to vertex {i}, but there are only {count} \
+                             positions (indices count from 0)"
+                        ),
+                    ));
+                }
+            }
+            let [a, b, c] = idx.map(|i| positions[i as usize]);
+            if is_degenerate(a, b, c) {
+                degenerate_count += 1;
+                degenerate.get_or_insert((t, tri.span.clone()));
+            }
+            triangles.push(idx);
+        }
+        if let Some((t, span)) = degenerate {
+            self.warnings.push(problem(
+                span,
+                format!(
+                    "{ctx}: {degenerate_count} degenerate (zero-area) triangle{}, the first is \
+                     triangle {t}; they can never be hit",
+                    if degenerate_count == 1 { "" } else { "s" }
+                ),
+            ));
+        }
+        let normals = match &m.normals {
+            None => None,
+            Some(ns) => {
+                if ns.get_ref().len() != count {
+                    return Err(problem(
+                        ns.span(),
+                        format!(
+                            "{ctx}: normals must have one entry per position ({count}), got {}",
+                            ns.get_ref().len()
+                        ),
+                    ));
+                }
+                let mut out = Vec::with_capacity(count);
+                for (i, n) in ns.get_ref().iter().enumerate() {
+                    out.push(direction(n, ctx, &format!("normals[{i}]"))?);
+                }
+                Some(out)
+            }
+        };
+        let uvs = match &m.uvs {
+            None => None,
+            Some(us) => {
+                if us.get_ref().len() != count {
+                    return Err(problem(
+                        us.span(),
+                        format!(
+                            "{ctx}: uvs must have one entry per position ({count}), got {}",
+                            us.get_ref().len()
+                        ),
+                    ));
+                }
+                Some(
+                    us.get_ref()
+                        .iter()
+                        .map(|uv| Vec2::new(uv.items[0].value, uv.items[1].value))
+                        .collect(),
+                )
+            }
+        };
+        let world_from_object = match &m.transform {
+            Some(t) => transform(t, ctx)?,
+            None => Mat4::IDENTITY,
+        };
+        let mesh_index = self.meshes.len() as u32;
+        let triangle_count = triangles.len();
+        self.meshes.push(Mesh {
+            name: m.name.clone().unwrap_or_else(|| format!("shape {index}")),
+            positions,
+            normals,
+            uvs,
+            triangles,
+            materials: vec![material; triangle_count],
+        });
+        self.instances.push(Instance {
+            mesh: mesh_index,
+            world_from_object,
+        });
+        Ok(())
+    }
+}
+
+/// Deserialises one value of the document into its schema type; a serde error gets `ctx` in
+/// front and keeps toml's span (the offending key or value).
+fn deserialize<'i, T: Deserialize<'i>>(value: Spanned<DeValue<'i>>, ctx: &str) -> Result<T> {
+    T::deserialize(ValueDeserializer::from(value))
+        .map_err(|e| problem(e.span(), format!("{ctx}: {}", e.message())))
+}
+
+/// The items of `[[name]]`, each a table.
+fn array_of_tables<'i>(
+    value: Spanned<DeValue<'i>>,
+    name: &str,
+) -> Result<Vec<Spanned<DeValue<'i>>>> {
+    let span = value.span();
+    let DeValue::Array(mut array) = value.into_inner() else {
+        return Err(problem(
+            span,
+            format!("`{name}` must be an array of tables: write each entry as [[{name}]]"),
+        ));
+    };
+    // `DeArray` only lends its items; move them out.
+    let items = array
+        .iter_mut()
+        .map(|item| {
+            let span = item.span();
+            std::mem::replace(item, Spanned::new(span, DeValue::Boolean(false)))
+        })
+        .collect();
+    Ok(items)
+}
+
+/// Splits a tagged table into its `type` (checked against `kinds`) and the other keys.
+fn split_type<'i>(
+    value: Spanned<DeValue<'i>>,
+    what: &str,
+    kinds: &[&str],
+) -> Result<(Spanned<String>, Spanned<DeValue<'i>>)> {
+    let span = value.span();
+    let DeValue::Table(mut table) = value.into_inner() else {
+        return Err(problem(span, format!("{what} must be a table")));
+    };
+    misplaced_background(&table, what)?;
+    let Some(kind) = table.remove("type") else {
+        return Err(problem(
+            span,
+            format!(
+                "{what}: missing `type`; expected one of {}",
+                quoted_list(kinds)
+            ),
+        ));
+    };
+    let kind_span = kind.span();
+    let DeValue::String(name) = kind.into_inner() else {
+        return Err(problem(
+            kind_span,
+            format!(
+                "{what}: `type` must be a string, one of {}",
+                quoted_list(kinds)
+            ),
+        ));
+    };
+    if !kinds.contains(&name.as_ref()) {
+        return Err(problem(
+            kind_span,
+            format!(
+                "{what}: unknown type \"{name}\"; expected one of {}",
+                quoted_list(kinds)
+            ),
+        ));
+    }
+    Ok((
+        Spanned::new(kind_span, name.into_owned()),
+        Spanned::new(span, DeValue::Table(table)),
+    ))
+}
+
+/// A `background = ...` written after a `[header]` lands in that table (TOML's rule): say so
+/// instead of calling it an unknown key of the table.
+fn misplaced_background(table: &DeTable<'_>, ctx: &str) -> Result<()> {
+    match table.get_key_value("background") {
+        Some((key, _)) => Err(problem(
+            key.span(),
+            format!(
+                "{ctx}: `background` is a top-level key, but TOML puts every key after a [header] \
+                 into that header's table; move it above the first [header]"
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// `a, b, c`.
+fn list<S: AsRef<str>>(items: &[S]) -> String {
+    items
+        .iter()
+        .map(AsRef::as_ref)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `"a", "b", "c"`.
+fn quoted_list(items: &[&str]) -> String {
+    items
+        .iter()
+        .map(|s| format!("\"{s}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `[x, y, z]` for messages.
+fn show3(v: Vec3) -> String {
+    format!("[{}, {}, {}]", v.x, v.y, v.z)
+}
+
+/// A triple as a vector (no check: any finite value is a point).
+fn vec3(t: &Triple) -> Vec3 {
+    Vec3::from_array(t.values())
+}
+
+/// A triple as a unit direction; zero length is an error.
+fn direction(t: &Triple, ctx: &str, key: &str) -> Result<Vec3> {
+    let v = vec3(t);
+    // Dividing by the largest component first keeps tiny but non-zero vectors (say 1e-30,
+    // whose squared length underflows) usable.
+    let largest = v.abs().max_element();
+    match (v / largest).try_normalize().filter(|_| largest > 0.0) {
+        Some(n) => Ok(n),
+        None => Err(problem(
+            t.span.clone(),
+            format!(
+                "{ctx}: {key} must be a non-zero direction, got {}",
+                show3(v)
+            ),
+        )),
+    }
+}
+
+/// A number that must be > 0.
+fn positive(n: &Num, ctx: &str, key: &str) -> Result<f32> {
+    if n.value > 0.0 {
+        Ok(n.value)
+    } else {
+        Err(problem(
+            n.span.clone(),
+            format!("{ctx}: {key} must be > 0, got {}", n.value),
+        ))
+    }
+}
+
+/// Red, green, blue: the names of a triple's channels in messages.
+const CHANNELS: [&str; 3] = ["red", "green", "blue"];
+
+/// A reflectance: every channel in `[0, 1]`.
+fn reflectance(t: &Triple, ctx: &str, key: &str) -> Result<Rgb> {
+    for (i, n) in t.items.iter().enumerate() {
+        if !(0.0..=1.0).contains(&n.value) {
+            return Err(problem(
+                n.span.clone(),
+                format!(
+                    "{ctx}: {key} is a reflectance, every channel must be in [0, 1]; {} is {}",
+                    CHANNELS[i], n.value
+                ),
+            ));
+        }
+    }
+    Ok(Rgb::from(t.values()))
+}
+
+/// A radiance or light colour: every channel ≥ 0.
+fn radiance(t: &Triple, ctx: &str, key: &str) -> Result<Rgb> {
+    for (i, n) in t.items.iter().enumerate() {
+        if n.value < 0.0 {
+            return Err(problem(
+                n.span.clone(),
+                format!(
+                    "{ctx}: {key} must be ≥ 0 in every channel; {} is {}",
+                    CHANNELS[i], n.value
+                ),
+            ));
+        }
+    }
+    Ok(Rgb::from(t.values()))
+}
+
+/// The reflectance of a diffuse or partially specular material: `color` or `checker`.
+fn albedo(
+    color: Option<Triple>,
+    checker: Option<Spanned<CheckerToml>>,
+    table: Range<usize>,
+    ctx: &str,
+) -> Result<Albedo> {
+    match (color, checker) {
+        (Some(_), Some(c)) => Err(problem(
+            c.span(),
+            format!("{ctx}: give either color or checker, not both"),
+        )),
+        (None, None) => Err(problem(
+            table,
+            format!("{ctx}: needs color = [r, g, b] or checker = {{ even = [..], odd = [..] }}"),
+        )),
+        (Some(c), None) => Ok(Albedo::Constant(reflectance(&c, ctx, "color")?)),
+        (None, Some(c)) => checker_albedo(c.get_ref(), ctx),
+    }
+}
+
+/// `checker = { ... }`.
+fn checker_albedo(c: &CheckerToml, ctx: &str) -> Result<Albedo> {
+    let ctx = format!("{ctx}: checker");
+    let even = reflectance(&c.even, &ctx, "even")?;
+    let odd = reflectance(&c.odd, &ctx, "odd")?;
+    let cell_size = match &c.cell_size {
+        Some(n) => positive(n, &ctx, "cell_size")?,
+        None => 1.0,
+    };
+    let origin = c.origin.as_ref().map_or(Vec3::ZERO, vec3);
+    let u_axis = match &c.u_axis {
+        Some(t) => direction(t, &ctx, "u_axis")?,
+        None => Vec3::X,
+    };
+    let v_axis = match &c.v_axis {
+        Some(t) => direction(t, &ctx, "v_axis")?,
+        None => Vec3::Z,
+    };
+    if u_axis.cross(v_axis).length() < 1e-4 {
+        let span = c
+            .v_axis
+            .as_ref()
+            .or(c.u_axis.as_ref())
+            .map(|t| t.span.clone());
+        return Err(problem(
+            span,
+            format!(
+                "{ctx}: u_axis {} and v_axis {} are parallel; they must span a plane",
+                show3(u_axis),
+                show3(v_axis)
+            ),
+        ));
+    }
+    Ok(Albedo::Checker {
+        even,
+        odd,
+        cell_size,
+        origin,
+        u_axis,
+        v_axis,
+    })
+}
+
+/// `type = "dielectric"`: index of refraction and Beer absorption.
+fn dielectric(m: &DielectricToml, ctx: &str) -> Result<Material> {
+    let ior = m.ior.value;
+    if ior < 1.0 {
+        return Err(problem(
+            m.ior.span.clone(),
+            format!("{ctx}: ior must be ≥ 1 (it is relative to vacuum), got {ior}"),
+        ));
+    }
+    let absorption = match (&m.absorption, &m.attenuation_color, &m.attenuation_distance) {
+        (Some(_), Some(c), _) => {
+            return Err(problem(
+                c.span.clone(),
+                format!(
+                    "{ctx}: give absorption, or attenuation_color with attenuation_distance, \
+                     not both"
+                ),
+            ));
+        }
+        (Some(_), None, Some(d)) => {
+            return Err(problem(
+                d.span.clone(),
+                format!(
+                    "{ctx}: attenuation_distance goes with attenuation_color, not with absorption"
+                ),
+            ));
+        }
+        (Some(a), None, None) => radiance(a, ctx, "absorption")?,
+        (None, Some(c), Some(d)) => {
+            let distance = positive(d, ctx, "attenuation_distance")?;
+            let mut sigma = [0.0f32; 3];
+            for (i, n) in c.items.iter().enumerate() {
+                if !(n.value > 0.0 && n.value <= 1.0) {
+                    return Err(problem(
+                        n.span.clone(),
+                        format!(
+                            "{ctx}: attenuation_color must be in (0, 1] in every channel; {} is {}",
+                            CHANNELS[i], n.value
+                        ),
+                    ));
+                }
+                // KHR_materials_volume: σa = −ln(c) / d (`+ 0.0` turns −0 into +0 for c = 1).
+                sigma[i] = -n.value.ln() / distance + 0.0;
+                if !sigma[i].is_finite() {
+                    return Err(problem(
+                        d.span.clone(),
+                        format!("{ctx}: attenuation_distance {distance} is too small"),
+                    ));
+                }
+            }
+            Rgb::from(sigma)
+        }
+        (None, Some(c), None) => {
+            return Err(problem(
+                c.span.clone(),
+                format!("{ctx}: attenuation_color needs attenuation_distance (> 0) as well"),
+            ));
+        }
+        (None, None, Some(d)) => {
+            return Err(problem(
+                d.span.clone(),
+                format!("{ctx}: attenuation_distance needs attenuation_color as well"),
+            ));
+        }
+        (None, None, None) => Rgb::BLACK,
+    };
+    Ok(Material::Dielectric { ior, absorption })
+}
+
+/// `transform = { translate, rotate_degrees, scale }` → `T · Rz · Ry · Rx · S`.
+fn transform(t: &TransformToml, ctx: &str) -> Result<Mat4> {
+    let ctx = format!("{ctx}: transform");
+    let translate = t.translate.as_ref().map_or(Vec3::ZERO, vec3);
+    let r = t.rotate_degrees.as_ref().map_or(Vec3::ZERO, vec3);
+    let scale = match &t.scale {
+        None => Vec3::ONE,
+        Some(Scale::Uniform(n)) => {
+            if n.value == 0.0 {
+                return Err(problem(
+                    n.span.clone(),
+                    format!("{ctx}: scale must not be 0"),
+                ));
+            }
+            Vec3::splat(n.value)
+        }
+        Some(Scale::PerAxis(s)) => {
+            for (n, axis) in s.items.iter().zip(["x", "y", "z"]) {
+                if n.value == 0.0 {
+                    return Err(problem(
+                        n.span.clone(),
+                        format!("{ctx}: scale must not be 0 on any axis; {axis} is 0"),
+                    ));
+                }
+            }
+            vec3(s)
+        }
+    };
+    let m = Mat4::from_translation(translate)
+        * Mat4::from_rotation_z(r.z.to_radians())
+        * Mat4::from_rotation_y(r.y.to_radians())
+        * Mat4::from_rotation_x(r.x.to_radians())
+        * Mat4::from_scale(scale);
+    // Scales like 1e-20 on every axis are not 0, but their determinant underflows to 0.
+    if !m.is_finite() || m.determinant() == 0.0 || !m.inverse().is_finite() {
+        let span = match &t.scale {
+            Some(Scale::Uniform(n)) => Some(n.span.clone()),
+            Some(Scale::PerAxis(s)) => Some(s.span.clone()),
+            None => None,
+        };
+        return Err(problem(
+            span,
+            format!("{ctx}: the matrix is not invertible (is a scale too close to 0?)"),
+        ));
+    }
+    Ok(m)
+}
+
+/// Whether a triangle has (numerically) zero area: `|e1 × e2| ≤ 1e-7 · |e1| · |e2|`, i.e. the
+/// sine of its angle at `a` is below 1e-7, or an edge has zero length.
+fn is_degenerate(a: Vec3, b: Vec3, c: Vec3) -> bool {
+    let (e1, e2) = (b - a, c - a);
+    let cross = e1.cross(e2).length();
+    // Written so that a NaN (from coordinates near f32::MAX) counts as degenerate too.
+    cross.partial_cmp(&(1e-7 * e1.length() * e2.length())) != Some(std::cmp::Ordering::Greater)
+}

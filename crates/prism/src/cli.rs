@@ -1,0 +1,196 @@
+//! The command line: clap definitions of `prism` and its subcommands.
+//!
+//! Only `render` exists so far; `bench`, `info`, `view` and `explain` will join it as further
+//! [`Command`] variants, each with its own argument struct and module.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Default image width in pixels (the assignment's resolution).
+pub const DEFAULT_WIDTH: u32 = 800;
+/// Default image height in pixels.
+pub const DEFAULT_HEIGHT: u32 = 512;
+
+/// Prism, a Whitted/Cook ray tracer.
+///
+/// Without a subcommand, `prism` runs `prism render` with its defaults: it renders the
+/// built-in scene to render.png in the current directory at 800×512.
+#[derive(Debug, Parser)]
+#[command(name = "prism", version, about, long_about, propagate_version = true)]
+pub struct Cli {
+    /// What to do; `render` when left out.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+impl Cli {
+    /// The subcommand to run: the one given, or `render` with every default.
+    pub fn into_command(self) -> Command {
+        self.command
+            .unwrap_or_else(|| Command::Render(RenderArgs::default()))
+    }
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render a scene to an image file (PNG, OpenEXR or PFM).
+    ///
+    /// Renders SCENE (or the built-in scene) with the Whitted integrator on the CPU and
+    /// writes the image atomically: a failed or interrupted run leaves no partial file.
+    /// Prints where the image went, the render time and ray statistics. Any invalid input
+    /// is reported before rendering, with exit status 2.
+    Render(RenderArgs),
+}
+
+/// Arguments of `prism render`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct RenderArgs {
+    /// Scene file to render (Prism's TOML format). Without it, the built-in default scene.
+    #[arg(value_name = "SCENE")]
+    pub scene: Option<PathBuf>,
+
+    /// Image file to write. The extension picks the format: .png (8-bit sRGB, exposure
+    /// applied), .exr (OpenEXR, linear 32-bit float) or .pfm (Portable Float Map, linear
+    /// 32-bit float).
+    #[arg(short, long, value_name = "OUT", default_value = "render.png")]
+    pub output: PathBuf,
+
+    /// Image width in pixels, 1 to 16384.
+    #[arg(long, value_name = "PIXELS", default_value_t = DEFAULT_WIDTH, allow_negative_numbers = true)]
+    pub width: u32,
+
+    /// Image height in pixels, 1 to 16384.
+    #[arg(long, value_name = "PIXELS", default_value_t = DEFAULT_HEIGHT, allow_negative_numbers = true)]
+    pub height: u32,
+
+    /// Samples (camera rays) per pixel, 1 to 65536. With 1, every ray goes through the pixel
+    /// centre; with more, each sample is jittered uniformly within the pixel and the samples
+    /// are averaged (a box filter), which anti-aliases edges.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 1,
+        allow_negative_numbers = true
+    )]
+    pub spp: u32,
+
+    /// Longest chain of reflection/refraction rays after the camera ray, 0 to 256
+    /// (0 = camera rays and shadow rays only).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 8,
+        allow_negative_numbers = true
+    )]
+    pub max_depth: u32,
+
+    /// Worker threads, 0 to 1024; 0 uses one per available CPU core. The image does not
+    /// depend on it.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        allow_negative_numbers = true
+    )]
+    pub threads: usize,
+
+    /// Seed of all random numbers (pixel jitter); the same seed gives the same image.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        allow_negative_numbers = true
+    )]
+    pub seed: u64,
+
+    /// Exposure in stops for PNG output: every pixel is multiplied by 2^EXPOSURE before
+    /// clamping to [0, 1] and sRGB encoding (+1 doubles the brightness, −1 halves it).
+    /// EXR and PFM files keep the linear values and ignore it.
+    #[arg(
+        long,
+        value_name = "STOPS",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub exposure: f32,
+
+    /// Also write the render statistics (resolution, spp, time, rays by kind, Mrays/s,
+    /// recursion depth, rays cut) as one JSON object to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub stats_json: Option<PathBuf>,
+}
+
+impl Default for RenderArgs {
+    /// What `prism` without a subcommand renders: the clap defaults, no scene.
+    fn default() -> Self {
+        // The defaults live in the clap attributes; parse an empty command line to get them.
+        #[derive(Parser)]
+        struct Wrapper {
+            #[command(flatten)]
+            args: RenderArgs,
+        }
+        Wrapper::parse_from(["prism"]).args
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn definitions_are_consistent() {
+        <Cli as CommandFactory>::command().debug_assert();
+    }
+
+    #[test]
+    fn no_subcommand_means_render_with_defaults() {
+        let cmd = Cli::parse_from(["prism"]).into_command();
+        let Command::Render(args) = cmd;
+        assert_eq!(args, RenderArgs::default());
+        assert_eq!(
+            (args.width, args.height, args.spp, args.max_depth),
+            (800, 512, 1, 8)
+        );
+        assert_eq!(args.output, PathBuf::from("render.png"));
+        assert_eq!((args.threads, args.seed, args.exposure), (0, 0, 0.0));
+        assert!(args.scene.is_none() && args.stats_json.is_none());
+    }
+
+    #[test]
+    fn parses_every_option() {
+        let cli = Cli::parse_from([
+            "prism",
+            "render",
+            "s.toml",
+            "-o",
+            "x.exr",
+            "--width",
+            "64",
+            "--height",
+            "40",
+            "--spp",
+            "4",
+            "--max-depth",
+            "3",
+            "--threads",
+            "2",
+            "--seed",
+            "7",
+            "--exposure",
+            "-1.5",
+            "--stats-json",
+            "s.json",
+        ]);
+        let Command::Render(a) = cli.into_command();
+        assert_eq!(a.scene, Some(PathBuf::from("s.toml")));
+        assert_eq!(a.output, PathBuf::from("x.exr"));
+        assert_eq!(
+            (a.width, a.height, a.spp, a.max_depth, a.threads, a.seed),
+            (64, 40, 4, 3, 2, 7)
+        );
+        assert_eq!(a.exposure, -1.5);
+        assert_eq!(a.stats_json, Some(PathBuf::from("s.json")));
+    }
+}
