@@ -67,7 +67,7 @@ pub fn shape(index: usize, s: &Shape) -> Result<(), CoreError> {
     };
     match s.geometry {
         ShapeGeometry::Sphere { center, radius } => {
-            if !finite3(center) || !(radius.is_finite() && radius > 0.0) {
+            if !(finite3(center) && radius.is_finite() && radius > 0.0) {
                 return bad("sphere needs a finite centre and a finite radius > 0");
             }
         }
@@ -81,7 +81,7 @@ pub fn shape(index: usize, s: &Shape) -> Result<(), CoreError> {
             normal,
             radius,
         } => {
-            if !finite3(center) || !unit(normal) || !(radius.is_finite() && radius > 0.0) {
+            if !(finite3(center) && unit(normal) && radius.is_finite() && radius > 0.0) {
                 return bad("disk needs a finite centre, a unit normal and a radius > 0");
             }
         }
