@@ -72,3 +72,19 @@ fn whitted_classic_matches_cycles() {
     assert!(c.block_error_mean <= 0.015, "{c:?}");
     assert!(c.block_error_p95 <= 0.03, "{c:?}");
 }
+
+#[test]
+fn diffuse_only_matches_cycles() {
+    let (w, h, reference) = read_exr(&shared("refs/diffuse_only/cycles.exr"));
+    assert_eq!((w, h), (800, 512));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/diffuse-only.toml");
+    let (scene, report) = prism_scene::load(&path).expect("scenes/diffuse-only.toml loads");
+    assert!(report.warnings.is_empty(), "{:?}", report.warnings);
+    let image = render(scene, 800, 512, 16);
+    let c = compare(&image, &reference, w, h, 8);
+    write_debug("diffuse_only.pfm", w, h, &image);
+    eprintln!("diffuse_only vs Cycles: {c:?}");
+    assert!((c.mean_luminance_ratio - 1.0).abs() <= 0.002, "{c:?}");
+    assert!(c.block_error_mean <= 0.005, "{c:?}");
+    assert!(c.block_error_p95 <= 0.015, "{c:?}");
+}

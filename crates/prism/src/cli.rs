@@ -1,7 +1,7 @@
 //! The command line: clap definitions of `prism` and its subcommands.
 //!
-//! Only `render` exists so far; `bench`, `info`, `view` and `explain` will join it as further
-//! [`Command`] variants, each with its own argument struct and module.
+//! `render` and `compare` exist so far; `bench`, `info`, `view` and `explain` will join them
+//! as further [`Command`] variants, each with its own argument struct and module.
 
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -16,18 +16,28 @@ pub const DEFAULT_HEIGHT: u32 = 512;
 /// Without a subcommand, `prism` runs `prism render` with its defaults: it renders the
 /// built-in scene to render.png in the current directory at 800×512.
 #[derive(Debug, Parser)]
-#[command(name = "prism", version, about, long_about, propagate_version = true)]
+#[command(
+    name = "prism",
+    version,
+    about,
+    long_about,
+    propagate_version = true,
+    args_conflicts_with_subcommands = true
+)]
 pub struct Cli {
     /// What to do; `render` when left out.
     #[command(subcommand)]
     pub command: Option<Command>,
+
+    /// Without a subcommand, `prism` takes `prism render`'s arguments.
+    #[command(flatten)]
+    pub render: RenderArgs,
 }
 
 impl Cli {
-    /// The subcommand to run: the one given, or `render` with every default.
+    /// The subcommand to run: the one given, or `render` with the top-level arguments.
     pub fn into_command(self) -> Command {
-        self.command
-            .unwrap_or_else(|| Command::Render(RenderArgs::default()))
+        self.command.unwrap_or(Command::Render(self.render))
     }
 }
 
@@ -41,6 +51,33 @@ pub enum Command {
     /// Prints where the image went, the render time and ray statistics. Any invalid input
     /// is reported before rendering, with exit status 2.
     Render(RenderArgs),
+
+    /// Compare a linear image with a reference, as shared/refs/README.md measures it.
+    ///
+    /// Prints the ratio of mean luminances and the mean and 95th percentile of the relative
+    /// luminance error over BLOCK×BLOCK-pixel blocks (blocks whose reference luminance is at
+    /// most 1 % of the image mean are skipped). Both images must have the same size.
+    Compare(CompareArgs),
+}
+
+/// Arguments of `prism compare`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct CompareArgs {
+    /// The image to judge (.exr, .pfm or .hdr, linear).
+    #[arg(value_name = "IMAGE")]
+    pub image: PathBuf,
+
+    /// The reference image (.exr, .pfm or .hdr, linear), same size.
+    #[arg(value_name = "REFERENCE")]
+    pub reference: PathBuf,
+
+    /// Edge length of the averaging blocks, pixels.
+    #[arg(long, value_name = "PIXELS", default_value_t = 8)]
+    pub block: usize,
+
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `prism render`.
@@ -147,7 +184,9 @@ mod tests {
     #[test]
     fn no_subcommand_means_render_with_defaults() {
         let cmd = Cli::parse_from(["prism"]).into_command();
-        let Command::Render(args) = cmd;
+        let Command::Render(args) = cmd else {
+            panic!("not render")
+        };
         assert_eq!(args, RenderArgs::default());
         assert_eq!(
             (args.width, args.height, args.spp, args.max_depth),
@@ -156,6 +195,18 @@ mod tests {
         assert_eq!(args.output, PathBuf::from("render.png"));
         assert_eq!((args.threads, args.seed, args.exposure), (0, 0, 0.0));
         assert!(args.scene.is_none() && args.stats_json.is_none());
+    }
+
+    #[test]
+    fn top_level_arguments_are_render_arguments() {
+        let cmd = Cli::parse_from(["prism", "s.toml", "--spp", "4"]).into_command();
+        let Command::Render(args) = cmd else {
+            panic!("not render")
+        };
+        assert_eq!(args.scene, Some(PathBuf::from("s.toml")));
+        assert_eq!(args.spp, 4);
+        let cmd = Cli::parse_from(["prism", "compare", "a.exr", "b.exr"]).into_command();
+        assert!(matches!(cmd, Command::Compare(_)));
     }
 
     #[test]
@@ -183,7 +234,9 @@ mod tests {
             "--stats-json",
             "s.json",
         ]);
-        let Command::Render(a) = cli.into_command();
+        let Command::Render(a) = cli.into_command() else {
+            panic!("not render")
+        };
         assert_eq!(a.scene, Some(PathBuf::from("s.toml")));
         assert_eq!(a.output, PathBuf::from("x.exr"));
         assert_eq!(

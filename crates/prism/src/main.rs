@@ -4,6 +4,7 @@
 //! ends here, is printed as `error: <message: causes>` on stderr, and exits with status 2.
 
 mod cli;
+mod compare_cmd;
 mod progress;
 mod render_cmd;
 mod scene_input;
@@ -19,6 +20,7 @@ const EXIT_FAILURE: u8 = 2;
 fn main() -> ExitCode {
     let result = match Cli::parse().into_command() {
         Command::Render(args) => render_cmd::run(&args),
+        Command::Compare(args) => compare_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

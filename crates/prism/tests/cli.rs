@@ -564,3 +564,39 @@ fn refusal_keeps_an_existing_output_untouched() {
     assert_eq!(std::fs::read(d.join("out.png")).unwrap(), b"precious");
     assert_eq!(files(d), ["out.png"]);
 }
+
+#[test]
+fn compare_measures_an_image_against_a_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (name, spp) in [("a.exr", "1"), ("b.pfm", "1"), ("c.exr", "4")] {
+        assert_success(&prism(
+            d,
+            &["--width", W, "--height", H, "--spp", spp, "-o", name],
+        ));
+    }
+    // The same render in two formats compares perfectly.
+    let same = prism(d, &["compare", "a.exr", "b.pfm", "--json"]);
+    assert_success(&same);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&same)).unwrap();
+    assert_eq!(json["mean_luminance_ratio"], 1.0);
+    assert_eq!(json["block_error_mean"], 0.0);
+    assert!(json["blocks"].as_u64().unwrap() > 0);
+    // Anti-aliasing changes edges, so the block error is small but not zero.
+    let aa = prism(d, &["compare", "c.exr", "a.exr", "--json"]);
+    assert_success(&aa);
+    let json: serde_json::Value = serde_json::from_str(&stdout(&aa)).unwrap();
+    let e = json["block_error_mean"].as_f64().unwrap();
+    assert!(e > 0.0 && e < 0.2, "{e}");
+    // Different sizes and non-images are refused with status 2.
+    assert_success(&prism(
+        d,
+        &["--width", "32", "--height", H, "-o", "small.exr"],
+    ));
+    let o = prism(d, &["compare", "small.exr", "a.exr"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("small.exr is 32×40"), "{}", stderr(&o));
+    let o = prism(d, &["compare", "a.exr", "missing.exr"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.exr"), "{}", stderr(&o));
+}
