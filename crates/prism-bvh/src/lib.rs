@@ -1,5 +1,39 @@
 //! Prism's acceleration structures, and the triangle intersection kernel they call.
+//!
+//! - [`Bvh`]: a binary BVH over primitives given as boxes, built with the binned SAH
+//!   ([`build`]), traversed with a closure that intersects one primitive. Serves as a BLAS
+//!   over triangles or a TLAS over instances and analytic shapes. Refit for moving geometry.
+//! - [`TriangleBvh`]: a [`Bvh`] over a triangle mesh with the positions stored in BVH order;
+//!   the reference triangle accelerator.
+//! - [`TriangleBvh8`]: the fast one: the BVH2 collapsed into 8-wide nodes tested with AVX2
+//!   (runtime detection, scalar fallback), triangles in 4-wide SIMD groups.
+//! - [`intersect_triangle`]: the watertight ray/triangle test every accelerator uses, so all of
+//!   them return exactly the distance a brute-force loop would.
+//!
+//! Every layout has a `validate()` that checks its invariants ([`ValidateError`]).
+//! Node layouts are documented to the byte in [`bvh`], [`wide`] and [`tri4`], and together in
+//! the crate's `README.md`, which also lists the algorithms, their papers and the tests.
 
+#![warn(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
+pub mod build;
+pub mod bvh;
+mod raybox;
+pub mod tri4;
 pub mod triangle;
+pub mod triangle_bvh;
+pub mod triangle_bvh8;
+pub mod validate;
+pub mod wide;
 
+pub use build::{BuildError, BuildParams, MAX_PRIMITIVES};
+pub use bvh::{Bvh, BvhNode};
+pub use tri4::Tri4;
 pub use triangle::{TriangleHit, WatertightRay, intersect_triangle};
+pub use triangle_bvh::{
+    Hit, RayQuery, Triangle, TriangleBvh, brute_force_closest, gather_triangles,
+};
+pub use triangle_bvh8::TriangleBvh8;
+pub use validate::ValidateError;
+pub use wide::{Bvh8, Kernel, Node8};

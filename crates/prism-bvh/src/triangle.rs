@@ -12,29 +12,45 @@ use prism_math::{Ray, Vec3};
 /// section 3, computed once per ray.
 #[derive(Clone, Copy, Debug)]
 pub struct WatertightRay {
-    origin: Vec3,
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
-    sz: f32,
+    pub(crate) origin: Vec3,
+    pub(crate) kx: usize,
+    pub(crate) ky: usize,
+    pub(crate) kz: usize,
+    pub(crate) sx: f32,
+    pub(crate) sy: f32,
+    pub(crate) sz: f32,
 }
 
 impl WatertightRay {
     /// Prepares `ray` (its direction must be non-zero).
     #[inline]
     pub fn new(ray: &Ray) -> Self {
-        let d = ray.dir;
-        let a = d.abs();
-        let kz = if a.x > a.y { if a.x > a.z { 0 } else { 2 } } else if a.y > a.z { 1 } else { 2 };
+        // Arrays, not `Vec3`: indexing an array by a runtime axis is one load, `Vec3`'s
+        // `Index` a branch per access.
+        let d = ray.dir.to_array();
+        let a = ray.dir.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
         let mut kx = (kz + 1) % 3;
         let mut ky = (kx + 1) % 3;
         // Keep the winding of the projected triangle: swap when the dominant axis is negative.
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        Self { origin: ray.origin, kx, ky, kz, sx: d[kx] / d[kz], sy: d[ky] / d[kz], sz: 1.0 / d[kz] }
+        Self {
+            origin: ray.origin,
+            kx,
+            ky,
+            kz,
+            sx: d[kx] / d[kz],
+            sy: d[ky] / d[kz],
+            sz: 1.0 / d[kz],
+        }
     }
 }
 
@@ -61,9 +77,9 @@ pub fn intersect_triangle(
     v2: Vec3,
 ) -> Option<TriangleHit> {
     let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
-    let a = v0 - ray.origin;
-    let b = v1 - ray.origin;
-    let c = v2 - ray.origin;
+    let a = (v0 - ray.origin).to_array();
+    let b = (v1 - ray.origin).to_array();
+    let c = (v2 - ray.origin).to_array();
     // Shear and scale the vertices (paper, eq. 4).
     let ax = a[kx] - ray.sx * a[kz];
     let ay = a[ky] - ray.sy * a[kz];
@@ -76,8 +92,9 @@ pub fn intersect_triangle(
     let mut v = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
     if u == 0.0 || v == 0.0 || w == 0.0 {
-        let (ax, ay, bx, by, cx, cy) =
-            (ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64);
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
         u = (cx * by - cy * bx) as f32;
         v = (ax * cy - ay * cx) as f32;
         w = (bx * ay - by * ax) as f32;
@@ -89,23 +106,33 @@ pub fn intersect_triangle(
     if det == 0.0 {
         return None;
     }
-    // Scaled distance, compared against the scaled interval without dividing (paper, sec. 3).
+    // Scaled distance. Hits behind the origin are rejected before dividing (the sign of
+    // `t_scaled · sign(det)` is exactly the sign of t). The paper also rejects
+    // `t_scaled ≥ t_max·|det|` before dividing; that test and `t < t_max` on the divided t can
+    // disagree by a rounding, which would make the answer depend on the order triangles are
+    // tested in. So only the divided t is compared with t_max: a triangle is hit exactly when
+    // its t, a function of the ray and the triangle alone, lies in (0, t_max), and every
+    // accelerator finds the same closest hit as a brute-force loop.
     let az = ray.sz * a[kz];
     let bz = ray.sz * b[kz];
     let cz = ray.sz * c[kz];
     let t_scaled = u * az + v * bz + w * cz;
     let sign = det.signum();
     let t_signed = t_scaled * sign;
-    if t_signed <= 0.0 || t_signed >= t_max * det.abs() {
+    if t_signed <= 0.0 {
         return None;
     }
     let inv_det = 1.0 / det;
     let t = t_scaled * inv_det;
-    // Division can round t to t_max or to zero; keep the strict interval.
+    // Division can round t to zero; keep the strict interval.
     if !(t > 0.0 && t < t_max) {
         return None;
     }
-    Some(TriangleHit { t, b1: v * inv_det, b2: w * inv_det })
+    Some(TriangleHit {
+        t,
+        b1: v * inv_det,
+        b2: w * inv_det,
+    })
 }
 
 #[cfg(test)]
@@ -115,12 +142,22 @@ mod tests {
 
     fn hit(o: Vec3, d: Vec3, tri: [Vec3; 3]) -> Option<TriangleHit> {
         let ray = Ray::new(o, d);
-        intersect_triangle(&WatertightRay::new(&ray), f32::INFINITY, tri[0], tri[1], tri[2])
+        intersect_triangle(
+            &WatertightRay::new(&ray),
+            f32::INFINITY,
+            tri[0],
+            tri[1],
+            tri[2],
+        )
     }
 
     #[test]
     fn barycentrics_reconstruct_the_hit_point() {
-        let tri = [Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let tri = [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
         let h = hit(Vec3::new(0.25, 0.5, 2.0), Vec3::new(0.0, 0.0, -1.0), tri).unwrap();
         assert!((h.t - 2.0).abs() < 1e-6);
         assert!((h.b1 - 0.25).abs() < 1e-6 && (h.b2 - 0.5).abs() < 1e-6);
@@ -141,8 +178,14 @@ mod tests {
             Vec3::new(-0.03, 0.1 * jitter, -1.0),
         ];
         let f = vec![
-            [0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4],
-            [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5],
+            [0, 2, 4],
+            [2, 1, 4],
+            [1, 3, 4],
+            [3, 0, 4],
+            [2, 0, 5],
+            [1, 2, 5],
+            [3, 1, 5],
+            [0, 3, 5],
         ];
         (v, f)
     }

@@ -1,0 +1,618 @@
+//! The binned SAH builder.
+//!
+//! Top-down construction with the surface area heuristic (MacDonald & Booth, "Heuristics for
+//! ray tracing using space subdivision", The Visual Computer 6, 1990), evaluated on `bins`
+//! equal-width bins of the centroid bounds along each axis (Wald, "On fast Construction of
+//! SAH-based Bounding Volume Hierarchies", IEEE Symposium on Interactive Ray Tracing 2007).
+//!
+//! For a node of surface area `A` holding `N` primitives, a split into `(A_L, N_L)` and
+//! `(A_R, N_R)` costs `C_t·A + C_i·(A_L·B(N_L) + A_R·B(N_R))` and a leaf `C_i·A·B(N)` (both
+//! scaled by `A`), where `B(n) = ⌈n / leaf_block⌉` counts the blocks of primitives a leaf test
+//! touches (1 for scalar primitives, 4 for the 4-wide triangle kernel of the wide BVH). A node
+//! becomes a leaf when no split is cheaper and it holds at most `max_leaf_size` primitives.
+//!
+//! Subtrees over more than [`BuildParams::parallel_threshold`] primitives are built in parallel
+//! with rayon, and so is the binning of large nodes. The result does not depend on the number of
+//! threads: bin merging uses only `min`, `max` and integer sums (exact and associative), each
+//! subtree writes into a node range fixed by its primitive count alone (a subtree over `n`
+//! primitives has at most `2n − 1` nodes), and a final sequential pass packs the nodes in
+//! depth-first order.
+
+use prism_math::{Aabb, Vec3A};
+use rayon::prelude::*;
+use thiserror::Error;
+
+use crate::bvh::BvhNode;
+
+/// The most primitives a BVH may hold (leaf ranges and node indices are 32-bit, and the wide
+/// BVH keeps one bit of each reference for the leaf flag).
+pub const MAX_PRIMITIVES: usize = 1 << 28;
+
+/// Parameters of the binned SAH build. [`Default`] gives the values documented per field.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildParams {
+    /// Number of centroid bins per axis (Wald 2007 finds 16 close to a full sweep), rounded up
+    /// to 4, 8, 16 or 32. Nodes of up to 4 (16) primitives use at most 4 (8) bins. Default 16.
+    pub bins: usize,
+    /// The largest leaf: nodes with more primitives are always split. Default 8.
+    pub max_leaf_size: u32,
+    /// `C_t`, the cost of one node visit in units of `C_i`. Default 1.
+    pub traversal_cost: f32,
+    /// `C_i`, the cost of one block of primitive tests. Default 1.
+    pub intersection_cost: f32,
+    /// Primitives tested together by one leaf-test step (`B(n) = ⌈n / leaf_block⌉` in the
+    /// cost). Default 1.
+    pub leaf_block: u32,
+    /// Below this depth splits follow the SAH; below it, nodes are split in the middle of their
+    /// primitive range, so that every tree is at most `max_sah_depth + 28` levels deep whatever
+    /// the input. Default 64 (never reached on ordinary meshes).
+    pub max_sah_depth: u32,
+    /// Subtrees with at least this many primitives are built in parallel. Default 4096.
+    pub parallel_threshold: usize,
+}
+
+impl Default for BuildParams {
+    fn default() -> Self {
+        Self {
+            bins: 16,
+            max_leaf_size: 8,
+            traversal_cost: 1.0,
+            intersection_cost: 1.0,
+            leaf_block: 1,
+            max_sah_depth: 64,
+            parallel_threshold: 4096,
+        }
+    }
+}
+
+/// Why a BVH could not be built.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum BuildError {
+    /// More primitives than [`MAX_PRIMITIVES`].
+    #[error("{count} primitives exceed the BVH limit of {MAX_PRIMITIVES}")]
+    TooManyPrimitives {
+        /// How many were given.
+        count: usize,
+    },
+    /// A triangle's vertex index is past the end of the vertex array.
+    #[error("triangle {triangle} refers to vertex {index}, but there are only {vertices} vertices")]
+    VertexIndexOutOfRange {
+        /// The triangle.
+        triangle: usize,
+        /// The offending index.
+        index: u32,
+        /// Length of the vertex array.
+        vertices: usize,
+    },
+    /// A refit was given a different number of primitives than the tree was built over.
+    #[error("refit with {found} primitives, but the BVH was built over {expected}")]
+    PrimitiveCountChanged {
+        /// Count at build time.
+        expected: usize,
+        /// Count given to the refit.
+        found: usize,
+    },
+    /// A parameter is out of its documented range.
+    #[error("invalid build parameter: {0}")]
+    InvalidParams(&'static str),
+}
+
+/// Nodes below this size bin sequentially.
+const PARALLEL_BINNING: usize = 1 << 16;
+
+#[derive(Clone, Copy)]
+struct Bin {
+    b: Box3,
+    count: u32,
+}
+
+const EMPTY_BIN: Bin = Bin {
+    b: Box3::EMPTY,
+    count: 0,
+};
+const MAX_BINS: usize = 32;
+
+/// `K` bins per axis. `K` is a constant so that small nodes can use few bins (and clear and
+/// sweep only those).
+struct Bins<const K: usize> {
+    axes: [[Bin; K]; 3],
+}
+
+impl<const K: usize> Bins<K> {
+    fn new() -> Self {
+        Self {
+            axes: [[EMPTY_BIN; K]; 3],
+        }
+    }
+
+    fn merge(mut self, other: Self) -> Self {
+        for (da, sa) in self.axes.iter_mut().zip(&other.axes) {
+            for (d, s) in da.iter_mut().zip(sa) {
+                d.b = d.b.union(s.b);
+                d.count += s.count;
+            }
+        }
+        self
+    }
+}
+
+/// A box as two `Vec3A`, the builder's working form.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Box3 {
+    pub min: Vec3A,
+    pub max: Vec3A,
+}
+
+impl Box3 {
+    pub const EMPTY: Box3 = Box3 {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+    };
+
+    #[inline]
+    fn union(self, o: Box3) -> Box3 {
+        Box3 {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    #[inline]
+    fn grow(self, p: Vec3A) -> Box3 {
+        Box3 {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    /// Half the surface area; 0 for an empty box (whose extent is negative).
+    #[inline]
+    fn half_area(&self) -> f32 {
+        let e = (self.max - self.min).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+
+    pub fn to_aabb(self) -> Aabb {
+        Aabb::new(self.min.into(), self.max.into())
+    }
+}
+
+/// Truncates three lanes to integers. On x86-64, one SSE2 conversion (NaN and out-of-range
+/// lanes give `i32::MIN`): the build's hottest line, several times cheaper than three
+/// saturating `as` casts.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[inline]
+fn trunc3(f: Vec3A) -> [i32; 3] {
+    use std::arch::x86_64::*;
+    // SAFETY: these intrinsics only need SSE2, which this code is compiled for (the `cfg`
+    // above; SSE2 is part of the x86-64 baseline); they touch no memory.
+    unsafe {
+        let i = _mm_cvttps_epi32(f.into());
+        [
+            _mm_cvtsi128_si32(i),
+            _mm_cvtsi128_si32(_mm_shuffle_epi32::<1>(i)),
+            _mm_cvtsi128_si32(_mm_shuffle_epi32::<2>(i)),
+        ]
+    }
+}
+
+/// Truncates three lanes to integers (saturating casts; NaN gives 0).
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+#[inline]
+fn trunc3(f: Vec3A) -> [i32; 3] {
+    [f.x as i32, f.y as i32, f.z as i32]
+}
+
+/// The binning frame of one node: centroid-bounds minimum and bins-per-unit scale per axis.
+#[derive(Clone, Copy)]
+struct Frame {
+    origin: Vec3A,
+    scale: Vec3A,
+    /// Axes with a usable extent.
+    usable: [bool; 3],
+    k: usize,
+}
+
+impl Frame {
+    fn new(centroids: Box3, k: usize) -> Self {
+        let e = centroids.max - centroids.min;
+        let mut scale = Vec3A::ZERO;
+        let mut usable = [false; 3];
+        for a in 0..3 {
+            let s = k as f32 / e[a];
+            if e[a] > 0.0 && s.is_finite() {
+                scale[a] = s;
+                usable[a] = true;
+            }
+        }
+        Self {
+            origin: centroids.min,
+            scale,
+            usable,
+            k,
+        }
+    }
+
+    /// The bins of a centroid along the three axes. Binning and partition both use this
+    /// expression (lane-wise IEEE arithmetic, the same whichever lane is read), so they agree.
+    #[inline]
+    fn bins(&self, c: Vec3A) -> [usize; 3] {
+        // `c ≥ origin`, so `f ≥ 0`; a NaN (from an empty primitive box) lands in some fixed
+        // bin, the same in binning and partition.
+        let i = trunc3((c - self.origin) * self.scale);
+        let k = self.k as u32 - 1;
+        i.map(|i| (i as u32).min(k) as usize)
+    }
+
+    /// The bin of a centroid along `axis`.
+    #[inline]
+    fn bin(&self, c: Vec3A, axis: usize) -> usize {
+        self.bins(c)[axis]
+    }
+}
+
+struct Split {
+    axis: usize,
+    /// Primitives in bins `< bin` go left.
+    bin: usize,
+    cost: f32,
+    left: Box3,
+    right: Box3,
+}
+
+/// The builder works on primitive boxes reordered along with the primitive indices (rather
+/// than through them), so binning and partitioning read memory in order.
+pub(crate) struct Builder {
+    params: BuildParams,
+}
+
+#[inline]
+fn centroid(b: &Box3) -> Vec3A {
+    0.5 * (b.min + b.max)
+}
+
+/// The output of a build: nodes in depth-first order (siblings adjacent) and the primitive
+/// index array the leaves point into.
+pub(crate) struct Built {
+    pub nodes: Vec<BvhNode>,
+    pub prims: Vec<u32>,
+    pub depth: u32,
+}
+
+/// Checks `params` and the primitive count.
+pub(crate) fn check(params: &BuildParams, count: usize) -> Result<(), BuildError> {
+    if count > MAX_PRIMITIVES {
+        return Err(BuildError::TooManyPrimitives { count });
+    }
+    if params.max_leaf_size == 0 {
+        return Err(BuildError::InvalidParams(
+            "max_leaf_size must be at least 1",
+        ));
+    }
+    if params.leaf_block == 0 {
+        return Err(BuildError::InvalidParams("leaf_block must be at least 1"));
+    }
+    if !(params.traversal_cost >= 0.0 && params.intersection_cost > 0.0) {
+        return Err(BuildError::InvalidParams(
+            "traversal_cost must be >= 0 and intersection_cost > 0",
+        ));
+    }
+    Ok(())
+}
+
+/// Builds over primitive boxes. `params` must have passed [`check`].
+pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
+    let n = prim_bounds.len();
+    if n == 0 {
+        return Built {
+            nodes: vec![BvhNode::leaf(Aabb::EMPTY, 0, 0)],
+            prims: Vec::new(),
+            depth: 0,
+        };
+    }
+    let to_box = |b: &Aabb| {
+        // A box with a NaN corner is treated as empty: it can hold no hit anyway.
+        if b.min.is_nan() || b.max.is_nan() {
+            Box3::EMPTY
+        } else {
+            Box3 {
+                min: b.min.into(),
+                max: b.max.into(),
+            }
+        }
+    };
+    let mut refs: Vec<Box3> = if n >= PARALLEL_BINNING {
+        prim_bounds.par_iter().map(to_box).collect()
+    } else {
+        prim_bounds.iter().map(to_box).collect()
+    };
+    let mut params = params.clone();
+    params.bins = params.bins.clamp(2, MAX_BINS).next_power_of_two().max(4);
+    let builder = Builder { params };
+    let mut prims: Vec<u32> = (0..n as u32).collect();
+    let (root_bounds, root_centroids) = bounds_of(&refs);
+    let mut slots = vec![BvhNode::UNUSED; 2 * n - 1];
+    let (root, desc) = slots.split_first_mut().expect("n > 0");
+    builder.build_node(
+        &mut refs,
+        &mut prims,
+        0,
+        root_bounds,
+        root_centroids,
+        0,
+        root,
+        desc,
+        1,
+    );
+    let (nodes, depth) = compact(&slots);
+    Built {
+        nodes,
+        prims,
+        depth,
+    }
+}
+
+/// Bounds and centroid bounds of a set of boxes.
+fn bounds_of(refs: &[Box3]) -> (Box3, Box3) {
+    let fold = |(b, c): (Box3, Box3), r: &Box3| (b.union(*r), c.grow(centroid(r)));
+    let merge = |(b0, c0): (Box3, Box3), (b1, c1): (Box3, Box3)| (b0.union(b1), c0.union(c1));
+    let empty = (Box3::EMPTY, Box3::EMPTY);
+    if refs.len() >= PARALLEL_BINNING {
+        refs.par_chunks(PARALLEL_BINNING / 4)
+            .map(|c| c.iter().fold(empty, fold))
+            .reduce(|| empty, merge)
+    } else {
+        refs.iter().fold(empty, fold)
+    }
+}
+
+impl Builder {
+    #[inline]
+    fn blocks(&self, n: u32) -> f32 {
+        let b = self.params.leaf_block;
+        if b.is_power_of_two() {
+            ((n + b - 1) >> b.trailing_zeros()) as f32
+        } else {
+            n.div_ceil(b) as f32
+        }
+    }
+
+    /// Fills `bins` with `prims`.
+    fn bin_prims<const K: usize>(&self, prims: &[Box3], frame: &Frame, bins: &mut Bins<K>) {
+        let fill = |bins: &mut Bins<K>, chunk: &[Box3]| {
+            for &b in chunk {
+                let idx = frame.bins(centroid(&b));
+                for (axis, &i) in bins.axes.iter_mut().zip(&idx) {
+                    let bin = &mut axis[i];
+                    bin.b = bin.b.union(b);
+                    bin.count += 1;
+                }
+            }
+        };
+        if prims.len() >= PARALLEL_BINNING {
+            *bins = prims
+                .par_chunks(PARALLEL_BINNING / 4)
+                .map(|chunk| {
+                    let mut b = Bins::new();
+                    fill(&mut b, chunk);
+                    b
+                })
+                .reduce(Bins::new, Bins::merge);
+        } else {
+            fill(bins, prims);
+        }
+    }
+
+    /// The cheapest binned split, if any plane separates the primitives. Nodes of up to 4 (16)
+    /// primitives use at most 4 (8) bins, larger ones `params.bins`.
+    fn find_split(&self, prims: &[Box3], centroids: Box3) -> Option<(Split, Frame)> {
+        let n = prims.len();
+        let k = if n <= 4 {
+            4
+        } else if n <= 16 {
+            8
+        } else {
+            MAX_BINS
+        };
+        match k.min(self.params.bins) {
+            4 => self.find_split_k::<4>(prims, centroids),
+            8 => self.find_split_k::<8>(prims, centroids),
+            16 => self.find_split_k::<16>(prims, centroids),
+            _ => self.find_split_k::<32>(prims, centroids),
+        }
+    }
+
+    #[inline(never)]
+    fn find_split_k<const K: usize>(
+        &self,
+        prims: &[Box3],
+        centroids: Box3,
+    ) -> Option<(Split, Frame)> {
+        let frame = Frame::new(centroids, K);
+        if !frame.usable.iter().any(|&u| u) {
+            return None;
+        }
+        let mut bins = Bins::<K>::new();
+        self.bin_prims(prims, &frame, &mut bins);
+        let mut best: Option<(usize, usize, f32)> = None;
+        for axis in 0..3 {
+            if !frame.usable[axis] {
+                continue;
+            }
+            let bins = &bins.axes[axis];
+            // Left-to-right sweep: area·blocks of bins `..i`; then right to left, costing each
+            // plane `i` (between bins `i − 1` and `i`).
+            let mut left_cost = [0.0f32; K];
+            let mut left_n = [0u32; K];
+            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
+            for i in 1..K {
+                acc = acc.union(bins[i - 1].b);
+                n += bins[i - 1].count;
+                left_n[i] = n;
+                left_cost[i] = acc.half_area() * self.blocks(n);
+            }
+            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
+            for i in (1..K).rev() {
+                acc = acc.union(bins[i].b);
+                n += bins[i].count;
+                if n == 0 || left_n[i] == 0 {
+                    continue;
+                }
+                let cost = left_cost[i] + acc.half_area() * self.blocks(n);
+                if best.is_none_or(|b| cost < b.2) {
+                    best = Some((axis, i, cost));
+                }
+            }
+        }
+        let (axis, bin, cost) = best?;
+        let side = |r: std::ops::Range<usize>| {
+            bins.axes[axis][r]
+                .iter()
+                .fold(Box3::EMPTY, |a, b| a.union(b.b))
+        };
+        Some((
+            Split {
+                axis,
+                bin,
+                cost,
+                left: side(0..bin),
+                right: side(bin..K),
+            },
+            frame,
+        ))
+    }
+
+    /// Partitions `prims` by `split`, returning the left count and both sides' centroid bounds.
+    fn partition(
+        &self,
+        refs: &mut [Box3],
+        prims: &mut [u32],
+        split: &Split,
+        frame: &Frame,
+    ) -> (usize, Box3, Box3) {
+        let (mut lc, mut rc) = (Box3::EMPTY, Box3::EMPTY);
+        let (mut i, mut j) = (0, prims.len());
+        while i < j {
+            let c = centroid(&refs[i]);
+            if frame.bin(c, split.axis) < split.bin {
+                lc = lc.grow(c);
+                i += 1;
+            } else {
+                rc = rc.grow(c);
+                j -= 1;
+                refs.swap(i, j);
+                prims.swap(i, j);
+            }
+        }
+        (i, lc, rc)
+    }
+
+    /// Builds the subtree over `prims` (which start at `first` in the final primitive array)
+    /// into `node`; its descendants go into `desc` (length `2·len − 2`), whose first slot has
+    /// index `desc_base` in the node array.
+    #[allow(clippy::too_many_arguments)]
+    fn build_node(
+        &self,
+        refs: &mut [Box3],
+        prims: &mut [u32],
+        first: u32,
+        bounds: Box3,
+        centroids: Box3,
+        depth: u32,
+        node: &mut BvhNode,
+        desc: &mut [BvhNode],
+        desc_base: u32,
+    ) {
+        let n = prims.len();
+        debug_assert_eq!(desc.len(), 2 * n - 2);
+        let p = &self.params;
+        let must_split = n as u32 > p.max_leaf_size;
+        let split = if n == 1 || depth >= p.max_sah_depth {
+            None
+        } else {
+            self.find_split(refs, centroids)
+        };
+        let parts = match split {
+            Some((s, frame)) => {
+                let leaf_cost = p.intersection_cost * bounds.half_area() * self.blocks(n as u32);
+                let split_cost =
+                    p.traversal_cost * bounds.half_area() + p.intersection_cost * s.cost;
+                if split_cost < leaf_cost || must_split {
+                    let (nl, lc, rc) = self.partition(refs, prims, &s, &frame);
+                    Some((nl, s.left, lc, s.right, rc))
+                } else {
+                    None
+                }
+            }
+            None if must_split => {
+                // No plane separates the centroids (or the depth limit is reached): split the
+                // range in the middle.
+                let nl = n / 2;
+                let (l, r) = refs.split_at(nl);
+                let (lb, lc) = bounds_of(l);
+                let (rb, rc) = bounds_of(r);
+                Some((nl, lb, lc, rb, rc))
+            }
+            None => None,
+        };
+        let Some((nl, lb, lc, rb, rc)) = parts else {
+            *node = BvhNode::leaf(bounds.to_aabb(), first, n as u32);
+            return;
+        };
+        *node = BvhNode::inner(bounds.to_aabb(), desc_base);
+        let nr = n - nl;
+        let (pair, rest) = desc.split_at_mut(2);
+        let (ln, rn) = pair.split_at_mut(1);
+        let (ld, rd) = rest.split_at_mut(2 * nl - 2);
+        let (lp, rp) = prims.split_at_mut(nl);
+        let (lr, rr) = refs.split_at_mut(nl);
+        let l_base = desc_base + 2;
+        let r_base = l_base + (2 * nl - 2) as u32;
+        let mut left = || self.build_node(lr, lp, first, lb, lc, depth + 1, &mut ln[0], ld, l_base);
+        let mut right = || {
+            self.build_node(
+                rr,
+                rp,
+                first + nl as u32,
+                rb,
+                rc,
+                depth + 1,
+                &mut rn[0],
+                rd,
+                r_base,
+            )
+        };
+        if nl.min(nr) >= p.parallel_threshold {
+            rayon::join(left, right);
+        } else {
+            left();
+            right();
+        }
+    }
+}
+
+/// Packs the reachable nodes of `slots` in depth-first order with siblings adjacent; returns
+/// them and the depth of the tree (a root leaf has depth 0).
+fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
+    let mut nodes = Vec::with_capacity(slots.len());
+    nodes.push(slots[0]);
+    // (old index, new index, depth) of inner nodes whose children are still to be placed.
+    let mut todo = vec![(0u32, 0u32, 0u32)];
+    let mut depth = 0;
+    while let Some((old, new, d)) = todo.pop() {
+        depth = depth.max(d);
+        let node = slots[old as usize];
+        if node.is_leaf() {
+            continue;
+        }
+        let l = node.left_or_first;
+        let at = nodes.len() as u32;
+        nodes.push(slots[l as usize]);
+        nodes.push(slots[l as usize + 1]);
+        nodes[new as usize].left_or_first = at;
+        // Right first on the stack, so the left subtree is laid out first.
+        todo.push((l + 1, at + 1, d + 1));
+        todo.push((l, at, d + 1));
+    }
+    (nodes, depth)
+}

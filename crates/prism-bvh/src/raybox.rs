@@ -1,0 +1,200 @@
+//! Per-ray data for box tests, and the traversal stacks.
+//!
+//! The slab test (Kay & Kajiya 1986) is written in its octant form: for each axis the ray's
+//! sign picks which of the box's two planes is entered first, so the test needs no `min`/`max`
+//! per axis and an inverted ("empty") box, `min = +∞, max = −∞`, always misses. A zero
+//! direction component gives `1/d = ±∞` (the sign bit of `d`, `−0` included, picks the octant);
+//! a ray lying exactly in a slab's boundary plane then gets `0·∞ = NaN` for that plane, and
+//! every `max`/`min` that folds the slab distances ignores a NaN operand, so such a ray counts
+//! as inside the slab (boundaries are inclusive).
+//!
+//! The far distance (which includes the closest hit so far) is widened by [`ROBUST_FAR`]:
+//! Ize ("Robust BVH Ray Traversal", JCGT 2013; pbrt-v3 §3.9.2) shows `1 + 2γ₃` suffices for
+//! the slab arithmetic, so rounding never culls a box the exact ray passes through. We widen
+//! to 16 ulps, so that a box is not culled either against a closest hit that a triangle inside
+//! it beats only through the triangle kernel's own rounding of `t` (a few ulps, e.g. a
+//! triangle lying in the box's entry face): every accelerator then finds exactly the
+//! brute-force closest `t`. The cost is the visit of boxes entered at most 16 ulps beyond the
+//! closest hit — none in practice.
+
+use std::mem::MaybeUninit;
+
+use prism_math::Ray;
+
+/// The widening of the far slab distance: `1 + 16·2⁻²³`, above Ize's `1 + 2γ₃ ≈ 1 + 3·2⁻²³`
+/// (see the module docs).
+pub(crate) const ROBUST_FAR: f32 = 1.0 + 16.0 * f32::EPSILON;
+
+const _: () =
+    assert!(ROBUST_FAR > 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5));
+
+/// A ray prepared for octant-ordered slab tests.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RayBox {
+    pub origin: [f32; 3],
+    pub inv_dir: [f32; 3],
+    /// Per axis: 1 when the direction is negative (the ray enters through the `max` plane).
+    pub neg: [usize; 3],
+}
+
+impl RayBox {
+    #[inline]
+    pub fn new(ray: &Ray) -> Self {
+        let mut inv_dir = [0.0; 3];
+        let mut neg = [0; 3];
+        for k in 0..3 {
+            let d = ray.dir[k];
+            inv_dir[k] = 1.0 / d;
+            neg[k] = usize::from(d.is_sign_negative());
+        }
+        Self {
+            origin: ray.origin.to_array(),
+            inv_dir,
+            neg,
+        }
+    }
+
+    /// The entry distance of the box `[min, max]` (clipped to `[0, t_max]`), or `None` when the
+    /// ray misses it.
+    #[inline]
+    pub fn hit_box(&self, min: &[f32; 3], max: &[f32; 3], t_max: f32) -> Option<f32> {
+        let mut t0 = 0.0f32;
+        let mut t1 = t_max;
+        for k in 0..3 {
+            let (near, far) = if self.neg[k] == 1 {
+                (max[k], min[k])
+            } else {
+                (min[k], max[k])
+            };
+            let tn = (near - self.origin[k]) * self.inv_dir[k];
+            let tf = (far - self.origin[k]) * self.inv_dir[k];
+            // `f32::max`/`min` return the other operand when one is NaN (see the module docs).
+            t0 = t0.max(tn);
+            t1 = t1.min(tf);
+        }
+        (t0 <= t1 * ROBUST_FAR).then_some(t0)
+    }
+}
+
+/// A traversal stack entry: a node reference and the distance at which the ray enters it.
+pub(crate) type Entry = (u32, f32);
+
+/// The stack a traversal keeps its deferred subtrees on.
+pub(crate) trait Stack {
+    fn push(&mut self, e: Entry);
+    fn pop(&mut self) -> Option<Entry>;
+}
+
+/// A fixed-capacity stack on the call stack, not initialised up front (a zeroed 1 KiB array
+/// per ray would cost a measurable share of a ray's time). Used only when the tree's worst-case
+/// stack need, computed at build time, fits in `N`.
+pub(crate) struct InlineStack<const N: usize> {
+    len: usize,
+    items: [MaybeUninit<Entry>; N],
+}
+
+impl<const N: usize> InlineStack<N> {
+    #[inline]
+    pub fn new() -> Self {
+        Self {
+            len: 0,
+            items: [const { MaybeUninit::uninit() }; N],
+        }
+    }
+}
+
+impl<const N: usize> Stack for InlineStack<N> {
+    #[inline]
+    fn push(&mut self, e: Entry) {
+        // Bounds-checked: an overflow (a bug in the capacity computation) panics, never writes
+        // out of bounds.
+        self.items[self.len] = MaybeUninit::new(e);
+        self.len += 1;
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<Entry> {
+        if self.len == 0 {
+            return None;
+        }
+        self.len -= 1;
+        // SAFETY: every slot below `len` was written by `push` (the only way `len` grows), and
+        // `Entry` is `Copy`, so reading it out leaves nothing to drop.
+        Some(unsafe { self.items[self.len].assume_init() })
+    }
+}
+
+/// A heap stack, for trees too deep for [`InlineStack`] (pathological inputs only).
+pub(crate) struct VecStack(pub Vec<Entry>);
+
+impl Stack for VecStack {
+    #[inline]
+    fn push(&mut self, e: Entry) {
+        self.0.push(e);
+    }
+
+    #[inline]
+    fn pop(&mut self) -> Option<Entry> {
+        self.0.pop()
+    }
+}
+
+/// The capacity of the inline stacks; deeper trees use [`VecStack`].
+pub(crate) const INLINE_STACK: usize = 128;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_math::Vec3;
+
+    #[test]
+    fn octant_slab_test() {
+        let rb = RayBox::new(&Ray::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z));
+        assert_eq!(rb.hit_box(&[-1.0; 3], &[1.0; 3], f32::INFINITY), Some(4.0));
+        assert_eq!(rb.hit_box(&[-1.0; 3], &[1.0; 3], 3.0), None);
+        // The empty box always misses, whatever the ray's octant.
+        for d in [Vec3::ONE, -Vec3::ONE, Vec3::X, -Vec3::Z] {
+            let rb = RayBox::new(&Ray::new(Vec3::ZERO, d));
+            assert_eq!(
+                rb.hit_box(&[f32::INFINITY; 3], &[f32::NEG_INFINITY; 3], f32::INFINITY),
+                None
+            );
+        }
+        // A ray lying in a face plane of a box, with zero direction components, is inside.
+        let rb = RayBox::new(&Ray::new(Vec3::new(1.0, 0.5, -5.0), Vec3::Z));
+        assert_eq!(rb.hit_box(&[0.0; 3], &[1.0; 3], f32::INFINITY), Some(5.0));
+        let rb = RayBox::new(&Ray::new(
+            Vec3::new(1.0, 0.5, -5.0),
+            Vec3::new(-0.0, 0.0, 1.0),
+        ));
+        assert_eq!(rb.hit_box(&[0.0; 3], &[1.0; 3], f32::INFINITY), Some(5.0));
+        let rb = RayBox::new(&Ray::new(
+            Vec3::new(0.0, 0.5, -5.0),
+            Vec3::new(-0.0, 0.0, 1.0),
+        ));
+        assert_eq!(rb.hit_box(&[0.0; 3], &[1.0; 3], f32::INFINITY), Some(5.0));
+        // A flat box is hit.
+        let rb = RayBox::new(&Ray::new(
+            Vec3::new(0.3, 0.2, -5.0),
+            Vec3::new(0.01, 0.02, 1.0),
+        ));
+        assert!(
+            rb.hit_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 0.0], f32::INFINITY)
+                .is_some()
+        );
+    }
+
+    #[test]
+    fn stacks_are_lifo() {
+        let mut s = InlineStack::<4>::new();
+        s.push((1, 1.0));
+        s.push((2, 2.0));
+        assert_eq!(s.pop(), Some((2, 2.0)));
+        assert_eq!(s.pop(), Some((1, 1.0)));
+        assert_eq!(s.pop(), None);
+        let mut v = VecStack(Vec::new());
+        v.push((3, 0.5));
+        assert_eq!(v.pop(), Some((3, 0.5)));
+        assert_eq!(v.pop(), None);
+    }
+}

@@ -1,0 +1,308 @@
+//! Triangles in groups of four, laid out for a 4-wide watertight kernel.
+//!
+//! ## Layout ([`Tri4`], 144 bytes, 16-byte aligned)
+//!
+//! Nine rows of four `f32`, one lane per triangle: `v0.x, v0.y, v0.z, v1.x, v1.y, v1.z, v2.x,
+//! v2.y, v2.z` (row `3·vertex + axis`, bytes `16·row .. 16·row + 16`). The kernel picks the
+//! rows of the ray's permuted axes by index, so the per-ray axis permutation of the watertight
+//! test costs nothing per triangle. A group with fewer than four triangles repeats its last
+//! triangle in the spare lanes (a repeat hits at exactly the same `t` as the original and
+//! carries the same primitive index, so it changes no answer). The caller's triangle indices
+//! of a group's lanes are kept apart, in a `[u32; 4]` per group, read only for a hit.
+//!
+//! The SIMD kernel evaluates exactly the operations of [`intersect_triangle`], in the same
+//! order, with IEEE `mul`, `sub`, `add` and `div` (no FMA, no approximate reciprocal), so it
+//! returns bit-identical `t`, `b1` and `b2`. Where a lane's edge function is exactly zero the
+//! scalar kernel would redo the edge functions in `f64`; the SIMD kernel then hands the whole
+//! group to the scalar kernel.
+
+use crate::triangle::{WatertightRay, intersect_triangle};
+use crate::triangle_bvh::Triangle;
+
+/// Four triangles, structure of arrays; see the [module docs](self).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+pub struct Tri4 {
+    /// Row `3·vertex + axis`, lane = triangle.
+    pub v: [[f32; 4]; 9],
+}
+
+const _: () = assert!(size_of::<Tri4>() == 144);
+
+impl Tri4 {
+    /// Packs one to four triangles, repeating the last one in spare lanes.
+    pub fn pack(tris: &[Triangle]) -> Self {
+        assert!(
+            (1..=4).contains(&tris.len()),
+            "a Tri4 holds 1 to 4 triangles"
+        );
+        let mut v = [[0.0; 4]; 9];
+        for lane in 0..4 {
+            let t = &tris[lane.min(tris.len() - 1)];
+            for (vi, p) in t.iter().enumerate() {
+                for axis in 0..3 {
+                    v[3 * vi + axis][lane] = p[axis];
+                }
+            }
+        }
+        Self { v }
+    }
+
+    /// The triangle in `lane`.
+    pub fn triangle(&self, lane: usize) -> Triangle {
+        let p = |vi: usize| {
+            prism_math::Vec3::new(
+                self.v[3 * vi][lane],
+                self.v[3 * vi + 1][lane],
+                self.v[3 * vi + 2][lane],
+            )
+        };
+        [p(0), p(1), p(2)]
+    }
+}
+
+/// The closest hit in a group: `(lane, t, b1, b2)`.
+pub(crate) type LaneHit = (usize, f32, f32, f32);
+
+/// Scalar kernel: each lane through [`intersect_triangle`]; ties go to the lowest lane.
+#[inline]
+pub(crate) fn closest_scalar(g: &Tri4, ray: &WatertightRay, t_max: f32) -> Option<LaneHit> {
+    let mut best: Option<LaneHit> = None;
+    let mut t_max = t_max;
+    for lane in 0..4 {
+        let [v0, v1, v2] = g.triangle(lane);
+        if let Some(h) = intersect_triangle(ray, t_max, v0, v1, v2) {
+            t_max = h.t;
+            best = Some((lane, h.t, h.b1, h.b2));
+        }
+    }
+    best
+}
+
+/// Scalar any-hit over a group.
+#[inline]
+pub(crate) fn any_scalar(g: &Tri4, ray: &WatertightRay, t_max: f32) -> bool {
+    (0..4).any(|lane| {
+        let [v0, v1, v2] = g.triangle(lane);
+        intersect_triangle(ray, t_max, v0, v1, v2).is_some()
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod sse {
+    //! The 4-wide kernel in SSE (compiled within AVX2 functions, so VEX-encoded).
+    use std::arch::x86_64::*;
+
+    use super::{LaneHit, Tri4, any_scalar, closest_scalar};
+    use crate::triangle::WatertightRay;
+
+    /// The ray of the watertight test broadcast to four lanes.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Ray4 {
+        pub ray: WatertightRay,
+        o: [__m128; 3],
+        sx: __m128,
+        sy: __m128,
+        sz: __m128,
+    }
+
+    impl Ray4 {
+        #[target_feature(enable = "avx2")]
+        pub fn new(ray: &WatertightRay) -> Self {
+            let o = ray.origin.to_array();
+            Self {
+                ray: *ray,
+                o: [
+                    _mm_set1_ps(o[ray.kx]),
+                    _mm_set1_ps(o[ray.ky]),
+                    _mm_set1_ps(o[ray.kz]),
+                ],
+                sx: _mm_set1_ps(ray.sx),
+                sy: _mm_set1_ps(ray.sy),
+                sz: _mm_set1_ps(ray.sz),
+            }
+        }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn load(row: &[f32; 4]) -> __m128 {
+        // SAFETY: `row` is a valid, readable `[f32; 4]`: exactly the 16 bytes `loadu` reads
+        // (it has no alignment requirement).
+        unsafe { _mm_loadu_ps(row.as_ptr()) }
+    }
+
+    /// The lanes of `g` the ray hits in `(0, t_max)`: a 4-bit mask, with each lane's `t`,
+    /// `v`, `w` and `1/det` (mask 0 as soon as the edge tests reject every lane); `None` when
+    /// an edge function of a lane not yet rejected is exactly zero (the caller then uses the
+    /// scalar kernel). A macro, so that it is expanded inside each AVX2
+    /// function (a `#[target_feature]` function cannot be forced inline).
+    macro_rules! lanes {
+        ($g:expr, $r:expr, $t_max:expr) => {{
+            let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
+            let (kx, ky, kz) = (r.ray.kx, r.ray.ky, r.ray.kz);
+            let vert = |vi: usize| {
+                let x = _mm_sub_ps(load(&g.v[3 * vi + kx]), r.o[0]);
+                let y = _mm_sub_ps(load(&g.v[3 * vi + ky]), r.o[1]);
+                let z = _mm_sub_ps(load(&g.v[3 * vi + kz]), r.o[2]);
+                (
+                    _mm_sub_ps(x, _mm_mul_ps(r.sx, z)),
+                    _mm_sub_ps(y, _mm_mul_ps(r.sy, z)),
+                    z,
+                )
+            };
+            let (ax, ay, az) = vert(0);
+            let (bx, by, bz) = vert(1);
+            let (cx, cy, cz) = vert(2);
+            let u = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
+            let v = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
+            let w = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
+            let zero = _mm_setzero_ps();
+            let any_zero = _mm_or_ps(
+                _mm_cmpeq_ps(u, zero),
+                _mm_or_ps(_mm_cmpeq_ps(v, zero), _mm_cmpeq_ps(w, zero)),
+            );
+            let neg = _mm_or_ps(
+                _mm_cmplt_ps(u, zero),
+                _mm_or_ps(_mm_cmplt_ps(v, zero), _mm_cmplt_ps(w, zero)),
+            );
+            let pos = _mm_or_ps(
+                _mm_cmpgt_ps(u, zero),
+                _mm_or_ps(_mm_cmpgt_ps(v, zero), _mm_cmpgt_ps(w, zero)),
+            );
+            let outside = _mm_and_ps(neg, pos);
+            // Lanes still in play: inside all edges, or with a zero edge function (which the
+            // scalar kernel would recompute in f64, so its f32 signs decide nothing).
+            let zero_lanes = _mm_movemask_ps(any_zero);
+            let live = (!_mm_movemask_ps(outside) | zero_lanes) & 0xF;
+            if live == 0 {
+                Some((0, zero, zero, zero, zero))
+            } else if zero_lanes != 0 {
+                None
+            } else {
+                let det = _mm_add_ps(_mm_add_ps(u, v), w);
+                let az = _mm_mul_ps(r.sz, az);
+                let bz = _mm_mul_ps(r.sz, bz);
+                let cz = _mm_mul_ps(r.sz, cz);
+                let t_scaled = _mm_add_ps(
+                    _mm_add_ps(_mm_mul_ps(u, az), _mm_mul_ps(v, bz)),
+                    _mm_mul_ps(w, cz),
+                );
+                // t_scaled · sign(det): flipping the sign bit is exactly the scalar multiplication
+                // by ±1.
+                let t_signed = _mm_xor_ps(t_scaled, _mm_and_ps(det, _mm_set1_ps(-0.0)));
+                let inv_det = _mm_div_ps(_mm_set1_ps(1.0), det);
+                let t = _mm_mul_ps(t_scaled, inv_det);
+                let ok = _mm_andnot_ps(
+                    outside,
+                    _mm_and_ps(
+                        _mm_and_ps(_mm_cmpneq_ps(det, zero), _mm_cmpgt_ps(t_signed, zero)),
+                        _mm_and_ps(_mm_cmpgt_ps(t, zero), _mm_cmplt_ps(t, _mm_set1_ps(t_max))),
+                    ),
+                );
+                Some((_mm_movemask_ps(ok) as u32, t, v, w, inv_det))
+            }
+        }};
+    }
+
+    /// Closest hit in a group, bit-identical to [`closest_scalar`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn closest(g: &Tri4, r: &Ray4, t_max: f32) -> Option<LaneHit> {
+        let Some((mut mask, t, v, w, inv_det)) = lanes!(g, r, t_max) else {
+            return closest_scalar(g, &r.ray, t_max);
+        };
+        if mask == 0 {
+            return None;
+        }
+        let (mut ts, mut vs, mut ws, mut ids) =
+            ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+        // SAFETY: each pointer is to a writable `[f32; 4]`, exactly the 16 bytes `storeu`
+        // writes (no alignment requirement).
+        unsafe {
+            _mm_storeu_ps(ts.as_mut_ptr(), t);
+            _mm_storeu_ps(vs.as_mut_ptr(), v);
+            _mm_storeu_ps(ws.as_mut_ptr(), w);
+            _mm_storeu_ps(ids.as_mut_ptr(), inv_det);
+        }
+        let mut best = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            if ts[lane] < ts[best] {
+                best = lane;
+            }
+            mask &= mask - 1;
+        }
+        Some((best, ts[best], vs[best] * ids[best], ws[best] * ids[best]))
+    }
+
+    /// Any hit in a group, the same answer as [`any_scalar`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn any(g: &Tri4, r: &Ray4, t_max: f32) -> bool {
+        match lanes!(g, r, t_max) {
+            Some((mask, ..)) => mask != 0,
+            None => any_scalar(g, &r.ray, t_max),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_math::{Ray, Vec3};
+
+    #[test]
+    fn pack_repeats_the_last_triangle() {
+        let t = |z: f32| {
+            [
+                Vec3::new(0.0, 0.0, z),
+                Vec3::new(1.0, 0.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ]
+        };
+        let g = Tri4::pack(&[t(1.0), t(2.0)]);
+        assert_eq!(g.triangle(0), t(1.0));
+        assert_eq!(g.triangle(1), t(2.0));
+        assert_eq!(g.triangle(3), t(2.0));
+        let ray = WatertightRay::new(&Ray::new(Vec3::new(0.2, 0.2, 5.0), -Vec3::Z));
+        let (lane, t, ..) = closest_scalar(&g, &ray, f32::INFINITY).unwrap();
+        assert!(lane == 1 && (t - 3.0).abs() < 1e-5, "{lane} {t}");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn simd_kernel_is_bit_identical_to_the_scalar_kernel() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut s = 0x1234_5678u64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        for i in 0..20_000 {
+            let mut v = || Vec3::new(f(), f(), f());
+            let tris: Vec<Triangle> = (0..1 + i % 4).map(|_| [v(), v(), v()]).collect();
+            let g = Tri4::pack(&tris);
+            let o = 3.0 * Vec3::new(f(), f(), f());
+            let ray = Ray::new(o, (Vec3::new(f(), f(), f()) * 0.5 - o).normalize());
+            let w = WatertightRay::new(&ray);
+            let t_max = if i % 2 == 0 { f32::INFINITY } else { 3.0 };
+            // SAFETY: AVX2 was detected above.
+            let (c, a) = unsafe {
+                let r4 = sse::Ray4::new(&w);
+                (sse::closest(&g, &r4, t_max), sse::any(&g, &r4, t_max))
+            };
+            let want = closest_scalar(&g, &w, t_max);
+            assert_eq!(
+                c.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits())),
+                want.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits()))
+            );
+            assert_eq!(a, want.is_some());
+        }
+    }
+}

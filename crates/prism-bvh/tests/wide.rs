@@ -1,0 +1,291 @@
+//! The 8-wide BVH (both kernels) against brute force and against the BVH2.
+
+mod common;
+
+use common::*;
+use prism_bvh::{BuildParams, Bvh8, Kernel, RayQuery, Triangle, TriangleBvh, TriangleBvh8};
+use prism_math::{Aabb, Ray, Vec3};
+use proptest::prelude::*;
+
+fn params_variants() -> Vec<BuildParams> {
+    vec![
+        TriangleBvh8::params(),
+        BuildParams {
+            max_leaf_size: 1,
+            leaf_block: 1,
+            bins: 4,
+            ..Default::default()
+        },
+        BuildParams {
+            max_leaf_size: 32,
+            leaf_block: 4,
+            traversal_cost: 4.0,
+            ..Default::default()
+        },
+        BuildParams {
+            parallel_threshold: 2,
+            ..TriangleBvh8::params()
+        },
+    ]
+}
+
+/// Both kernels of the wide BVH (the SIMD one where the CPU has it).
+fn both_kernels(tris: &[Triangle], params: &BuildParams) -> [TriangleBvh8; 2] {
+    let bvh = TriangleBvh8::new(tris, params).unwrap();
+    [bvh.clone(), bvh.with_kernel(Kernel::Scalar)]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(48), ..ProptestConfig::default() })]
+
+    /// Closest (triangle, exact t) and any hit equal brute force, for both kernels.
+    #[test]
+    fn wide_equals_brute_force(seed in any::<u64>(), n in 0usize..400, p in 0usize..4) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let rays = rays(&mut rng, &tris, 64);
+        for bvh in both_kernels(&tris, &params_variants()[p]) {
+            bvh.validate(&tris).unwrap();
+            prop_assert_eq!(bvh.triangle_count(), n);
+            check_queries(&bvh, &tris, &rays, &format!("bvh8 {:?}", bvh.kernel()));
+        }
+    }
+
+    /// The wide BVH returns exactly the BVH2's hits (t, barycentrics; the same triangle
+    /// except at exact ties).
+    #[test]
+    fn wide_equals_bvh2(seed in any::<u64>(), n in 1usize..400) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
+        let rays = rays(&mut rng, &tris, 64);
+        for bvh8 in both_kernels(&tris, &TriangleBvh8::params()) {
+            for ray in &rays {
+                let (a, b) = (bvh2.closest_hit(ray), bvh8.closest_hit(ray));
+                prop_assert_eq!(a.map(|h| h.t.to_bits()), b.map(|h| h.t.to_bits()));
+                if let (Some(a), Some(b)) = (a, b)
+                    && a.prim == b.prim
+                {
+                    prop_assert_eq!(a, b);
+                }
+                prop_assert_eq!(bvh2.any_hit(ray), bvh8.any_hit(ray));
+            }
+        }
+    }
+
+    /// Refit after moving every vertex: validates, and answers like brute force.
+    #[test]
+    fn wide_refit(seed in any::<u64>(), n in 1usize..300, scale in 0.0f32..5.0) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let moved: Vec<Triangle> = tris.iter().map(|t| {
+            let s = scale * rng.vec(-1.0, 1.0);
+            [t[0] + s, t[1] + s + scale * rng.vec(-0.3, 0.3), t[2] + s]
+        }).collect();
+        let rays = rays(&mut rng, &moved, 48);
+        for mut bvh in both_kernels(&tris, &TriangleBvh8::params()) {
+            bvh.refit(&moved).unwrap();
+            bvh.validate(&moved).unwrap();
+            check_queries(&bvh, &moved, &rays, "bvh8 refit");
+        }
+    }
+
+    /// The generic wide BVH over boxes, with a box-intersection closure, equals brute force.
+    #[test]
+    fn generic_bvh8_over_boxes(seed in any::<u64>(), n in 0usize..300) {
+        let mut rng = Rng(seed);
+        let boxes: Vec<Aabb> = (0..n).map(|_| {
+            let c = rng.vec(-10.0, 10.0);
+            Aabb::new(c, c + rng.vec(0.0, 2.0))
+        }).collect();
+        let mut bvh = Bvh8::build(&boxes, &Bvh8::params()).unwrap();
+        bvh.validate(&boxes).unwrap();
+        // Spheres inscribed in the boxes, intersected analytically.
+        let sphere = |p: u32, r: &Ray| -> Option<f32> {
+            let b = boxes[p as usize];
+            let (c, rad) = (b.center(), b.extent().min_element() * 0.5);
+            let oc = r.origin - c;
+            let (bq, cq) = (oc.dot(r.dir), oc.length_squared() - rad * rad);
+            let disc = bq * bq - cq;
+            if disc < 0.0 { return None; }
+            let s = disc.sqrt();
+            [-bq - s, -bq + s].into_iter().find(|&t| t > 0.0 && t < r.t_max)
+        };
+        for k in [Kernel::detect(), Kernel::Scalar] {
+            let bvh = bvh.clone().with_kernel(k);
+            for _ in 0..32 {
+                let ray = Ray::new(rng.vec(-15.0, 15.0), rng.dir());
+                let want = (0..n as u32).filter_map(|p| sphere(p, &ray).map(|t| (p, t))).min_by(|a, b| a.1.total_cmp(&b.1));
+                let got = bvh.closest_hit(&ray, sphere);
+                prop_assert_eq!(got.map(|h| h.1), want.map(|h| h.1));
+                prop_assert_eq!(bvh.any_hit(&ray, |p, r| sphere(p, r).is_some()), want.is_some());
+            }
+        }
+        let moved: Vec<Aabb> = boxes.iter().map(|b| Aabb::new(b.min + Vec3::X, b.max + 2.0 * Vec3::X)).collect();
+        bvh.refit(&moved).unwrap();
+        bvh.validate(&moved).unwrap();
+    }
+}
+
+#[test]
+fn wide_degenerate_inputs() {
+    let p = Vec3::new(-1.0, 0.5, 2.0);
+    let one: Triangle = [p, p + Vec3::X, p + Vec3::Y];
+    let cases: Vec<(&str, Vec<Triangle>)> = vec![
+        ("empty", vec![]),
+        ("one", vec![one]),
+        ("identical", vec![one; 20_000]),
+        ("flat grid", flat_grid(50, 40)),
+        ("points", vec![[p, p, p]; 77]),
+    ];
+    let mut rng = Rng(3);
+    for (name, tris) in cases {
+        for params in params_variants() {
+            for bvh in both_kernels(&tris, &params) {
+                bvh.validate(&tris)
+                    .unwrap_or_else(|e| panic!("{name}: {e}"));
+                let mut rays = rays(&mut rng, &tris, 64);
+                rays.extend(
+                    (0..40).map(|i| {
+                        Ray::new(Vec3::new(i as f32 * 0.5, i as f32 * 0.25, 5.0), -Vec3::Z)
+                    }),
+                );
+                rays.push(Ray::new(p + Vec3::new(0.25, 0.25, 1.0), -Vec3::Z));
+                check_queries(&bvh, &tris, &rays, name);
+            }
+        }
+    }
+    assert!(
+        TriangleBvh8::new(
+            &[one],
+            &BuildParams {
+                max_leaf_size: 33,
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn wide_flat_grid_is_watertight_on_shared_edges() {
+    let tris = flat_grid(16, 16);
+    for bvh in both_kernels(&tris, &TriangleBvh8::params()) {
+        for j in 1..32 {
+            for i in 1..32 {
+                let target = Vec3::new(i as f32 * 0.5, j as f32 * 0.5, 0.0);
+                for o in [
+                    Vec3::new(3.1, -2.7, 9.0),
+                    Vec3::new(8.0, 8.0, 3.0),
+                    Vec3::new(i as f32 * 0.5, 4.0, -2.0),
+                ] {
+                    let ray = Ray::new(o, (target - o).normalize());
+                    assert!(
+                        bvh.any_hit(&ray) && bvh.closest_hit(&ray).is_some(),
+                        "{target} from {o}"
+                    );
+                }
+                // Straight down, exactly through vertices and edges (zero direction components).
+                let ray = Ray::new(target + Vec3::Z, -Vec3::Z);
+                assert!(bvh.closest_hit(&ray).is_some(), "{target} straight down");
+            }
+        }
+    }
+}
+
+#[test]
+fn wide_bunny_equals_bvh2_and_brute_force() {
+    let Some(tris) = bunny() else {
+        eprintln!("shared/scenes/stanford-bunny-obj not found; skipped");
+        return;
+    };
+    let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
+    let b = Aabb::from_points(tris.iter().flatten().copied());
+    let mut rng = Rng(2);
+    let rays: Vec<Ray> = (0..3000)
+        .map(|i| {
+            let o = if i % 2 == 0 {
+                b.center() + 2.0 * b.extent().length() * rng.dir()
+            } else {
+                b.min + rng.vec(0.0, 1.0) * b.extent()
+            };
+            let target = b.min + rng.vec(0.0, 1.0) * b.extent();
+            Ray::new(o, (target - o).normalize())
+        })
+        .collect();
+    for bvh8 in both_kernels(&tris, &TriangleBvh8::params()) {
+        bvh8.validate(&tris).unwrap();
+        assert_eq!(bvh8.bounds(), b);
+        assert_eq!(bvh2.bounds(), b);
+        check_queries(&bvh8, &tris, &rays[..100], "bunny bvh8");
+        let mut hits = 0;
+        for ray in &rays {
+            let (a, c) = (bvh2.closest_hit(ray), bvh8.closest_hit(ray));
+            assert_eq!(
+                a.map(|h| h.t.to_bits()),
+                c.map(|h| h.t.to_bits()),
+                "{ray:?}"
+            );
+            assert_eq!(bvh2.any_hit(ray), bvh8.any_hit(ray));
+            hits += usize::from(a.is_some());
+        }
+        assert!(hits > 500, "{hits}");
+    }
+}
+
+/// A closed mesh: an octahedron subdivided `levels` times (each triangle 1 → 4), vertices
+/// pushed onto the unit sphere, as a triangle soup.
+fn closed_sphere(levels: usize) -> Vec<Triangle> {
+    let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+    let mut tris: Vec<Triangle> = vec![
+        [x, y, z],
+        [y, -x, z],
+        [-x, -y, z],
+        [-y, x, z],
+        [y, x, -z],
+        [-x, y, -z],
+        [-y, -x, -z],
+        [x, -y, -z],
+    ];
+    for _ in 0..levels {
+        tris = tris
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (
+                    (a + b).normalize(),
+                    (b + c).normalize(),
+                    (c + a).normalize(),
+                );
+                [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    tris
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(64), ..ProptestConfig::default() })]
+
+    /// From inside a closed mesh, rays aimed exactly at shared edges and vertices always hit,
+    /// through every accelerator and kernel (watertightness survives the BVH's box culling).
+    #[test]
+    fn closed_mesh_does_not_leak_through_the_bvh(seed in any::<u64>()) {
+        let tris = closed_sphere(3);
+        let mut rng = Rng(seed);
+        let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
+        let wide = both_kernels(&tris, &TriangleBvh8::params());
+        for _ in 0..64 {
+            let o = 0.5 * rng.vec(-1.0, 1.0);
+            let t = tris[rng.below(tris.len() as u64) as usize];
+            let e = rng.below(3) as usize;
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            for target in [a + rng.f() * (b - a), a] {
+                let ray = Ray::new(o, (target - o).normalize());
+                prop_assert!(bvh2.closest_hit(&ray).is_some() && bvh2.any_hit(&ray), "bvh2 leaked toward {target}");
+                for w in &wide {
+                    prop_assert!(w.closest_hit(&ray).is_some() && w.any_hit(&ray), "bvh8 {:?} leaked toward {target}", w.kernel());
+                }
+            }
+        }
+    }
+}
