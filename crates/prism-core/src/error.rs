@@ -65,6 +65,15 @@ pub enum CoreError {
         /// What is wrong.
         reason: String,
     },
+    /// A texture is too large, has the wrong number of texels or a non-finite texel, or a
+    /// material refers to a texture the core was not given.
+    #[error("texture{}: {reason}", texture.map(|t| format!(" {t}")).unwrap_or_default())]
+    InvalidTexture {
+        /// Index of the texture, where there is one.
+        texture: Option<usize>,
+        /// What is wrong.
+        reason: String,
+    },
     /// The camera view is degenerate.
     #[error("view: {0}")]
     InvalidView(String),

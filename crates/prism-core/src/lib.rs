@@ -16,6 +16,7 @@ pub mod material;
 pub mod render_core;
 pub mod settings;
 pub mod stats;
+pub mod texture;
 pub mod view;
 
 pub use error::CoreError;
@@ -26,7 +27,8 @@ pub use material::{Albedo, Environment, Material};
 pub use prism_math::{Mat4, Rgb, Vec2, Vec3};
 pub use render_core::{NoProgress, RenderCore, RenderProgress};
 pub use settings::{IntegratorKind, RenderSettings};
-pub use stats::{CoreStats, RayCounts};
+pub use stats::{CoreStats, RayCounts, RayKind};
+pub use texture::{AlphaMask, MAX_TEXTURE_SIDE, Texture, UvTransform, Wrap};
 pub use view::View;
 
 /// The largest image side a core accepts, in pixels.

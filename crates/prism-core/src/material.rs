@@ -1,5 +1,6 @@
 //! Materials of the Whitted model, and what rays that escape the scene see.
 
+use crate::{AlphaMask, UvTransform};
 use prism_math::{Rgb, Vec3};
 
 /// A reflectance that may vary over a surface.
@@ -24,10 +25,26 @@ pub enum Albedo {
         /// Second axis of the board (unit).
         v_axis: Vec3,
     },
+    /// An image texture times a factor, looked up at the hit's texture coordinates after
+    /// `uv_transform`, sampled bilinearly (glTF's base colour texture × base colour factor).
+    /// Texels are linear and in `[0, 1]`; a core samples it with the hit's uv, which
+    /// [`Albedo::at`] does not know (it returns `factor`).
+    Texture {
+        /// Index into the textures given to [`crate::RenderCore::set_textures`].
+        texture: u32,
+        /// Multiplies the texel's RGB; each channel in `[0, 1]`.
+        factor: Rgb,
+        /// Applied to the hit's uv before the lookup (KHR_texture_transform).
+        uv_transform: UvTransform,
+        /// glTF `alphaMode: MASK` on this texture's alpha channel, if any. The surface is
+        /// absent where `alpha.factor × texel alpha < alpha.cutoff`.
+        alpha: Option<AlphaMask>,
+    },
 }
 
 impl Albedo {
-    /// The reflectance at world point `p`.
+    /// The reflectance at world point `p` (for [`Albedo::Texture`], only its factor: a
+    /// core samples the texture itself with the hit's uv).
     #[inline]
     pub fn at(&self, p: Vec3) -> Rgb {
         match *self {
@@ -49,16 +66,19 @@ impl Albedo {
                     odd
                 }
             }
+            Albedo::Texture { factor, .. } => factor,
         }
     }
 
-    /// The largest reflectance anywhere on the surface, per channel.
+    /// The largest reflectance anywhere on the surface, per channel (for a texture, its
+    /// factor: texels are at most 1).
     pub fn max(&self) -> Rgb {
         match *self {
             Albedo::Constant(c) => c,
             Albedo::Checker { even, odd, .. } => {
                 Rgb::new(even.r.max(odd.r), even.g.max(odd.g), even.b.max(odd.b))
             }
+            Albedo::Texture { factor, .. } => factor,
         }
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::{
     CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material,
-    RenderSettings, Shape, View,
+    RenderSettings, Shape, Texture, View,
 };
 
 /// A render core: it receives plain scene data, keeps its own copy in whatever layout it likes
@@ -40,6 +40,19 @@ pub trait RenderCore: Send {
 
     /// Sets the materials; geometry refers to them by index.
     fn set_materials(&mut self, materials: &[Material]) -> Result<(), CoreError>;
+
+    /// Sets the textures; [`crate::Albedo::Texture`] refers to them by index. A core that
+    /// cannot sample textures refuses a non-empty set (the default).
+    fn set_textures(&mut self, textures: &[Texture]) -> Result<(), CoreError> {
+        if textures.is_empty() {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidTexture {
+                texture: None,
+                reason: format!("the {} core does not support textures", self.name()),
+            })
+        }
+    }
 
     /// Sets the lights.
     fn set_lights(&mut self, lights: &[Light]) -> Result<(), CoreError>;

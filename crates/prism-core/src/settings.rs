@@ -6,6 +6,64 @@ pub enum IntegratorKind {
     /// Whitted 1980: direct light with shadow rays, perfect mirror and dielectric recursion.
     #[default]
     Whitted,
+    /// Debug view: the shading normal at the first hit, raw components in `[−1, 1]` (world
+    /// space, turned toward the camera); black on a miss.
+    Normals,
+    /// Debug view: the reflectance at the first hit (albedo; the tint of a mirror; white for a
+    /// dielectric); black on a miss.
+    Albedo,
+    /// Debug view: the distance from the camera to the first hit in scene units, in all three
+    /// channels; 0 on a miss.
+    Depth,
+    /// Debug view: rays of the Whitted tree per sample — of one kind, or of every kind when
+    /// `None` — in all three channels.
+    Rays(Option<crate::RayKind>),
+    /// Debug view: the deepest recursion level of the Whitted tree per sample (0 = the primary
+    /// ray only), in all three channels.
+    RecursionDepth,
+}
+
+impl IntegratorKind {
+    /// Every kind, in the order a viewer cycles through them.
+    pub const ALL: [IntegratorKind; 10] = [
+        IntegratorKind::Whitted,
+        IntegratorKind::Normals,
+        IntegratorKind::Albedo,
+        IntegratorKind::Depth,
+        IntegratorKind::Rays(None),
+        IntegratorKind::Rays(Some(crate::RayKind::Primary)),
+        IntegratorKind::Rays(Some(crate::RayKind::Shadow)),
+        IntegratorKind::Rays(Some(crate::RayKind::Reflection)),
+        IntegratorKind::Rays(Some(crate::RayKind::Refraction)),
+        IntegratorKind::RecursionDepth,
+    ];
+
+    /// The name used on command lines and in overlays (`whitted`, `normals`, `rays-shadow`…).
+    pub fn name(self) -> &'static str {
+        use crate::RayKind as K;
+        match self {
+            IntegratorKind::Whitted => "whitted",
+            IntegratorKind::Normals => "normals",
+            IntegratorKind::Albedo => "albedo",
+            IntegratorKind::Depth => "depth",
+            IntegratorKind::Rays(None) => "rays",
+            IntegratorKind::Rays(Some(K::Primary)) => "rays-primary",
+            IntegratorKind::Rays(Some(K::Shadow)) => "rays-shadow",
+            IntegratorKind::Rays(Some(K::Reflection)) => "rays-reflection",
+            IntegratorKind::Rays(Some(K::Refraction)) => "rays-refraction",
+            IntegratorKind::RecursionDepth => "recursion-depth",
+        }
+    }
+
+    /// The kind called `name` (see [`IntegratorKind::name`]), if any.
+    pub fn from_name(name: &str) -> Option<IntegratorKind> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// True for the debug views (everything but a light-transport algorithm).
+    pub fn is_debug_view(self) -> bool {
+        !matches!(self, IntegratorKind::Whitted)
+    }
 }
 
 /// Parameters of one [`crate::RenderCore::render`] call.

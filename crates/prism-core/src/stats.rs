@@ -2,6 +2,32 @@
 
 use serde::Serialize;
 
+/// What a ray is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RayKind {
+    /// A camera ray.
+    Primary,
+    /// A ray toward a light, answering only "is anything in the way?".
+    Shadow,
+    /// A mirror or Fresnel-reflection ray (including total internal reflection).
+    Reflection,
+    /// A ray transmitted through a dielectric interface.
+    Refraction,
+}
+
+impl RayKind {
+    /// The lower-case name (`primary`, `shadow`, `reflection`, `refraction`).
+    pub fn name(self) -> &'static str {
+        match self {
+            RayKind::Primary => "primary",
+            RayKind::Shadow => "shadow",
+            RayKind::Reflection => "reflection",
+            RayKind::Refraction => "refraction",
+        }
+    }
+}
+
 /// Rays traced, by what they were for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct RayCounts {
@@ -19,6 +45,16 @@ impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
         self.primary + self.shadow + self.reflection + self.refraction
+    }
+
+    /// The count of one kind.
+    pub fn of(&self, kind: RayKind) -> u64 {
+        match kind {
+            RayKind::Primary => self.primary,
+            RayKind::Shadow => self.shadow,
+            RayKind::Reflection => self.reflection,
+            RayKind::Refraction => self.refraction,
+        }
     }
 
     /// The sum of two counts, per kind.

@@ -10,22 +10,28 @@ pub mod optics;
 pub mod render;
 pub mod sampler;
 pub mod shape;
+pub mod texture;
 mod validate;
 pub mod world;
 
+use accel::{MeshAccel, SceneAccel};
 use prism_core::{
     CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, RenderCore,
-    RenderProgress, RenderSettings, Shape, View,
+    RenderProgress, RenderSettings, Shape, Texture, View,
 };
 use prism_math::Vec3;
+use prism_math::{Mat3, Mat4};
+use std::sync::Arc;
 use std::time::Instant;
-use world::{World, tri_shading_to_world};
+use world::{InstanceShading, TriShading, World};
 
-/// One mesh as received: three positions per triangle, and the shading data.
-#[derive(Clone, Debug, Default)]
+/// One mesh as received, with its bottom-level BVH (built on arrival) and its shading data.
+#[derive(Clone, Debug)]
 struct MeshCopy {
-    positions: Vec<Vec3>,
+    /// The triangles as received, for checking material references.
     triangles: Vec<CoreTri>,
+    accel: Arc<MeshAccel>,
+    shading: Arc<Vec<TriShading>>,
 }
 
 /// The CPU core. Holds copies of everything it is given; assembles its world (and checks
@@ -35,6 +41,7 @@ pub struct CpuCore {
     instances: Vec<Instance>,
     shapes: Vec<Shape>,
     materials: Vec<Material>,
+    textures: Vec<Texture>,
     lights: Vec<Light>,
     environment: Environment,
     view: Option<View>,
@@ -57,6 +64,7 @@ impl CpuCore {
             instances: Vec::new(),
             shapes: Vec::new(),
             materials: Vec::new(),
+            textures: Vec::new(),
             lights: Vec::new(),
             environment: Environment::default(),
             view: None,
@@ -67,6 +75,7 @@ impl CpuCore {
     }
 
     /// The world, assembled from the copies when something changed since the last render.
+    /// Meshes keep the BVHs built when they arrived; only the top level is rebuilt.
     fn world(&mut self) -> Result<&World, CoreError> {
         if self.world.is_none() {
             validate::references(
@@ -79,26 +88,44 @@ impl CpuCore {
                 &self.shapes,
                 self.materials.len(),
             )?;
-            let mut triangles = Vec::new();
-            let mut shading = Vec::new();
-            for inst in &self.instances {
-                let mesh = &self.meshes[inst.mesh as usize];
-                let m = inst.world_from_object;
-                let normal_from_object = prism_math::Mat3::from_mat4(m).inverse().transpose();
-                for (t, tri) in mesh.triangles.iter().enumerate() {
-                    let p = &mesh.positions[3 * t..3 * t + 3];
-                    triangles.push([0, 1, 2].map(|i| m.transform_point3(p[i])));
-                    shading.push(tri_shading_to_world(tri, &normal_from_object));
-                }
-            }
-            self.world = Some(World::new(
-                triangles,
-                shading,
-                self.shapes.clone(),
-                self.materials.clone(),
-                self.lights.clone(),
-                self.environment,
-            ));
+            texture::references(&self.materials, self.textures.len())?;
+            let placed: Vec<_> = self
+                .instances
+                .iter()
+                .map(|i| {
+                    (
+                        Arc::clone(&self.meshes[i.mesh as usize].accel),
+                        i.world_from_object,
+                    )
+                })
+                .collect();
+            let geometry = self.shapes.iter().map(|s| s.geometry).collect();
+            let accel = SceneAccel::build(&placed, geometry).map_err(|e| {
+                CoreError::InvalidSettings(format!("cannot build the scene's top-level BVH: {e}"))
+            })?;
+            let instances = self
+                .instances
+                .iter()
+                .map(|i| {
+                    let m = i.world_from_object;
+                    let identity = m == Mat4::IDENTITY;
+                    InstanceShading {
+                        mesh: i.mesh,
+                        world_from_object: (!identity).then_some(m),
+                        normal_from_object: Mat3::from_mat4(m).inverse().transpose(),
+                    }
+                })
+                .collect();
+            self.world = Some(World {
+                accel,
+                instances,
+                mesh_shading: self.meshes.iter().map(|m| Arc::clone(&m.shading)).collect(),
+                shapes: self.shapes.clone(),
+                materials: self.materials.clone(),
+                lights: self.lights.clone(),
+                environment: self.environment,
+                textures: self.textures.clone(),
+            });
         }
         Ok(self.world.as_ref().expect("assembled above"))
     }
@@ -138,12 +165,18 @@ impl RenderCore for CpuCore {
             return Err(CoreError::MeshIndexOutOfRange { index: mesh, count });
         }
         validate::mesh(mesh, vertices, triangles)?;
+        let positions = vertices
+            .chunks_exact(3)
+            .map(|v| [v[0], v[1], v[2]].map(|p| Vec3::new(p[0], p[1], p[2])))
+            .collect();
+        let accel = MeshAccel::build(positions).map_err(|e| CoreError::InvalidMesh {
+            mesh,
+            reason: format!("cannot build its BVH: {e}"),
+        })?;
         let copy = MeshCopy {
-            positions: vertices
-                .iter()
-                .map(|v| Vec3::new(v[0], v[1], v[2]))
-                .collect(),
             triangles: triangles.to_vec(),
+            accel: Arc::new(accel),
+            shading: Arc::new(triangles.iter().map(world::tri_shading).collect()),
         };
         if mesh == count {
             self.meshes.push(copy);
@@ -177,6 +210,15 @@ impl RenderCore for CpuCore {
             validate::material(i, m)?;
         }
         self.materials = materials.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_textures(&mut self, textures: &[Texture]) -> Result<(), CoreError> {
+        for (i, t) in textures.iter().enumerate() {
+            texture::validate(i, t)?;
+        }
+        self.textures = textures.to_vec();
         self.world = None;
         Ok(())
     }

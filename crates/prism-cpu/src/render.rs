@@ -2,12 +2,11 @@
 //! are summed in a fixed order, so the image does not depend on the thread count.
 
 use crate::camera::PinholeCamera;
-use crate::integrator::TraceStats;
-use crate::integrator::whitted::Whitted;
+use crate::integrator::{Integrator, TraceStats};
 use crate::sampler::{IndependentSampler, Sampler};
 use crate::world::World;
-use prism_core::{FrameBuffer, IntegratorKind, RenderProgress, RenderSettings, View};
-use prism_math::Vec2;
+use prism_core::{FrameBuffer, RenderProgress, RenderSettings, View};
+use prism_math::{Ray, Vec2};
 use rayon::prelude::*;
 
 /// Edge length of a square tile, pixels.
@@ -45,9 +44,7 @@ pub fn render_pass(
         })
         .collect();
     progress.begin(tiles.len() as u64);
-    let integrator = match settings.integrator {
-        IntegratorKind::Whitted => Whitted::new(world, settings),
-    };
+    let integrator = Integrator::new(world, settings);
     let results: Vec<(Tile, Vec<[f64; 3]>, TraceStats)> = tiles
         .par_iter()
         .map(|&tile| {
@@ -58,14 +55,8 @@ pub fn render_pass(
                     let pixel_index = y as u64 * width as u64 + x as u64;
                     let mut sum = [0.0f64; 3];
                     for s in 0..settings.spp as u64 {
-                        let mut sampler =
-                            IndependentSampler::new(pixel_index, first_sample + s, settings.seed);
-                        let jitter = if settings.jitter {
-                            sampler.next_2d()
-                        } else {
-                            Vec2::splat(0.5)
-                        };
-                        let ray = camera.ray(Vec2::new(x as f32, y as f32) + jitter);
+                        let ray =
+                            camera_ray(&camera, settings, pixel_index, x, y, first_sample + s);
                         let l = integrator.radiance(&ray, &mut stats);
                         sum[0] += l.r as f64;
                         sum[1] += l.g as f64;
@@ -93,4 +84,24 @@ pub fn render_pass(
     frame.end_pass(settings.spp);
     progress.finish();
     total
+}
+
+/// The camera ray of sample `sample` of pixel `(x, y)` (`pixel_index = y · width + x`): through
+/// the pixel centre, or jittered within the pixel by the sample's own random numbers when
+/// `settings.jitter` is set. Rendering and `prism explain` both start here.
+#[inline]
+pub fn camera_ray(
+    camera: &PinholeCamera,
+    settings: &RenderSettings,
+    pixel_index: u64,
+    x: u32,
+    y: u32,
+    sample: u64,
+) -> Ray {
+    let jitter = if settings.jitter {
+        IndependentSampler::new(pixel_index, sample, settings.seed).next_2d()
+    } else {
+        Vec2::splat(0.5)
+    };
+    camera.ray(Vec2::new(x as f32, y as f32) + jitter)
 }

@@ -117,6 +117,17 @@ fn albedo_ok(a: &Albedo) -> bool {
                 && finite3(*u_axis)
                 && finite3(*v_axis)
         }
+        Albedo::Texture {
+            factor,
+            uv_transform,
+            alpha,
+            ..
+        } => {
+            reflectance(*factor)
+                && uv_transform.is_finite()
+                && alpha
+                    .is_none_or(|a| a.factor.is_finite() && a.cutoff.is_finite() && a.cutoff >= 0.0)
+        }
     }
 }
 

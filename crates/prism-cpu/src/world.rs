@@ -1,12 +1,13 @@
-//! The core's own copy of the scene, flattened for rendering: world-space primitives in the
-//! acceleration structure (hot) and their shading data (cold), materials, lights.
+//! The core's own copy of the scene, ready for rendering: the acceleration structure over
+//! every primitive (hot), the meshes' shading data (cold), materials and lights.
 
 use crate::accel::{Hit, SceneAccel};
 use crate::shape;
-use prism_core::{CoreTri, Environment, Light, Material, Shape};
-use prism_math::{Ray, Vec2, Vec3};
+use prism_core::{Albedo, CoreTri, Environment, Light, Material, Shape, Texture};
+use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3};
+use std::sync::Arc;
 
-/// Per-triangle shading data in world space.
+/// Per-triangle shading data in object space.
 #[derive(Clone, Copy, Debug)]
 pub struct TriShading {
     /// Unit shading normals at the vertices.
@@ -32,13 +33,26 @@ pub struct SurfaceHit {
     pub material: u32,
 }
 
-/// Everything a render reads, in world space.
+/// How an instance's shading data reaches world space.
+#[derive(Clone, Debug)]
+pub struct InstanceShading {
+    /// The mesh it places.
+    pub mesh: u32,
+    /// Object → world; `None` for the identity.
+    pub world_from_object: Option<Mat4>,
+    /// Object → world for normals: the inverse transpose of the linear part.
+    pub normal_from_object: Mat3,
+}
+
+/// Everything a render reads.
 #[derive(Clone, Debug, Default)]
 pub struct World {
     /// The ray-query structure over all primitives.
     pub accel: SceneAccel,
-    /// Shading data of each triangle, by primitive id.
-    pub tri_shading: Vec<TriShading>,
+    /// Per instance, how to bring its mesh's shading data to world space.
+    pub instances: Vec<InstanceShading>,
+    /// Object-space shading data of each mesh's triangles, by mesh index.
+    pub mesh_shading: Vec<Arc<Vec<TriShading>>>,
     /// The analytic shapes (primitive ids after the triangles).
     pub shapes: Vec<Shape>,
     /// Materials by index.
@@ -47,43 +61,40 @@ pub struct World {
     pub lights: Vec<Light>,
     /// What escaping rays see.
     pub environment: Environment,
+    /// Textures by index.
+    pub textures: Vec<Texture>,
 }
 
 impl World {
-    /// Assembles a world; `triangles` and `tri_shading` run in parallel.
-    pub fn new(
-        triangles: Vec<[Vec3; 3]>,
-        tri_shading: Vec<TriShading>,
-        shapes: Vec<Shape>,
-        materials: Vec<Material>,
-        lights: Vec<Light>,
-        environment: Environment,
-    ) -> Self {
-        let geometry = shapes.iter().map(|s| s.geometry).collect();
-        Self {
-            accel: SceneAccel::build(triangles, geometry),
-            tri_shading,
-            shapes,
-            materials,
-            lights,
-            environment,
-        }
+    /// The reflectance of `albedo` at the surface `surf` (textures sampled at its uv).
+    #[inline]
+    pub fn albedo(&self, albedo: &Albedo, surf: &SurfaceHit) -> Rgb {
+        crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
     }
 
     /// The surface of the hit `hit` of `ray`.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        let tri_count = self.accel.triangle_count();
-        if hit.prim < tri_count {
-            let [v0, v1, v2] = *self.accel.triangle(hit.prim);
-            let sh = &self.tri_shading[hit.prim as usize];
+        if hit.prim < self.accel.triangle_count() {
+            let (instance, local) = self.accel.locate_triangle(hit.prim);
+            let [v0, v1, v2] = self.accel.instance_mesh(instance).triangles[local as usize];
+            let inst = &self.instances[instance];
+            let sh = &self.mesh_shading[inst.mesh as usize][local as usize];
             let b0 = 1.0 - hit.b1 - hit.b2;
             // Barycentric interpolation is more accurate than origin + t·dir
             // (Wächter & Binder, RTG ch. 6, section 6.2.2).
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            let ng = (v1 - v0).cross(v2 - v0).normalize_or_zero();
-            let ns = (b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2])
-                .try_normalize()
-                .unwrap_or(ng);
+            let ng = (v1 - v0).cross(v2 - v0);
+            let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
+            let (p, ng, ns) = match &inst.world_from_object {
+                None => (p, ng, ns),
+                Some(m) => (
+                    m.transform_point3(p),
+                    inst.normal_from_object * ng,
+                    inst.normal_from_object * ns,
+                ),
+            };
+            let ng = ng.normalize_or_zero();
+            let ns = ns.try_normalize().unwrap_or(ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
             let uv = b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2];
             SurfaceHit {
@@ -94,7 +105,7 @@ impl World {
                 material: sh.material,
             }
         } else {
-            let s = &self.shapes[(hit.prim - tri_count) as usize];
+            let s = &self.shapes[(hit.prim - self.accel.triangle_count()) as usize];
             let surf = shape::surface(&s.geometry, ray, hit.t);
             SurfaceHit {
                 p: surf.p,
@@ -107,13 +118,11 @@ impl World {
     }
 }
 
-/// Shading data of a core triangle moved to world space: normals by the inverse transpose
-/// `normal_from_object`, renormalised.
-pub fn tri_shading_to_world(tri: &CoreTri, normal_from_object: &prism_math::Mat3) -> TriShading {
+/// Object-space shading data of a core triangle (normals renormalised; zero normals stay
+/// zero and fall back to the geometric normal when shading).
+pub fn tri_shading(tri: &CoreTri) -> TriShading {
     TriShading {
-        normals: tri
-            .normals
-            .map(|n| (*normal_from_object * Vec3::from(n)).normalize_or_zero()),
+        normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
         uvs: tri.uvs.map(Vec2::from),
         material: tri.material,
     }

@@ -32,9 +32,14 @@ impl RenderSystem {
 
     /// Copies the whole scene into the core.
     pub fn upload(&mut self) -> Result<(), CoreError> {
-        let scene = &self.scene;
-        let core = &mut self.core;
+        Self::upload_scene(&self.scene, self.core.as_mut())
+    }
+
+    /// Copies the whole of `scene` into `core`: what [`RenderSystem::upload`] does, for a
+    /// caller that keeps a core of its own (the viewer and `prism explain` hold a CPU core).
+    pub fn upload_scene(scene: &Scene, core: &mut dyn RenderCore) -> Result<(), CoreError> {
         core.set_materials(&scene.materials)?;
+        core.set_textures(&scene.textures)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
             core.set_mesh(index as u32, &vertices, &triangles)?;

@@ -43,4 +43,13 @@ fn location(line: Option<usize>, column: Option<usize>) -> String {
 pub struct LoadReport {
     /// One sentence each.
     pub warnings: Vec<String>,
+    /// The cameras the file defines, in the order `--camera N` counts them (name and
+    /// kind); empty for formats without cameras.
+    pub cameras: Vec<String>,
+    /// Which of `cameras` the scene uses; `None` when the loader made one up.
+    pub camera_used: Option<usize>,
+    /// The file had no (usable) camera: the scene's camera frames its bounds.
+    pub camera_generated: bool,
+    /// The file had no lights: the scene has the documented default light.
+    pub default_light: bool,
 }

@@ -6,13 +6,22 @@
 //! (`docs/scene-format.md`); [`builtin_default`] is the classic Whitted scene.
 
 pub mod error;
+pub mod framing;
+mod gltf_loader;
+pub mod image_texture;
 mod load;
+pub mod mesh_scene;
+mod obj_loader;
+mod ply_loader;
 pub mod scene;
 mod source_map;
 mod toml_format;
 mod toml_loader;
 
 pub use error::{LoadReport, SceneError};
-pub use load::{MAX_SCENE_FILE_BYTES, SUPPORTED_EXTENSIONS, builtin_default, load};
+pub use gltf_loader::SUPPORTED_EXTENSIONS as GLTF_EXTENSIONS;
+pub use load::{
+    LoadOptions, MAX_SCENE_FILE_BYTES, SUPPORTED_EXTENSIONS, builtin_default, load, load_with,
+};
 pub use scene::{Mesh, Scene};
 pub use toml_loader::parse_toml;

@@ -12,7 +12,16 @@ use std::path::Path;
 pub const MAX_SCENE_FILE_BYTES: u64 = 256 * 1024 * 1024;
 
 /// The file extensions [`load`] understands (compared ignoring case), without the dot.
-pub const SUPPORTED_EXTENSIONS: [&str; 1] = ["toml"];
+pub const SUPPORTED_EXTENSIONS: [&str; 5] = ["toml", "gltf", "glb", "obj", "ply"];
+
+/// Choices a caller makes about how a file becomes a scene.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LoadOptions {
+    /// Which of the file's cameras to use (glTF; counted from 0 in the order the default
+    /// scene's nodes reach them, as `prism info` lists them). `None`: the first perspective
+    /// camera.
+    pub camera: Option<usize>,
+}
 
 /// The scene [`builtin_default`] returns, `scenes/whitted-classic.toml` compiled in.
 const WHITTED_CLASSIC: &str = include_str!("../../../scenes/whitted-classic.toml");
@@ -22,6 +31,13 @@ const WHITTED_CLASSIC: &str = include_str!("../../../scenes/whitted-classic.toml
 /// [`SceneError::Invalid`] that lists the supported ones; unreadable files give
 /// [`SceneError::Io`]; files over [`MAX_SCENE_FILE_BYTES`] are refused before reading.
 pub fn load(path: &Path) -> Result<(Scene, LoadReport), SceneError> {
+    load_with(path, &LoadOptions::default())
+}
+
+/// [`load`] with options. `.gltf`/`.glb` are glTF 2.0, `.obj` Wavefront OBJ (with its MTL
+/// files), `.ply` the Stanford polygon format; every file is read whole, under
+/// [`MAX_SCENE_FILE_BYTES`].
+pub fn load_with(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadReport), SceneError> {
     let invalid = |message: String| SceneError::Invalid {
         path: path.to_owned(),
         line: None,
@@ -34,6 +50,11 @@ pub fn load(path: &Path) -> Result<(Scene, LoadReport), SceneError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     match extension.as_deref() {
         Some("toml") => {}
+        Some("gltf" | "glb") => {
+            return crate::gltf_loader::load_gltf(path, &read_bytes(path)?, options);
+        }
+        Some("obj") => return crate::obj_loader::load_obj(path, &read_bytes(path)?),
+        Some("ply") => return crate::ply_loader::load_ply(path, &read_bytes(path)?),
         Some(other) => {
             return Err(invalid(format!(
                 "the .{other} scene format is not supported (yet); supported: {supported}"
@@ -62,6 +83,23 @@ pub fn builtin_default() -> Scene {
 
 /// Reads `path` as UTF-8 text of at most [`MAX_SCENE_FILE_BYTES`].
 fn read_text(path: &Path) -> Result<String, SceneError> {
+    let bytes = read_bytes(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let prefix = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or("");
+        let (line, column) = LineIndex::new(prefix).locate(valid);
+        SceneError::Invalid {
+            path: path.to_owned(),
+            line: Some(line),
+            column: Some(column),
+            message: "the file is not UTF-8 text (TOML files must be UTF-8)".to_owned(),
+        }
+    })
+}
+
+/// Reads all of `path`, at most [`MAX_SCENE_FILE_BYTES`] (refused before reading when the
+/// file says it is larger).
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, SceneError> {
     let io = |source| SceneError::Io {
         path: path.to_owned(),
         source,
@@ -89,17 +127,7 @@ fn read_text(path: &Path) -> Result<String, SceneError> {
     if bytes.len() as u64 > MAX_SCENE_FILE_BYTES {
         return Err(too_big(bytes.len() as u64));
     }
-    String::from_utf8(bytes).map_err(|e| {
-        let valid = e.utf8_error().valid_up_to();
-        let prefix = std::str::from_utf8(&e.as_bytes()[..valid]).unwrap_or("");
-        let (line, column) = LineIndex::new(prefix).locate(valid);
-        SceneError::Invalid {
-            path: path.to_owned(),
-            line: Some(line),
-            column: Some(column),
-            message: "the file is not UTF-8 text (TOML files must be UTF-8)".to_owned(),
-        }
-    })
+    Ok(bytes)
 }
 
 #[cfg(test)]
@@ -125,14 +153,17 @@ mod tests {
 
     #[test]
     fn unsupported_extension_lists_supported_formats() {
-        let err = load(Path::new("model.gltf")).unwrap_err();
+        let err = load(Path::new("model.fbx")).unwrap_err();
         let msg = err.to_string();
-        assert!(msg.starts_with("model.gltf: "), "{msg}");
+        assert!(msg.starts_with("model.fbx: "), "{msg}");
         assert!(
-            msg.contains(".gltf scene format is not supported (yet)"),
+            msg.contains(".fbx scene format is not supported (yet)"),
             "{msg}"
         );
-        assert!(msg.contains("supported: .toml"), "{msg}");
+        assert!(
+            msg.contains("supported: .toml, .gltf, .glb, .obj, .ply"),
+            "{msg}"
+        );
     }
 
     #[test]

@@ -1,8 +1,8 @@
 //! The scene model the render system owns: everything needed to render, independent of the
 //! file it came from, and independent of any core's layout.
 
-use prism_core::{Environment, Instance, Light, Material, Shape, View};
-use prism_math::{Vec2, Vec3};
+use prism_core::{Environment, Instance, Light, Material, Shape, Texture, View};
+use prism_math::{Rgb, Vec2, Vec3};
 
 /// An indexed triangle mesh in object space.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -40,4 +40,10 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// What escaping rays see.
     pub environment: Environment,
+    /// Image textures; textured albedos refer to them by index.
+    pub textures: Vec<Texture>,
+    /// Emitted radiance of each material, W/(m²·sr) (glTF `emissiveFactor` × strength, OBJ
+    /// `Ke`): empty when nothing emits, else one per material. Carried for integrators that
+    /// use it; the Whitted integrator does not.
+    pub emission: Vec<Rgb>,
 }

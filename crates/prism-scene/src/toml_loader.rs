@@ -59,7 +59,13 @@ pub fn parse_toml(text: &str, path: &Path) -> std::result::Result<(Scene, LoadRe
                     format!("{}{loc}: {}", path.display(), w.message)
                 })
                 .collect();
-            Ok((scene, LoadReport { warnings }))
+            Ok((
+                scene,
+                LoadReport {
+                    warnings,
+                    ..LoadReport::default()
+                },
+            ))
         }
         Err(p) => {
             let (line, column) = locate(p.span);
@@ -211,6 +217,8 @@ impl Builder {
             shapes: std::mem::take(&mut self.shapes),
             lights: std::mem::take(&mut self.lights),
             environment,
+            textures: Vec::new(),
+            emission: Vec::new(),
         }
     }
 

@@ -58,6 +58,18 @@ pub enum Command {
     /// luminance error over BLOCK×BLOCK-pixel blocks (blocks whose reference luminance is at
     /// most 1 % of the image mean are skipped). Both images must have the same size.
     Compare(CompareArgs),
+
+    /// Benchmarks: `prism bench rays` builds the BVH over a mesh and traces a ray file.
+    Bench(crate::bench_cmd::BenchArgs),
+
+    /// Explain one pixel: its whole Whitted ray tree and how every term adds up to its colour.
+    ///
+    /// Prints each ray (origin, direction, kind, depth, weight), each hit (surface, material,
+    /// normals; for dielectrics entering/leaving, IOR, Fr and Ft, Beer's transmittance over the
+    /// distance inside), each shadow ray (its light, blocked or not, N·L · I/d²) and the sum at
+    /// every node. The root equals the pixel `prism render` gives for the same arguments, bit
+    /// for bit. Without SCENE, the built-in scene.
+    Explain(crate::explain_cmd::ExplainArgs),
 }
 
 /// Arguments of `prism compare`.
@@ -151,6 +163,13 @@ pub struct RenderArgs {
         allow_negative_numbers = true
     )]
     pub exposure: f32,
+
+    /// What to render: `whitted` (light transport) or a debug view — `normals`, `albedo`,
+    /// `depth` (distance to the first hit), `rays` or `rays-primary|shadow|reflection|refraction`
+    /// (rays per sample), `recursion-depth`. EXR/PFM keep a view's raw values; PNG maps them to
+    /// colours (normals as 0.5 + 0.5·n, counts and depth as a heat ramp over the image's range).
+    #[arg(long, value_name = "NAME", default_value = "whitted", value_parser = crate::integrator_arg::parse)]
+    pub integrator: prism_core::IntegratorKind,
 
     /// Also write the render statistics (resolution, spp, time, rays by kind, Mrays/s,
     /// recursion depth, rays cut) as one JSON object to FILE.

@@ -3,8 +3,12 @@
 //! `main` parses the command line and dispatches to one module per subcommand; every error
 //! ends here, is printed as `error: <message: causes>` on stderr, and exits with status 2.
 
+mod bench_cmd;
+mod bench_rays;
 mod cli;
 mod compare_cmd;
+mod explain_cmd;
+mod integrator_arg;
 mod progress;
 mod render_cmd;
 mod scene_input;
@@ -21,6 +25,8 @@ fn main() -> ExitCode {
     let result = match Cli::parse().into_command() {
         Command::Render(args) => render_cmd::run(&args),
         Command::Compare(args) => compare_cmd::run(&args),
+        Command::Bench(args) => bench_cmd::run(&args),
+        Command::Explain(args) => explain_cmd::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -95,6 +95,7 @@ impl RenderPlan {
                 max_depth: args.max_depth,
                 seed: args.seed,
                 threads: args.threads,
+                integrator: args.integrator,
                 ..RenderSettings::default()
             },
             exposure: args.exposure,
@@ -147,7 +148,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let render_seconds = start.elapsed().as_secs_f64();
     drop(progress);
 
-    let pixels = frame.to_rgb();
+    let pixels = crate::integrator_arg::for_format(
+        plan.settings.integrator,
+        plan.format,
+        frame.to_rgb(),
+    );
     prism_render::write_image(
         &plan.output,
         plan.width,

@@ -1,8 +1,40 @@
 //! Light-transport algorithms, and the statistics they keep.
 
+pub mod debug;
+pub mod explain;
+pub mod recorder;
 pub mod whitted;
 
-use prism_core::RayCounts;
+use crate::world::World;
+use prism_core::{IntegratorKind, RayCounts, RenderSettings};
+use prism_math::{Ray, Rgb};
+
+/// The integrator a render runs, as [`RenderSettings::integrator`] chooses.
+pub enum Integrator<'a> {
+    /// Whitted ray tracing.
+    Whitted(whitted::Whitted<'a>),
+    /// A debug view.
+    Debug(debug::DebugView<'a>),
+}
+
+impl<'a> Integrator<'a> {
+    /// The integrator `settings` asks for, over `world`.
+    pub fn new(world: &'a World, settings: &RenderSettings) -> Self {
+        match settings.integrator {
+            IntegratorKind::Whitted => Integrator::Whitted(whitted::Whitted::new(world, settings)),
+            kind => Integrator::Debug(debug::DebugView::new(world, settings, kind)),
+        }
+    }
+
+    /// The value of one sample along camera ray `ray`.
+    #[inline]
+    pub fn radiance(&self, ray: &Ray, stats: &mut TraceStats) -> Rgb {
+        match self {
+            Integrator::Whitted(w) => w.radiance(ray, stats),
+            Integrator::Debug(d) => d.value(ray, stats),
+        }
+    }
+}
 
 /// What one thread traced; summed over tiles (integer sums, so the totals are deterministic).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -13,9 +13,10 @@
 //! product of the factors along its path) falls below the threshold (lecture, question 5).
 
 use super::TraceStats;
+use super::recorder::{Cut, NoRecorder, Recorder, Term};
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::world::{SurfaceHit, World};
-use prism_core::{Environment, Material, RenderSettings};
+use prism_core::{Environment, Material, RayKind, RenderSettings};
 use prism_math::{Ray, Rgb, Vec3, offset_ray_origin};
 use std::f32::consts::FRAC_1_PI;
 
@@ -41,71 +42,103 @@ impl<'a> Whitted<'a> {
 
     /// Radiance arriving along the primary ray `ray` (counted as a primary ray).
     pub fn radiance(&self, ray: &Ray, stats: &mut TraceStats) -> Rgb {
+        self.radiance_recorded(ray, stats, &mut NoRecorder)
+    }
+
+    /// [`Whitted::radiance`], telling `rec` everything it does (the ray tree of `prism
+    /// explain`); with [`NoRecorder`] this is exactly `radiance`.
+    pub fn radiance_recorded<R: Recorder>(
+        &self,
+        ray: &Ray,
+        stats: &mut TraceStats,
+        rec: &mut R,
+    ) -> Rgb {
         stats.rays.primary += 1;
-        self.trace(ray, 0, Rgb::WHITE, None, stats)
+        self.trace(ray, RayKind::Primary, 0, Rgb::WHITE, None, stats, rec)
     }
 
     /// Radiance along `ray` at recursion `depth`, whose contribution to the pixel is scaled by
-    /// `weight`, travelling through `medium`.
-    fn trace(
+    /// `weight`, travelling through `medium`, of kind `kind` (for `rec`).
+    #[allow(clippy::too_many_arguments)]
+    fn trace<R: Recorder>(
         &self,
         ray: &Ray,
+        kind: RayKind,
         depth: u32,
         weight: Rgb,
         medium: Medium,
         stats: &mut TraceStats,
+        rec: &mut R,
     ) -> Rgb {
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
+        rec.ray(kind, ray, depth, weight, medium);
         let Some(hit) = self.world.accel.closest_hit(ray) else {
-            return match self.world.environment {
+            let l = match self.world.environment {
                 Environment::Constant(c) => c,
             };
+            rec.miss(l);
+            rec.end(l);
+            return l;
         };
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
         let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
+        rec.hit(&hit, &surf, transmittance);
         let l = match self.world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
-                self.direct_diffuse(&surf, ray, albedo.at(surf.p), stats)
+                let rho = self.world.albedo(&albedo, &surf);
+                let l = self.direct_diffuse(&surf, ray, rho, stats, rec);
+                rec.term(Rgb::WHITE, Term::Direct);
+                l
             }
             Material::Mirror { tint } => {
-                let reflected = self.reflected(ray, &surf, depth, weight * tint, medium, stats);
+                let reflected =
+                    self.reflected(ray, &surf, depth, weight * tint, medium, stats, rec);
+                rec.term(tint, Term::Secondary);
                 tint * reflected
             }
             Material::PartialSpecular {
                 albedo,
                 specularity,
             } => {
-                let rho = albedo.at(surf.p);
+                let rho = self.world.albedo(&albedo, &surf);
                 let s = specularity;
                 let mirror = s * rho;
                 let mut l = Rgb::BLACK;
                 if s > 0.0 {
-                    l += mirror * self.reflected(ray, &surf, depth, weight * mirror, medium, stats);
+                    l += mirror
+                        * self.reflected(ray, &surf, depth, weight * mirror, medium, stats, rec);
+                    rec.term(mirror, Term::Secondary);
                 }
                 if s < 1.0 {
-                    l += (1.0 - s) * self.direct_diffuse(&surf, ray, rho, stats);
+                    l += (1.0 - s) * self.direct_diffuse(&surf, ray, rho, stats, rec);
+                    rec.term(Rgb::splat(1.0 - s), Term::Direct);
                 }
                 l
             }
             Material::Dielectric { ior, absorption } => {
-                self.dielectric(ray, &surf, depth, weight, medium, ior, absorption, stats)
+                self.dielectric(ray, &surf, depth, weight, medium, ior, absorption, stats, rec)
             }
         };
-        transmittance * l
+        let l = transmittance * l;
+        rec.end(l);
+        l
     }
 
     /// Diffuse reflection of direct light: `Σ ρ/π · E · cosθ` over the lights that the
     /// shadow rays find unblocked. The surface is two-sided: it is lit on the side the ray
     /// came from.
-    fn direct_diffuse(
+    fn direct_diffuse<R: Recorder>(
         &self,
         surf: &SurfaceHit,
         ray: &Ray,
         rho: Rgb,
         stats: &mut TraceStats,
+        rec: &mut R,
     ) -> Rgb {
+        rec.direct(rho);
         if rho.is_black() {
+            rec.direct_done(Rgb::BLACK);
             return Rgb::BLACK;
         }
         let facing = if ray.dir.dot(surf.ng) > 0.0 {
@@ -116,12 +149,14 @@ impl<'a> Whitted<'a> {
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         let origin = offset_ray_origin(surf.p, ng);
         let mut e = Rgb::BLACK;
-        for light in &self.world.lights {
+        for (index, light) in self.world.lights.iter().enumerate() {
             let Some(ls) = crate::light::sample_light(light, surf.p) else {
+                rec.light_skipped(index, None);
                 continue;
             };
             let cos = ns.dot(ls.wi);
             if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
+                rec.light_skipped(index, Some((&ls, cos)));
                 continue;
             }
             stats.rays.shadow += 1;
@@ -132,21 +167,34 @@ impl<'a> Whitted<'a> {
             } else {
                 Ray::new(origin, ls.wi)
             };
-            if !self.world.accel.any_hit(&shadow) {
+            let blocked = self.world.accel.any_hit(&shadow);
+            rec.shadow(index, &shadow, &ls, cos, blocked);
+            if !blocked {
                 e += ls.irradiance * cos;
             }
         }
-        rho * FRAC_1_PI * e
+        let l = rho * FRAC_1_PI * e;
+        rec.direct_done(l);
+        l
     }
 
     /// Whether a secondary ray of `weight` at `depth + 1` should be traced; counts the ones
     /// that are not.
-    fn admit(&self, depth: u32, weight: Rgb, stats: &mut TraceStats) -> bool {
+    fn admit<R: Recorder>(
+        &self,
+        kind: RayKind,
+        depth: u32,
+        weight: Rgb,
+        stats: &mut TraceStats,
+        rec: &mut R,
+    ) -> bool {
         if depth >= self.max_depth {
             stats.cut_by_depth += 1;
+            rec.cut(kind, Cut::Depth, weight);
             false
         } else if weight.max_channel() < self.min_weight {
             stats.cut_by_weight += 1;
+            rec.cut(kind, Cut::Weight, weight);
             false
         } else {
             true
@@ -154,7 +202,8 @@ impl<'a> Whitted<'a> {
     }
 
     /// Radiance along the mirror reflection of `ray` at `surf` (same medium).
-    fn reflected(
+    #[allow(clippy::too_many_arguments)]
+    fn reflected<R: Recorder>(
         &self,
         ray: &Ray,
         surf: &SurfaceHit,
@@ -162,8 +211,9 @@ impl<'a> Whitted<'a> {
         weight: Rgb,
         medium: Medium,
         stats: &mut TraceStats,
+        rec: &mut R,
     ) -> Rgb {
-        if !self.admit(depth, weight, stats) {
+        if !self.admit(RayKind::Reflection, depth, weight, stats, rec) {
             return Rgb::BLACK;
         }
         let facing = if ray.dir.dot(surf.ng) > 0.0 {
@@ -174,13 +224,13 @@ impl<'a> Whitted<'a> {
         let dir = reflect(ray.dir, facing * surf.ns);
         let r = spawn(surf, dir);
         stats.rays.reflection += 1;
-        self.trace(&r, depth + 1, weight, medium, stats)
+        self.trace(&r, RayKind::Reflection, depth + 1, weight, medium, stats, rec)
     }
 
     /// A smooth dielectric interface: which side the ray comes from follows from the geometric
     /// normal; Fresnel splits the ray; the transmitted ray enters (or leaves) the medium.
     #[allow(clippy::too_many_arguments)]
-    fn dielectric(
+    fn dielectric<R: Recorder>(
         &self,
         ray: &Ray,
         surf: &SurfaceHit,
@@ -190,27 +240,49 @@ impl<'a> Whitted<'a> {
         ior: f32,
         absorption: Rgb,
         stats: &mut TraceStats,
+        rec: &mut R,
     ) -> Rgb {
         let entering = ray.dir.dot(surf.ng) < 0.0;
         let n = if entering { surf.ns } else { -surf.ns };
         let eta = if entering { 1.0 / ior } else { ior };
         let cos_i = (-ray.dir.dot(n)).clamp(0.0, 1.0);
         let fr = fresnel_dielectric(cos_i, eta);
+        let ft = 1.0 - fr;
+        rec.dielectric(entering, ior, eta, cos_i, fr, ft);
         let mut l = Rgb::BLACK;
         // Reflection stays on the side the ray came from, in its medium.
-        if fr > 0.0 && self.admit(depth, weight * fr, stats) {
+        if fr > 0.0 && self.admit(RayKind::Reflection, depth, weight * fr, stats, rec) {
             let r = spawn(surf, reflect(ray.dir, n));
             stats.rays.reflection += 1;
-            l += fr * self.trace(&r, depth + 1, weight * fr, medium, stats);
+            let lr = self.trace(
+                &r,
+                RayKind::Reflection,
+                depth + 1,
+                weight * fr,
+                medium,
+                stats,
+                rec,
+            );
+            l += fr * lr;
+            rec.term(Rgb::splat(fr), Term::Secondary);
         }
-        let ft = 1.0 - fr;
-        if ft > 0.0 && self.admit(depth, weight * ft, stats) {
+        if ft > 0.0 && self.admit(RayKind::Refraction, depth, weight * ft, stats, rec) {
             // fr < 1, so Snell has a solution; fall back to none on rounding at the boundary.
             if let Some(dir) = refract(ray.dir, n, eta) {
                 let t = spawn(surf, dir);
                 let inside = if entering { Some(absorption) } else { None };
                 stats.rays.refraction += 1;
-                l += ft * self.trace(&t, depth + 1, weight * ft, inside, stats);
+                let lt = self.trace(
+                    &t,
+                    RayKind::Refraction,
+                    depth + 1,
+                    weight * ft,
+                    inside,
+                    stats,
+                    rec,
+                );
+                l += ft * lt;
+                rec.term(Rgb::splat(ft), Term::Secondary);
             }
         }
         l

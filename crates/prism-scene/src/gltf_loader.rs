@@ -1,0 +1,1210 @@
+//! glTF 2.0 (`.gltf` with external or data-URI buffers, and `.glb`) → [`Scene`].
+//!
+//! The JSON is parsed and validated by the `gltf` crate; everything that touches binary
+//! data — buffers, accessors (strides, sparse storage, normalised integers, accessors
+//! without a buffer view), images — is read here with every bound checked, so a broken file
+//! is an error that names the file and the JSON path, never a panic. The material mapping
+//! onto Prism's Whitted materials is documented in `docs/materials.md`.
+
+use crate::error::{LoadReport, SceneError};
+use crate::framing;
+use crate::image_texture;
+use crate::load::{LoadOptions, read_bytes};
+use crate::scene::{Mesh, Scene};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::json::validation::{Checked, Validate};
+use prism_core::{
+    Albedo, AlphaMask, Environment, Instance, Light, Material, Rgb, Texture, UvTransform, View,
+    Wrap,
+};
+use prism_math::{Mat4, Vec2, Vec3};
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// The extensions Prism reads. A file that *requires* any other is refused; one that only
+/// uses another gets a warning.
+pub const SUPPORTED_EXTENSIONS: [&str; 8] = [
+    "KHR_lights_punctual",
+    "KHR_materials_transmission",
+    "KHR_materials_ior",
+    "KHR_materials_volume",
+    "KHR_texture_transform",
+    "KHR_materials_emissive_strength",
+    "KHR_materials_specular",
+    "KHR_mesh_quantization",
+];
+
+/// The most elements one accessor may have (a guard against a `count` that would commit
+/// gigabytes for an accessor without a buffer view).
+const MAX_ACCESSOR_ELEMENTS: usize = 1 << 26;
+
+/// The deepest node hierarchy followed.
+const MAX_NODE_DEPTH: usize = 256;
+
+/// Loads the glTF or GLB document `bytes` read from `path`.
+pub fn load_gltf(
+    path: &Path,
+    bytes: &[u8],
+    options: &LoadOptions,
+) -> Result<(Scene, LoadReport), SceneError> {
+    // A last line of defence: the `gltf` crate's accessors `unwrap` in places validation
+    // should make unreachable. A panic there is still reported as an error on this file.
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        Loader::new(path, bytes)?.run(options)
+    })) {
+        Ok(result) => result,
+        Err(_) => Err(invalid(
+            path,
+            "the glTF reader failed on this file (a bug in Prism: please report it)".into(),
+        )),
+    }
+}
+
+fn invalid(path: &Path, message: String) -> SceneError {
+    SceneError::Invalid {
+        path: path.to_owned(),
+        line: None,
+        column: None,
+        message,
+    }
+}
+
+struct Loader<'p> {
+    path: &'p Path,
+    dir: PathBuf,
+    doc: gltf::Document,
+    blob: Option<Vec<u8>>,
+    buffers: Vec<Option<Result<Vec<u8>, String>>>,
+    warnings: Vec<String>,
+    /// Ignored features: a message each, with how often it happened.
+    ignored: BTreeMap<String, usize>,
+    textures: Vec<Texture>,
+    texture_cache: HashMap<(usize, bool), Option<u32>>,
+}
+
+/// A glTF material as Prism renders it.
+#[derive(Clone, Copy)]
+struct MappedMaterial {
+    material: Material,
+    emission: Rgb,
+    /// The whole material is cut away (`MASK` with a constant alpha below the cutoff).
+    invisible: bool,
+    /// Which `TEXCOORD_n` its texture reads.
+    uv_set: u32,
+}
+
+impl<'p> Loader<'p> {
+    fn new(path: &'p Path, bytes: &[u8]) -> Result<Self, SceneError> {
+        let gltf = gltf::Gltf::from_slice_without_validation(bytes)
+            .map_err(|e| invalid(path, format!("not a readable glTF file: {e}")))?;
+        let doc = gltf.document;
+        for ext in doc.extensions_required() {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "the file requires the extension {ext}, which Prism does not support \
+                         (supported: {})",
+                        SUPPORTED_EXTENSIONS.join(", ")
+                    ),
+                ));
+            }
+        }
+        let root = doc.as_json();
+        let mut errors = Vec::new();
+        root.validate(root, gltf::json::Path::new, &mut |p, e| {
+            let p = p().to_string();
+            // Required extensions were checked above, against Prism's own list.
+            if !p.starts_with("extensionsRequired") {
+                errors.push(format!("{p}: {e}"));
+            }
+        });
+        if !errors.is_empty() {
+            let n = errors.len();
+            errors.truncate(5);
+            let more = if n > 5 {
+                format!(" (and {} more)", n - 5)
+            } else {
+                String::new()
+            };
+            return Err(invalid(
+                path,
+                format!("invalid glTF: {}{more}", errors.join("; ")),
+            ));
+        }
+        let version = &root.asset.version;
+        if !version.starts_with("2.") {
+            return Err(invalid(
+                path,
+                format!("asset.version is {version:?}; Prism reads glTF 2.x"),
+            ));
+        }
+        let buffers = vec![None; root.buffers.len()];
+        Ok(Self {
+            path,
+            dir: path.parent().map(Path::to_owned).unwrap_or_default(),
+            doc,
+            blob: gltf.blob,
+            buffers,
+            warnings: Vec::new(),
+            ignored: BTreeMap::new(),
+            textures: Vec::new(),
+            texture_cache: HashMap::new(),
+        })
+    }
+
+    fn err(&self, message: String) -> SceneError {
+        invalid(self.path, message)
+    }
+
+    fn ignore(&mut self, what: impl Into<String>) {
+        *self.ignored.entry(what.into()).or_insert(0) += 1;
+    }
+
+    fn run(mut self, options: &LoadOptions) -> Result<(Scene, LoadReport), SceneError> {
+        let doc = self.doc.clone();
+        for ext in doc.extensions_used() {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
+                self.warnings.push(format!(
+                    "{}: extension {ext} is not supported; what it adds is ignored",
+                    self.path.display()
+                ));
+            }
+        }
+        if doc.animations().next().is_some() {
+            self.ignore("animations are ignored (the scene is rendered at rest)");
+        }
+
+        // Materials: every glTF material, then the glTF default material.
+        let mut mapped = Vec::new();
+        let mut names = Vec::new();
+        for m in doc.materials() {
+            names.push(
+                m.name()
+                    .map(str::to_owned)
+                    .unwrap_or_else(|| format!("material {}", m.index().unwrap_or(0))),
+            );
+            mapped.push(self.material(&m)?);
+        }
+        let default_material = mapped.len() as u32;
+        names.push("glTF default material".to_owned());
+        // glTF's default material: base colour 1, metallic 1, roughness 1 → white Lambert.
+        mapped.push(MappedMaterial {
+            material: Material::Diffuse {
+                albedo: Albedo::Constant(Rgb::WHITE),
+            },
+            emission: Rgb::BLACK,
+            invisible: false,
+            uv_set: 0,
+        });
+
+        // Meshes: one Scene mesh per glTF mesh (all its primitives).
+        let mut mesh_map: Vec<Option<u32>> = Vec::new();
+        let mut meshes = Vec::new();
+        for mesh in doc.meshes() {
+            let m = self.mesh(&mesh, &mapped, default_material)?;
+            mesh_map.push(m.map(|m| {
+                meshes.push(m);
+                (meshes.len() - 1) as u32
+            }));
+        }
+
+        // The node hierarchy of the default scene.
+        let mut instances = Vec::new();
+        let mut cameras: Vec<(usize, Mat4)> = Vec::new();
+        let mut lights = Vec::new();
+        let scene = doc.default_scene().or_else(|| doc.scenes().next());
+        if scene.is_none() && doc.nodes().next().is_some() {
+            self.warnings.push(format!(
+                "{}: the file defines no scene: nothing is shown",
+                self.path.display()
+            ));
+        }
+        if let Some(scene) = scene {
+            let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene
+                .nodes()
+                .map(|n| (n, Mat4::IDENTITY, 0))
+                .collect::<Vec<_>>();
+            stack.reverse();
+            let mut visits = 0usize;
+            while let Some((node, parent, depth)) = stack.pop() {
+                visits += 1;
+                if depth > MAX_NODE_DEPTH || visits > 4 * doc.nodes().len() + 16 {
+                    return Err(self.err(format!(
+                        "nodes[{}]: the node hierarchy loops or is deeper than {MAX_NODE_DEPTH}",
+                        node.index()
+                    )));
+                }
+                let local = Mat4::from_cols_array_2d(&node.transform().matrix());
+                let world = parent * local;
+                if !world.is_finite() {
+                    return Err(self.err(format!(
+                        "nodes[{}]: the transform is not finite",
+                        node.index()
+                    )));
+                }
+                if let Some(mesh) = node.mesh() {
+                    if node.skin().is_some() {
+                        self.ignore("skins are ignored (skinned meshes are shown unposed)");
+                    }
+                    if let Some(Some(m)) = mesh_map.get(mesh.index()) {
+                        let det = world.determinant();
+                        if det.abs() > 1e-30 && det.is_finite() {
+                            instances.push(Instance {
+                                mesh: *m,
+                                world_from_object: world,
+                            });
+                        } else {
+                            self.ignore("nodes with a zero scale are not shown");
+                        }
+                    }
+                }
+                if let Some(camera) = node.camera() {
+                    cameras.push((camera.index(), world));
+                }
+                if let Some(light) = self.light(&node, world)? {
+                    lights.push(light);
+                }
+                for child in node.children().collect::<Vec<_>>().into_iter().rev() {
+                    stack.push((child, world, depth + 1));
+                }
+            }
+        }
+
+        let mut report = LoadReport::default();
+        let root = doc.as_json();
+        for (i, (c, _)) in cameras.iter().enumerate() {
+            let cam = &root.cameras[*c];
+            let name = cam.name.clone().unwrap_or_else(|| format!("camera {c}"));
+            let kind = match (&cam.type_, &cam.perspective) {
+                (Checked::Valid(gltf::json::camera::Type::Perspective), Some(p)) => {
+                    format!("perspective, vertical fov {:.1}°", p.yfov.to_degrees())
+                }
+                _ => "orthographic".to_owned(),
+            };
+            report.cameras.push(format!("{i}: `{name}` ({kind})"));
+        }
+        let perspective = |i: usize| -> Option<f32> {
+            let cam = &root.cameras[cameras[i].0];
+            match (&cam.type_, &cam.perspective) {
+                (Checked::Valid(gltf::json::camera::Type::Perspective), Some(p)) => Some(p.yfov),
+                _ => None,
+            }
+        };
+        let chosen = match options.camera {
+            Some(n) if n >= cameras.len() => {
+                return Err(self.err(format!(
+                    "--camera {n}: the scene has {} camera{} (numbered from 0)",
+                    cameras.len(),
+                    if cameras.len() == 1 { "" } else { "s" }
+                )));
+            }
+            Some(n) => {
+                if perspective(n).is_none() {
+                    return Err(self.err(format!(
+                        "camera {n} is orthographic; Prism has only perspective cameras"
+                    )));
+                }
+                Some(n)
+            }
+            None => {
+                let first = (0..cameras.len()).find(|&i| perspective(i).is_some());
+                if first.is_none() && !cameras.is_empty() {
+                    self.warnings.push(format!(
+                        "{}: the file has only orthographic cameras, which Prism cannot render; \
+                         a camera framing the scene is used instead",
+                        self.path.display()
+                    ));
+                }
+                first
+            }
+        };
+        let view = chosen.and_then(|i| {
+            let m = cameras[i].1;
+            let pos = m.w_axis.truncate();
+            let forward = -m.z_axis.truncate();
+            View::look_at(pos, pos + forward, m.y_axis.truncate(), perspective(i)?)
+        });
+        if chosen.is_some() && view.is_none() {
+            self.warnings.push(format!(
+                "{}: camera {} has a degenerate placement or field of view; a camera framing \
+                 the scene is used instead",
+                self.path.display(),
+                chosen.unwrap_or(0)
+            ));
+        }
+        report.camera_used = if view.is_some() { chosen } else { None };
+
+        let mut scene = Scene {
+            camera: view.unwrap_or_else(|| framing::framing_camera(None)),
+            materials: mapped.iter().map(|m| m.material).collect(),
+            material_names: names,
+            meshes,
+            instances,
+            shapes: Vec::new(),
+            lights,
+            environment: Environment::default(),
+            textures: std::mem::take(&mut self.textures),
+            emission: Vec::new(),
+        };
+        if mapped.iter().any(|m| !m.emission.is_black()) {
+            scene.emission = mapped.iter().map(|m| m.emission).collect();
+            self.ignore(
+                "emissive materials are carried but the Whitted integrator does not show \
+                 their light",
+            );
+        }
+        if view.is_none() {
+            scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
+            report.camera_generated = true;
+            self.warnings.push(format!(
+                "{}: no usable camera: the scene's camera frames its bounds (40° vertical \
+                 field of view)",
+                self.path.display()
+            ));
+        }
+        if scene.lights.is_empty() {
+            scene.lights.push(framing::default_light(&scene.camera));
+            report.default_light = true;
+            self.warnings.push(format!(
+                "{}: no lights: added the default light (white directional, π W/m², from over \
+                 the camera's right shoulder)",
+                self.path.display()
+            ));
+        }
+        for (what, n) in std::mem::take(&mut self.ignored) {
+            let times = if n > 1 {
+                format!(" ({n} times)")
+            } else {
+                String::new()
+            };
+            self.warnings
+                .push(format!("{}: {what}{times}", self.path.display()));
+        }
+        report.warnings = self.warnings;
+        Ok((scene, report))
+    }
+
+    // ----- buffers and accessors -----
+
+    /// The bytes of buffer `index`, loaded on first use.
+    fn buffer(&mut self, index: usize) -> Result<&[u8], SceneError> {
+        if self.buffers[index].is_none() {
+            let loaded = self.load_buffer(index);
+            self.buffers[index] = Some(loaded);
+        }
+        match self.buffers[index].as_ref().expect("loaded above") {
+            Ok(b) => Ok(b),
+            Err(e) => Err(invalid(self.path, format!("buffers[{index}]: {e}"))),
+        }
+    }
+
+    fn load_buffer(&mut self, index: usize) -> Result<Vec<u8>, String> {
+        let buffer = self.doc.buffers().nth(index).expect("index in range");
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => {
+                if index != 0 {
+                    return Err("only the first buffer may be the GLB binary chunk".into());
+                }
+                self.blob
+                    .take()
+                    .ok_or("the buffer has no uri and the file has no GLB binary chunk")?
+            }
+            gltf::buffer::Source::Uri(uri) => self.uri_bytes(uri)?,
+        };
+        if data.len() < buffer.length() {
+            return Err(format!(
+                "byteLength is {} but the data has only {} bytes",
+                buffer.length(),
+                data.len()
+            ));
+        }
+        Ok(data)
+    }
+
+    /// The bytes a URI refers to: a base64 `data:` URI, or a file relative to the glTF file.
+    fn uri_bytes(&self, uri: &str) -> Result<Vec<u8>, String> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (header, data) = rest.split_once(',').ok_or("a data: URI without a comma")?;
+            if !header.ends_with(";base64") {
+                return Err("a data: URI that is not base64".into());
+            }
+            return base64_decode(data).ok_or_else(|| "a data: URI with invalid base64".into());
+        }
+        if uri.contains("://") || uri.starts_with('/') || uri.starts_with('\\') {
+            return Err(format!(
+                "the URI {uri:?} is not relative; Prism reads only files next to the glTF file"
+            ));
+        }
+        let decoded = percent_decode(uri).ok_or_else(|| format!("invalid URI {uri:?}"))?;
+        let path = self.dir.join(decoded);
+        read_bytes(&path).map_err(|e| e.to_string())
+    }
+
+    /// Bytes of a buffer view, bounds-checked.
+    fn view_bytes(&mut self, view: &gltf::buffer::View) -> Result<&[u8], SceneError> {
+        self.view_bytes_at(view.index(), view.buffer().index(), view.offset(), view.length())
+    }
+
+    /// Bytes `offset..offset + length` of buffer `buffer` (buffer view `index`).
+    fn view_bytes_at(
+        &mut self,
+        index: usize,
+        buffer: usize,
+        offset: usize,
+        length: usize,
+    ) -> Result<&[u8], SceneError> {
+        let path = self.path;
+        let data = self.buffer(buffer)?;
+        offset
+            .checked_add(length)
+            .and_then(|end| data.get(offset..end))
+            .ok_or_else(|| {
+                invalid(
+                    path,
+                    format!(
+                        "bufferViews[{index}]: bytes {offset}..{} lie outside buffer {buffer} \
+                         ({} bytes)",
+                        offset as u128 + length as u128,
+                        data.len()
+                    ),
+                )
+            })
+    }
+
+    /// An accessor's values as `f64` (exact for every component type), `count × n`
+    /// components, integers normalised when the accessor says so. An accessor without a
+    /// buffer view reads as zeros; sparse values are applied.
+    fn accessor(&mut self, acc: &gltf::Accessor) -> Result<(Vec<f64>, usize), SceneError> {
+        let at = format!("accessors[{}]", acc.index());
+        let n = match acc.dimensions() {
+            Dimensions::Scalar => 1,
+            Dimensions::Vec2 => 2,
+            Dimensions::Vec3 => 3,
+            Dimensions::Vec4 => 4,
+            other => {
+                return Err(self.err(format!("{at}: type {other:?} is not a vertex attribute")));
+            }
+        };
+        let dtype = acc.data_type();
+        let csize = dtype.size();
+        let elem = n * csize;
+        let count = acc.count();
+        if count > MAX_ACCESSOR_ELEMENTS {
+            return Err(self.err(format!(
+                "{at}: count {count} exceeds Prism's limit of {MAX_ACCESSOR_ELEMENTS}"
+            )));
+        }
+        let mut out = vec![0.0f64; count * n];
+        if let Some(view) = acc.view() {
+            let stride = view.stride().unwrap_or(elem);
+            if stride < elem {
+                return Err(self.err(format!(
+                    "{at}: byteStride {stride} is smaller than an element ({elem} bytes)"
+                )));
+            }
+            let offset = acc.offset();
+            let path = self.path;
+            let data = self.view_bytes(&view)?;
+            if count > 0 {
+                let need = offset as u128 + stride as u128 * (count as u128 - 1) + elem as u128;
+                if need > data.len() as u128 {
+                    return Err(invalid(
+                        path,
+                        format!(
+                            "{at}: {count} elements at offset {offset}, stride {stride} need {need} \
+                             bytes, but bufferViews[{}] has {}",
+                            view.index(),
+                            data.len()
+                        ),
+                    ));
+                }
+            }
+            for i in 0..count {
+                let base = offset + i * stride;
+                for c in 0..n {
+                    out[i * n + c] = component(&data[base + c * csize..], dtype);
+                }
+            }
+        }
+        if let Some(sparse) = acc.sparse() {
+            let k = sparse.count();
+            if k > count {
+                return Err(self.err(format!(
+                    "{at}: sparse.count {k} exceeds the accessor's count {count}"
+                )));
+            }
+            let idx = sparse.indices();
+            let itype = match idx.index_type() {
+                gltf::accessor::sparse::IndexType::U8 => DataType::U8,
+                gltf::accessor::sparse::IndexType::U16 => DataType::U16,
+                gltf::accessor::sparse::IndexType::U32 => DataType::U32,
+            };
+            let ioff = idx.offset();
+            let path = self.path;
+            let ibytes = self.view_bytes(&idx.view())?.to_vec();
+            let values = sparse.values();
+            let voff = values.offset();
+            let vbytes = self.view_bytes(&values.view())?;
+            let isz = itype.size();
+            if ioff as u128 + (k * isz) as u128 > ibytes.len() as u128
+                || voff as u128 + (k * elem) as u128 > vbytes.len() as u128
+            {
+                return Err(invalid(
+                    path,
+                    format!("{at}: sparse indices or values lie outside their buffer views"),
+                ));
+            }
+            for s in 0..k {
+                let i = component(&ibytes[ioff + s * isz..], itype) as usize;
+                if i >= count {
+                    return Err(invalid(
+                        path,
+                        format!("{at}: sparse index {i} is not below count {count}"),
+                    ));
+                }
+                for c in 0..n {
+                    out[i * n + c] = component(&vbytes[voff + s * elem + c * csize..], dtype);
+                }
+            }
+        }
+        if acc.normalized() {
+            let scale = |v: f64, max: f64| (v / max).max(-1.0);
+            let max = match dtype {
+                DataType::I8 => 127.0,
+                DataType::U8 => 255.0,
+                DataType::I16 => 32767.0,
+                DataType::U16 => 65535.0,
+                DataType::U32 => 4294967295.0,
+                DataType::F32 => 1.0,
+            };
+            if max != 1.0 {
+                out.iter_mut().for_each(|v| *v = scale(*v, max));
+            }
+        }
+        Ok((out, n))
+    }
+
+    /// A float attribute of `want` components (positions, normals, uvs).
+    fn attribute(
+        &mut self,
+        acc: &gltf::Accessor,
+        want: usize,
+        what: &str,
+    ) -> Result<Vec<f64>, SceneError> {
+        let (v, n) = self.accessor(acc)?;
+        if n != want {
+            return Err(self.err(format!(
+                "accessors[{}]: {what} needs {want} components per element, this accessor has {n}",
+                acc.index()
+            )));
+        }
+        Ok(v)
+    }
+
+    // ----- meshes -----
+
+    fn mesh(
+        &mut self,
+        mesh: &gltf::Mesh,
+        materials: &[MappedMaterial],
+        default_material: u32,
+    ) -> Result<Option<Mesh>, SceneError> {
+        let mi = mesh.index();
+        let mut parts = Vec::new();
+        for prim in mesh.primitives() {
+            let at = format!("meshes[{mi}].primitives[{}]", prim.index());
+            use gltf::mesh::Mode;
+            let mode = prim.mode();
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
+                self.ignore("points and lines are not rendered (they make no triangles)");
+                continue;
+            }
+            let material = prim.material().index().map_or(default_material, |i| i as u32);
+            let mm = materials[material as usize];
+            if mm.invisible {
+                continue;
+            }
+            if prim.morph_targets().next().is_some() {
+                self.ignore("morph targets are ignored (meshes are shown at their base shape)");
+            }
+            let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
+                self.ignore("primitives without POSITION are skipped");
+                continue;
+            };
+            let p = self.attribute(&pos_acc, 3, "POSITION")?;
+            let positions: Vec<Vec3> = p
+                .chunks_exact(3)
+                .map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))
+                .collect();
+            if let Some(i) = positions.iter().position(|v| !v.is_finite()) {
+                return Err(self.err(format!(
+                    "{at}: POSITION {i} is not a finite point ({})",
+                    positions[i]
+                )));
+            }
+            let vcount = positions.len();
+            let normals = match prim.get(&gltf::Semantic::Normals) {
+                Some(acc) => {
+                    let n = self.attribute(&acc, 3, "NORMAL")?;
+                    if n.len() != 3 * vcount {
+                        return Err(self.err(format!(
+                            "{at}: NORMAL has {} elements for {vcount} positions",
+                            n.len() / 3
+                        )));
+                    }
+                    let mut bad = false;
+                    let normals: Vec<Vec3> = n
+                        .chunks_exact(3)
+                        .map(|c| {
+                            let v = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+                            v.try_normalize().unwrap_or_else(|| {
+                                bad = true;
+                                Vec3::ZERO
+                            })
+                        })
+                        .collect();
+                    if bad {
+                        self.ignore(
+                            "zero or non-finite normals are replaced by the face normal",
+                        );
+                    }
+                    Some(normals)
+                }
+                None => None,
+            };
+            let uvs = match prim.get(&gltf::Semantic::TexCoords(mm.uv_set)) {
+                Some(acc) => {
+                    let t = self.attribute(&acc, 2, "TEXCOORD")?;
+                    if t.len() != 2 * vcount {
+                        return Err(self.err(format!(
+                            "{at}: TEXCOORD_{} has {} elements for {vcount} positions",
+                            mm.uv_set,
+                            t.len() / 2
+                        )));
+                    }
+                    let uvs: Vec<Vec2> = t
+                        .chunks_exact(2)
+                        .map(|c| {
+                            let v = Vec2::new(c[0] as f32, c[1] as f32);
+                            if v.is_finite() { v } else { Vec2::ZERO }
+                        })
+                        .collect();
+                    Some(uvs)
+                }
+                None => None,
+            };
+            let indices: Vec<u32> = match prim.indices() {
+                Some(acc) => {
+                    let (v, n) = self.accessor(&acc)?;
+                    if n != 1 || !matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                    {
+                        return Err(self.err(format!(
+                            "{at}: indices must be unsigned integer scalars (accessors[{}])",
+                            acc.index()
+                        )));
+                    }
+                    let mut out = Vec::with_capacity(v.len());
+                    for (k, i) in v.into_iter().enumerate() {
+                        if i as usize >= vcount {
+                            return Err(self.err(format!(
+                                "{at}: index {k} is {i}, but there are only {vcount} vertices"
+                            )));
+                        }
+                        out.push(i as u32);
+                    }
+                    out
+                }
+                None => (0..vcount as u32).collect(),
+            };
+            let tris = triangulate(&indices, mode);
+            if tris.is_empty() {
+                continue;
+            }
+            parts.push((positions, normals, uvs, tris, material));
+        }
+        if parts.is_empty() {
+            return Ok(None);
+        }
+        let any_normals = parts.iter().any(|p| p.1.is_some());
+        let any_uvs = parts.iter().any(|p| p.2.is_some());
+        let mut out = Mesh {
+            name: mesh
+                .name()
+                .map(str::to_owned)
+                .unwrap_or_else(|| format!("mesh {mi}")),
+            normals: any_normals.then(Vec::new),
+            uvs: any_uvs.then(Vec::new),
+            ..Mesh::default()
+        };
+        for (positions, normals, uvs, tris, material) in parts {
+            let base = out.positions.len() as u32;
+            if any_normals && normals.is_none() {
+                // glTF: without normals, flat shading. Give each triangle its own vertices.
+                for t in &tris {
+                    let p = t.map(|i| positions[i as usize]);
+                    let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+                    let b = out.positions.len() as u32;
+                    out.positions.extend(p);
+                    if let Some(n) = out.normals.as_mut() {
+                        n.extend([face; 3]);
+                    }
+                    if let Some(u) = out.uvs.as_mut() {
+                        match &uvs {
+                            Some(uv) => u.extend(t.map(|i| uv[i as usize])),
+                            None => u.extend([Vec2::ZERO; 3]),
+                        }
+                    }
+                    out.triangles.push([b, b + 1, b + 2]);
+                    out.materials.push(material);
+                }
+                continue;
+            }
+            let count = positions.len();
+            out.positions.extend(positions);
+            if let (Some(all), Some(n)) = (out.normals.as_mut(), normals) {
+                all.extend(n);
+            }
+            if let Some(all) = out.uvs.as_mut() {
+                match uvs {
+                    Some(u) => all.extend(u),
+                    None => all.extend(std::iter::repeat_n(Vec2::ZERO, count)),
+                }
+            }
+            out.triangles
+                .extend(tris.iter().map(|t| t.map(|i| i + base)));
+            out.materials
+                .extend(std::iter::repeat_n(material, tris.len()));
+        }
+        Ok(Some(out))
+    }
+
+    // ----- lights -----
+
+    fn light(&mut self, node: &gltf::Node, world: Mat4) -> Result<Option<Light>, SceneError> {
+        use gltf::json::extensions::scene::khr_lights_punctual::Type;
+        let Some(ext) = node
+            .extensions()
+            .and_then(|e| e.get("KHR_lights_punctual"))
+            .cloned()
+        else {
+            return Ok(None);
+        };
+        let at = format!("nodes[{}].extensions.KHR_lights_punctual", node.index());
+        let Some(index) = ext.get("light").and_then(|v| v.as_u64()) else {
+            return Err(self.err(format!("{at}: missing `light` index")));
+        };
+        let root = self.doc.as_json();
+        let lights = root
+            .extensions
+            .as_ref()
+            .and_then(|e| e.khr_lights_punctual.as_ref())
+            .map(|l| l.lights.as_slice())
+            .unwrap_or(&[]);
+        let Some(l) = lights.get(index as usize) else {
+            return Err(self.err(format!(
+                "{at}: light {index} does not exist ({} lights defined)",
+                lights.len()
+            )));
+        };
+        let l = l.clone();
+        if !(l.intensity.is_finite() && l.intensity >= 0.0) {
+            return Err(self.err(format!(
+                "KHR_lights_punctual.lights[{index}]: intensity must be finite and ≥ 0, got {}",
+                l.intensity
+            )));
+        }
+        if l.color.iter().any(|c| !c.is_finite() || *c < 0.0) {
+            return Err(self.err(format!(
+                "KHR_lights_punctual.lights[{index}]: color must be finite and ≥ 0"
+            )));
+        }
+        if l.range.is_some() {
+            self.ignore("KHR_lights_punctual `range` is ignored (lights fall off as 1/d² forever)");
+        }
+        let rgb = Rgb::from(l.color) * l.intensity;
+        let position = world.w_axis.truncate();
+        let direction = (-world.z_axis.truncate()).try_normalize();
+        Ok(Some(match l.type_ {
+            Checked::Valid(Type::Point) => Light::Point {
+                position,
+                intensity: rgb,
+            },
+            Checked::Valid(Type::Directional) => Light::Directional {
+                direction: direction
+                    .ok_or_else(|| self.err(format!("{at}: the light's node has a degenerate rotation")))?,
+                irradiance: rgb,
+            },
+            Checked::Valid(Type::Spot) => {
+                let (inner, outer) = l
+                    .spot
+                    .as_ref()
+                    .map_or((0.0, std::f32::consts::FRAC_PI_4), |s| {
+                        (s.inner_cone_angle, s.outer_cone_angle)
+                    });
+                let half_pi = std::f32::consts::FRAC_PI_2;
+                if !(inner.is_finite() && outer.is_finite() && inner >= 0.0 && inner < outer && outer <= half_pi)
+                {
+                    return Err(self.err(format!(
+                        "KHR_lights_punctual.lights[{index}]: spot cone angles must satisfy \
+                         0 ≤ inner < outer ≤ π/2, got inner {inner}, outer {outer}"
+                    )));
+                }
+                Light::Spot {
+                    position,
+                    direction: direction.ok_or_else(|| {
+                        self.err(format!("{at}: the light's node has a degenerate rotation"))
+                    })?,
+                    intensity: rgb,
+                    inner_cone: inner,
+                    outer_cone: outer,
+                }
+            }
+            Checked::Invalid => {
+                return Err(self.err(format!(
+                    "KHR_lights_punctual.lights[{index}]: unknown light type"
+                )));
+            }
+        }))
+    }
+
+    // ----- materials and textures -----
+
+    /// The Prism texture for a glTF texture (decoded once per texture and colour space);
+    /// `None`, with a warning, when it cannot be read.
+    fn texture(&mut self, texture: &gltf::Texture, srgb: bool) -> Option<u32> {
+        let key = (texture.index(), srgb);
+        if let Some(t) = self.texture_cache.get(&key) {
+            return *t;
+        }
+        let result = self.decode_texture(texture, srgb);
+        let t = match result {
+            Ok(t) => {
+                self.textures.push(t);
+                Some((self.textures.len() - 1) as u32)
+            }
+            Err(e) => {
+                self.warnings.push(format!(
+                    "{}: textures[{}]: {e}; the texture is left out",
+                    self.path.display(),
+                    texture.index()
+                ));
+                None
+            }
+        };
+        self.texture_cache.insert(key, t);
+        t
+    }
+
+    fn decode_texture(&mut self, texture: &gltf::Texture, srgb: bool) -> Result<Texture, String> {
+        let wrap = |w: gltf::texture::WrappingMode| match w {
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::MirroredRepeat,
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        };
+        let sampler = texture.sampler();
+        let (ws, wt) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
+        let root = self.doc.as_json();
+        let source = root.textures[texture.index()].source.value();
+        let image = root.images.get(source).ok_or("its image does not exist")?.clone();
+        let bytes = if let Some(view) = image.buffer_view {
+            let (buffer, offset, length) = {
+                let v = self
+                    .doc
+                    .views()
+                    .nth(view.value())
+                    .ok_or("its buffer view does not exist")?;
+                (v.buffer().index(), v.offset(), v.length())
+            };
+            self.view_bytes_at(view.value(), buffer, offset, length)
+                .map_err(|e| e.to_string())?
+                .to_vec()
+        } else if let Some(uri) = &image.uri {
+            self.uri_bytes(uri)?
+        } else {
+            return Err("its image has neither a uri nor a bufferView".into());
+        };
+        image_texture::decode(&bytes, srgb, ws, wt)
+    }
+
+    fn uv_transform(&mut self, info: &gltf::texture::Info) -> (UvTransform, u32) {
+        match info.texture_transform() {
+            Some(t) => {
+                let m = UvTransform::from_offset_rotation_scale(t.offset(), t.rotation(), t.scale());
+                if m.is_finite() {
+                    (m, t.tex_coord().unwrap_or(info.tex_coord()))
+                } else {
+                    self.ignore("non-finite KHR_texture_transform values are ignored");
+                    (UvTransform::IDENTITY, info.tex_coord())
+                }
+            }
+            None => (UvTransform::IDENTITY, info.tex_coord()),
+        }
+    }
+
+    fn material(&mut self, m: &gltf::Material) -> Result<MappedMaterial, SceneError> {
+        let at = match m.index() {
+            Some(i) => format!("materials[{i}]"),
+            None => "the default material".to_owned(),
+        };
+        let finite01 = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+        let pbr = m.pbr_metallic_roughness();
+        let base = pbr.base_color_factor().map(finite01);
+        let factor = Rgb::new(base[0], base[1], base[2]);
+        let mut uv_set = 0;
+        let base_texture = match pbr.base_color_texture() {
+            Some(info) => {
+                let (xf, set) = self.uv_transform(&info);
+                uv_set = set;
+                self.texture(&info.texture(), true).map(|t| (t, xf))
+            }
+            None => None,
+        };
+        let mean_of = |s: &Self, t: u32| image_texture::mean_rgb(&s.textures[t as usize]);
+        let (mut metal, mut rough) = (finite01(pbr.metallic_factor()), finite01(pbr.roughness_factor()));
+        if let Some(info) = pbr.metallic_roughness_texture()
+            && let Some(t) = self.texture(&info.texture(), false)
+        {
+            let mean = mean_of(self, t);
+            metal *= mean.b;
+            rough *= mean.g;
+            self.ignore("metallic-roughness textures are reduced to their mean value");
+        }
+        if m.normal_texture().is_some() {
+            self.ignore("normal maps are not applied (shading normals come from the mesh)");
+        }
+        if m.occlusion_texture().is_some() {
+            self.ignore("occlusion textures are ignored (a ray tracer computes occlusion)");
+        }
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let e = m.emissive_factor();
+        let emission = if strength.is_finite() && e.iter().all(|c| c.is_finite()) {
+            Rgb::from(e).map(|c| c.max(0.0)) * strength.max(0.0)
+        } else {
+            Rgb::BLACK
+        };
+        if m.emissive_texture().is_some() {
+            self.ignore("emissive textures are reduced to the emissive factor");
+        }
+        let transmission = m.transmission().map_or(0.0, |t| {
+            let f = finite01(t.transmission_factor());
+            if t.transmission_texture().is_some() {
+                // The texture's red channel scales the factor; a texture means "somewhere".
+                f
+            } else {
+                f
+            }
+        });
+        let alpha_mode = m.alpha_mode();
+        let mut invisible = false;
+        let mut alpha = None;
+        match alpha_mode {
+            gltf::material::AlphaMode::Mask => {
+                let cutoff = m.alpha_cutoff().unwrap_or(0.5);
+                if !(cutoff.is_finite() && cutoff >= 0.0) {
+                    return Err(self.err(format!("{at}: alphaCutoff must be ≥ 0, got {cutoff}")));
+                }
+                if base_texture.is_some() {
+                    alpha = Some(AlphaMask {
+                        factor: base[3],
+                        cutoff,
+                    });
+                } else if base[3] < cutoff {
+                    invisible = true;
+                }
+            }
+            gltf::material::AlphaMode::Blend => {
+                self.ignore("alphaMode BLEND is rendered opaque (Prism has no blending)");
+            }
+            gltf::material::AlphaMode::Opaque => {}
+        }
+        let albedo = match base_texture {
+            Some((texture, uv_transform)) => Albedo::Texture {
+                texture,
+                factor,
+                uv_transform,
+                alpha,
+            },
+            None => Albedo::Constant(factor),
+        };
+        let material = if transmission > 0.0 {
+            let mut ior = m.ior().unwrap_or(1.5);
+            if !ior.is_finite() || ior < 1.0 {
+                self.ignore("an IOR below 1 is raised to 1");
+                ior = if ior.is_finite() { 1.0 } else { 1.5 };
+            }
+            if transmission < 1.0 {
+                self.ignore("partial transmission (factor < 1) is rendered as full transmission");
+            }
+            if factor != Rgb::WHITE {
+                self.ignore("the base colour tint of transmissive materials is ignored (only volume absorption colours them)");
+            }
+            let absorption = match m.volume() {
+                Some(v) if v.thickness_factor() > 0.0 => {
+                    let d = v.attenuation_distance();
+                    let c = v.attenuation_color();
+                    if d.is_finite() && d > 0.0 {
+                        Rgb::new(
+                            -(c[0].clamp(1e-6, 1.0)).ln() / d,
+                            -(c[1].clamp(1e-6, 1.0)).ln() / d,
+                            -(c[2].clamp(1e-6, 1.0)).ln() / d,
+                        )
+                    } else {
+                        Rgb::BLACK
+                    }
+                }
+                _ => {
+                    self.ignore(
+                        "thin-walled transmissive materials (no KHR_materials_volume) are \
+                         rendered as solid clear glass",
+                    );
+                    Rgb::BLACK
+                }
+            };
+            if alpha.is_some() {
+                self.ignore("alpha masks on transmissive materials are ignored");
+            }
+            Material::Dielectric { ior, absorption }
+        } else {
+            let s = metal * (1.0 - rough) * (1.0 - rough);
+            if s >= 0.98 {
+                let tint = match base_texture {
+                    Some((t, _)) => factor * mean_of(self, t),
+                    None => factor,
+                };
+                if alpha.is_some() {
+                    self.ignore("alpha masks on mirror materials are ignored");
+                }
+                Material::Mirror { tint }
+            } else if s > 0.02 {
+                Material::PartialSpecular {
+                    albedo,
+                    specularity: s,
+                }
+            } else {
+                Material::Diffuse { albedo }
+            }
+        };
+        Ok(MappedMaterial {
+            material,
+            emission,
+            invisible,
+            uv_set,
+        })
+    }
+}
+
+/// One component of type `dtype` at the start of `bytes` (little-endian), as `f64`.
+fn component(bytes: &[u8], dtype: DataType) -> f64 {
+    match dtype {
+        DataType::I8 => bytes[0] as i8 as f64,
+        DataType::U8 => bytes[0] as f64,
+        DataType::I16 => i16::from_le_bytes([bytes[0], bytes[1]]) as f64,
+        DataType::U16 => u16::from_le_bytes([bytes[0], bytes[1]]) as f64,
+        DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f64,
+        DataType::F32 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f64,
+    }
+}
+
+/// Triangles from an index list under a glTF primitive mode (lists, strips, fans); a
+/// trailing incomplete triangle is dropped.
+fn triangulate(indices: &[u32], mode: gltf::mesh::Mode) -> Vec<[u32; 3]> {
+    use gltf::mesh::Mode;
+    let n = indices.len();
+    match mode {
+        Mode::Triangles => indices
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect(),
+        Mode::TriangleStrip if n >= 3 => (0..n - 2)
+            .map(|i| {
+                if i % 2 == 0 {
+                    [indices[i], indices[i + 1], indices[i + 2]]
+                } else {
+                    [indices[i + 1], indices[i], indices[i + 2]]
+                }
+            })
+            .collect(),
+        Mode::TriangleFan if n >= 3 => (1..n - 1)
+            .map(|i| [indices[i], indices[i + 1], indices[0]])
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+/// Standard base64 (RFC 4648, `+/`, optional `=` padding, whitespace ignored).
+fn base64_decode(s: &str) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(s.len() / 4 * 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in s.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            b'=' => break,
+            b' ' | b'\n' | b'\r' | b'\t' => continue,
+            _ => return None,
+        };
+        acc = (acc << 6) | v as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}
+
+/// `%XX` escapes of a relative URI decoded (UTF-8).
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_and_percent_decoding() {
+        assert_eq!(base64_decode("aGVsbG8=").unwrap(), b"hello");
+        assert_eq!(base64_decode("AAECAw==").unwrap(), [0, 1, 2, 3]);
+        assert!(base64_decode("a*b").is_none());
+        assert_eq!(percent_decode("a%20b.bin").unwrap(), "a b.bin");
+        assert!(percent_decode("bad%2").is_none());
+    }
+
+    #[test]
+    fn strips_and_fans() {
+        use gltf::mesh::Mode;
+        let idx = [0, 1, 2, 3, 4];
+        assert_eq!(
+            triangulate(&idx, Mode::TriangleStrip),
+            vec![[0, 1, 2], [2, 1, 3], [2, 3, 4]]
+        );
+        assert_eq!(
+            triangulate(&idx, Mode::TriangleFan),
+            vec![[1, 2, 0], [2, 3, 0], [3, 4, 0]]
+        );
+        assert_eq!(triangulate(&idx, Mode::Triangles), vec![[0, 1, 2]]);
+        assert!(triangulate(&[0, 1], Mode::TriangleStrip).is_empty());
+    }
+}
