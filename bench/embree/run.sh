@@ -11,7 +11,7 @@ out=target/bench-embree
 mkdir -p "$out"
 gcc -O3 -march=native -o "$out/trace" bench/embree/trace.c -lembree3 -lm
 cargo build --release -q -p prism
-prism=target/release/prism
+prism=${CARGO_TARGET_DIR:-target}/release/prism
 meshes=("$@")
 if [ ${#meshes[@]} -eq 0 ]; then
   meshes=(../shared/scenes/stanford-bunny-obj/stanford-bunny.obj
