@@ -4,12 +4,15 @@
 
 pub mod accel;
 pub mod camera;
+pub mod filter;
 pub mod integrator;
 pub mod light;
+pub mod microfacet;
 pub mod optics;
 pub mod render;
 pub mod sampler;
 pub mod shape;
+pub mod sobol;
 pub mod texture;
 mod validate;
 pub mod world;
