@@ -2,7 +2,8 @@
 
 use prism_math::{Mat4, Vec3};
 
-/// A pinhole camera. In its own frame it sits at the origin looking down −Z with +Y up
+/// A camera: a thin lens of radius `aperture_radius` focused at `focus_distance`, which with
+/// aperture 0 is a pinhole. In its own frame it sits at the origin looking down −Z with +Y up
 /// (glTF's convention); `world_from_camera` places it (rotation and translation only).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct View {
@@ -10,6 +11,10 @@ pub struct View {
     pub world_from_camera: Mat4,
     /// Vertical field of view in radians, in `(0, π)`.
     pub fov_y: f32,
+    /// Radius of the lens aperture in scene units; 0 for a pinhole (everything sharp).
+    pub aperture_radius: f32,
+    /// Distance along the view direction of the plane in focus, scene units, > 0.
+    pub focus_distance: f32,
 }
 
 impl View {
@@ -38,7 +43,14 @@ impl View {
         Some(Self {
             world_from_camera,
             fov_y,
+            aperture_radius: 0.0,
+            focus_distance: (target - position).length(),
         })
+    }
+
+    /// This camera with a thin lens of radius `aperture_radius` focused at `focus_distance`.
+    pub fn with_lens(self, aperture_radius: f32, focus_distance: f32) -> Self {
+        Self { aperture_radius, focus_distance, ..self }
     }
 
     /// The camera's position in the world.

@@ -1,18 +1,20 @@
-//! The pinhole camera: image positions to primary rays.
+//! The camera: image positions (and lens positions) to primary rays.
 
 use prism_core::View;
-use prism_math::{Mat4, Ray, Vec2, Vec3};
+use prism_math::{Mat4, Ray, Vec2, Vec3, sampling::concentric_disk};
 
-/// A pinhole camera for a given image size.
+/// A thin-lens camera for a given image size; with aperture 0 a pinhole.
 #[derive(Clone, Copy, Debug)]
-pub struct PinholeCamera {
+pub struct Camera {
     world_from_camera: Mat4,
     /// Half-extent of the image plane at distance 1, horizontally and vertically.
     half_extent: Vec2,
     image_size: Vec2,
+    aperture_radius: f32,
+    focus_distance: f32,
 }
 
-impl PinholeCamera {
+impl Camera {
     /// The camera of `view` rendering a `width × height` image (square pixels; the vertical
     /// field of view is kept, the horizontal one follows the aspect ratio).
     pub fn new(view: &View, width: u32, height: u32) -> Self {
@@ -22,21 +24,50 @@ impl PinholeCamera {
             world_from_camera: view.world_from_camera,
             half_extent: Vec2::new(tan_half * aspect, tan_half),
             image_size: Vec2::new(width as f32, height as f32),
+            aperture_radius: view.aperture_radius,
+            focus_distance: view.focus_distance,
         }
     }
 
-    /// The ray through image position `raster` (pixels, `(0,0)` the top-left corner of the
-    /// image, `(x + 0.5, y + 0.5)` the centre of pixel `(x, y)`), unit direction.
+    /// Camera-space direction (not normalised, `z = −1`) through image position `raster`.
     #[inline]
-    pub fn ray(&self, raster: Vec2) -> Ray {
+    fn film_direction(&self, raster: Vec2) -> Vec3 {
         let ndc = raster / self.image_size; // [0,1]², y down
         let x = (2.0 * ndc.x - 1.0) * self.half_extent.x;
         let y = (1.0 - 2.0 * ndc.y) * self.half_extent.y;
+        Vec3::new(x, y, -1.0)
+    }
+
+    /// The ray through image position `raster` (pixels, `(0,0)` the top-left corner of the
+    /// image, `(x + 0.5, y + 0.5)` the centre of pixel `(x, y)`) from the lens centre: the
+    /// pinhole ray, unit direction.
+    #[inline]
+    pub fn ray(&self, raster: Vec2) -> Ray {
         let dir = self
             .world_from_camera
-            .transform_vector3(Vec3::new(x, y, -1.0))
+            .transform_vector3(self.film_direction(raster))
             .normalize();
         Ray::new(self.world_from_camera.w_axis.truncate(), dir)
+    }
+
+    /// The ray through image position `raster` from lens position `lens ∈ [0,1)²` (mapped
+    /// uniformly onto the aperture disk by the concentric map): it starts on the lens and
+    /// passes through the point of the focus plane (at distance `focus_distance` along the
+    /// view axis) that the pinhole ray reaches. So that plane is sharp and a point at depth z
+    /// is blurred over a disk of diameter `2·aperture·|z − focus| / focus` in the world, i.e.
+    /// `2·aperture·|z − focus| / (focus·z)` on the image plane at distance 1 — the thin-lens
+    /// circle of confusion (Potmesil & Chakravarty 1981; pbrt-v4 §5.2.3). With aperture 0 it
+    /// is exactly [`Camera::ray`].
+    #[inline]
+    pub fn lens_ray(&self, raster: Vec2, lens: Vec2) -> Ray {
+        if self.aperture_radius == 0.0 {
+            return self.ray(raster);
+        }
+        let focus_point = self.focus_distance * self.film_direction(raster);
+        let on_lens = (self.aperture_radius * concentric_disk(lens)).extend(0.0);
+        let dir = (focus_point - on_lens).normalize();
+        let m = &self.world_from_camera;
+        Ray::new(m.transform_point3(on_lens), m.transform_vector3(dir))
     }
 }
 
@@ -44,16 +75,19 @@ impl PinholeCamera {
 mod tests {
     use super::*;
 
-    #[test]
-    fn centre_ray_looks_at_the_target_and_corners_span_the_fov() {
-        let view = View::look_at(
+    fn view() -> View {
+        View::look_at(
             Vec3::new(0.0, 1.0, 5.0),
             Vec3::new(0.0, 1.0, 0.0),
             Vec3::Y,
             1.0,
         )
-        .unwrap();
-        let cam = PinholeCamera::new(&view, 200, 100);
+        .unwrap()
+    }
+
+    #[test]
+    fn centre_ray_looks_at_the_target_and_corners_span_the_fov() {
+        let cam = Camera::new(&view(), 200, 100);
         let c = cam.ray(Vec2::new(100.0, 50.0));
         assert!((c.dir - Vec3::NEG_Z).length() < 1e-6);
         assert_eq!(c.origin, Vec3::new(0.0, 1.0, 5.0));
@@ -62,5 +96,46 @@ mod tests {
         assert!(top.dir.y > 0.0, "row 0 is the top of the image");
         let right = cam.ray(Vec2::new(200.0, 50.0));
         assert!(right.dir.x > 0.0, "+x is to the right");
+    }
+
+    #[test]
+    fn lens_rays_meet_on_the_focus_plane_and_spread_by_the_thin_lens_formula() {
+        let (aperture, focus) = (0.2f32, 3.0f32);
+        let cam = Camera::new(&view().with_lens(aperture, focus), 200, 100);
+        assert_eq!(
+            cam.lens_ray(Vec2::new(30.0, 70.0), Vec2::new(0.1, 0.9))
+                .origin
+                .z,
+            5.0
+        );
+        let raster = Vec2::new(130.0, 40.0);
+        let pinhole = cam.ray(raster);
+        // Where the pinhole ray crosses the focus plane z = 5 − focus, all lens rays cross.
+        let focus_point = pinhole.at(focus / -pinhole.dir.z);
+        for lens in [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.99, 0.5),
+            Vec2::new(0.3, 0.8),
+        ] {
+            let r = cam.lens_ray(raster, lens);
+            assert!((r.origin - Vec3::new(0.0, 1.0, 5.0)).length() <= aperture + 1e-6);
+            let p = r.at((r.origin.z - focus_point.z) / -r.dir.z);
+            assert!(
+                (p - focus_point).length() < 1e-5,
+                "{p:?} vs {focus_point:?}"
+            );
+            // At depth z the rays spread over the circle of confusion 2·a·|z − f| / f around
+            // the pinhole ray's point (similar triangles through the focus point).
+            let z = 7.0f32;
+            let spread = (r.at(z / -r.dir.z) - pinhole.at(z / -pinhole.dir.z)).length();
+            let lens_offset = (r.origin - pinhole.origin).length();
+            assert!(
+                (spread - lens_offset * (z - focus) / focus).abs() < 1e-4,
+                "{spread}"
+            );
+        }
+        // A zero aperture is exactly the pinhole.
+        let pin = Camera::new(&view(), 200, 100);
+        assert_eq!(pin.lens_ray(raster, Vec2::new(0.7, 0.2)), pin.ray(raster));
     }
 }

@@ -204,6 +204,18 @@ pub fn view(v: &View) -> Result<(), CoreError> {
             "camera transform must be finite and invertible".into(),
         ));
     }
+    if !(v.aperture_radius.is_finite() && v.aperture_radius >= 0.0) {
+        return Err(CoreError::InvalidView(format!(
+            "aperture radius must be finite and ≥ 0, got {}",
+            v.aperture_radius
+        )));
+    }
+    if !(v.focus_distance.is_finite() && v.focus_distance > 0.0) {
+        return Err(CoreError::InvalidView(format!(
+            "focus distance must be finite and > 0, got {}",
+            v.focus_distance
+        )));
+    }
     if !(v.fov_y > 0.0 && v.fov_y < std::f32::consts::PI) {
         return Err(CoreError::InvalidView(format!(
             "vertical field of view must be in (0, π) radians, got {}",

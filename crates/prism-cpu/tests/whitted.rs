@@ -47,7 +47,7 @@ fn diffuse_plane_under_a_point_light_matches_the_closed_form() {
     );
     let (w, h) = (48u32, 32u32);
     let fb = render(&mut core, w, h, 1, 0);
-    let cam = prism_cpu::camera::PinholeCamera::new(&view, w, h);
+    let cam = prism_cpu::camera::Camera::new(&view, w, h);
     let mut worst = 0.0f32;
     for y in 0..h {
         for x in 0..w {
@@ -451,4 +451,14 @@ fn bad_references_are_errors_not_panics() {
         core.render(&RenderSettings::default(), &mut fb, &NoProgress)
             .is_err()
     );
+}
+
+#[test]
+fn degenerate_lenses_are_refused() {
+    let mut core = CpuCore::new();
+    let view = top_view(2.0, 40.0);
+    assert!(core.set_view(&view.with_lens(-0.1, 1.0)).is_err());
+    assert!(core.set_view(&view.with_lens(0.1, 0.0)).is_err());
+    assert!(core.set_view(&view.with_lens(f32::NAN, 1.0)).is_err());
+    assert!(core.set_view(&view.with_lens(0.1, 2.0)).is_ok());
 }
