@@ -1,7 +1,7 @@
 //! The image loop: the frame is cut into tiles rendered in parallel; each pixel's samples
 //! are summed in a fixed order, so the image does not depend on the thread count.
 
-use crate::camera::PinholeCamera;
+use crate::camera::Camera;
 use crate::integrator::{Integrator, TraceStats};
 use crate::sampler::{IndependentSampler, Sampler};
 use crate::world::World;
@@ -31,7 +31,7 @@ pub fn render_pass(
     progress: &dyn RenderProgress,
 ) -> TraceStats {
     let (width, height) = (frame.width(), frame.height());
-    let camera = PinholeCamera::new(view, width, height);
+    let camera = Camera::new(view, width, height);
     let first_sample = frame.samples_per_pixel() as u64;
     let tiles: Vec<Tile> = (0..height.div_ceil(TILE_SIZE))
         .flat_map(|ty| {
@@ -91,7 +91,7 @@ pub fn render_pass(
 /// `settings.jitter` is set. Rendering and `prism explain` both start here.
 #[inline]
 pub fn camera_ray(
-    camera: &PinholeCamera,
+    camera: &Camera,
     settings: &RenderSettings,
     pixel_index: u64,
     x: u32,
