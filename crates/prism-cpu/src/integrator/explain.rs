@@ -8,7 +8,7 @@ use super::recorder::{Cut, Recorder, Term};
 use super::whitted::Whitted;
 use crate::CpuCore;
 use crate::accel::Hit;
-use crate::camera::PinholeCamera;
+use crate::camera::Camera;
 use crate::light::LightSample;
 use crate::render::camera_ray;
 use crate::world::{SurfaceHit, World};
@@ -534,7 +534,7 @@ impl CpuCore {
             .view
             .ok_or_else(|| CoreError::InvalidView("no camera was set".into()))?;
         let world = self.world()?;
-        let camera = PinholeCamera::new(&view, width, height);
+        let camera = Camera::new(&view, width, height);
         let ray = camera_ray(
             &camera,
             settings,
