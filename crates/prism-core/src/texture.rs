@@ -180,6 +180,9 @@ mod tests {
         );
         let p = t.apply(Vec2::new(1.0, 0.0));
         assert!((p - Vec2::new(0.5, -2.0)).length() < 1e-6, "{p}");
-        assert_eq!(UvTransform::IDENTITY.apply(Vec2::new(0.3, 0.7)), Vec2::new(0.3, 0.7));
+        assert_eq!(
+            UvTransform::IDENTITY.apply(Vec2::new(0.3, 0.7)),
+            Vec2::new(0.3, 0.7)
+        );
     }
 }

@@ -8,7 +8,7 @@ use prism_core::*;
 /// A diffuse ball of radius 1 at the origin seen from +Z at distance 4, a mirror ball beside
 /// it, one point light behind the camera.
 fn scene() -> prism_cpu::CpuCore {
-    let view = View::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 0.5).unwrap();
+    let view = View::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 1.2).unwrap();
     core_with(
         &[
             diffuse(Rgb::new(0.8, 0.4, 0.2)),
@@ -43,7 +43,10 @@ fn render_view(kind: IntegratorKind) -> FrameBuffer {
 #[test]
 fn normals_albedo_and_depth_at_the_centre_of_a_ball() {
     let n = render_view(IntegratorKind::Normals).pixel(20, 20);
-    assert!((Vec3::new(n.r, n.g, n.b) - Vec3::Z).length() < 1e-3, "{n:?}");
+    assert!(
+        (Vec3::new(n.r, n.g, n.b) - Vec3::Z).length() < 1e-3,
+        "{n:?}"
+    );
     let a = render_view(IntegratorKind::Albedo).pixel(20, 20);
     assert_eq!(a, Rgb::new(0.8, 0.4, 0.2));
     let d = render_view(IntegratorKind::Depth).pixel(20, 20);

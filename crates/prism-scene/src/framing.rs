@@ -32,7 +32,8 @@ pub fn scene_bounds(scene: &Scene) -> Option<Aabb> {
     }
     for s in &scene.shapes {
         match s.geometry {
-            ShapeGeometry::Sphere { center, radius } | ShapeGeometry::Disk { center, radius, .. } => {
+            ShapeGeometry::Sphere { center, radius }
+            | ShapeGeometry::Disk { center, radius, .. } => {
                 grow(center - Vec3::splat(radius));
                 grow(center + Vec3::splat(radius));
             }
@@ -60,8 +61,10 @@ pub fn framing_camera(bounds: Option<Aabb>) -> View {
     let fov = DEFAULT_FOV_Y_DEGREES.to_radians();
     let distance = radius / (0.5 * fov).sin() * 1.05;
     let dir = Vec3::new(0.0, 0.25, 1.0).normalize();
-    View::look_at(center + distance * dir, center, Vec3::Y, fov)
-        .unwrap_or_else(|| View::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, fov).expect("a fixed valid camera"))
+    View::look_at(center + distance * dir, center, Vec3::Y, fov).unwrap_or_else(|| {
+        View::look_at(Vec3::new(0.0, 0.0, 5.0), Vec3::ZERO, Vec3::Y, fov)
+            .expect("a fixed valid camera")
+    })
 }
 
 /// The default light of a scene without lights: a white directional light of irradiance

@@ -95,9 +95,36 @@ struct MappedMaterial {
 
 impl<'p> Loader<'p> {
     fn new(path: &'p Path, bytes: &[u8]) -> Result<Self, SceneError> {
-        let gltf = gltf::Gltf::from_slice_without_validation(bytes)
+        let (json, blob) = if bytes.starts_with(b"glTF") {
+            let (json, bin) = split_glb(bytes).map_err(|e| invalid(path, format!("GLB: {e}")))?;
+            (json, bin.map(<[u8]>::to_vec))
+        } else {
+            (bytes, None)
+        };
+        let mut gltf = gltf::Gltf::from_slice_without_validation(json)
+            .or_else(|first| relaxed_parse(json).ok_or(first))
             .map_err(|e| invalid(path, format!("not a readable glTF file: {e}")))?;
+        gltf.blob = blob;
         let doc = gltf.document;
+        // The `gltf` crate's validation indexes the POSITION accessor unchecked.
+        let accessor_count = doc.as_json().accessors.len();
+        for (m, mesh) in doc.as_json().meshes.iter().enumerate() {
+            for (p, prim) in mesh.primitives.iter().enumerate() {
+                if let Some((name, a)) = prim
+                    .attributes
+                    .iter()
+                    .find(|(_, a)| a.value() >= accessor_count)
+                {
+                    return Err(invalid(
+                        path,
+                        format!(
+                            "meshes[{m}].primitives[{p}].attributes: {name:?} refers to                              accessor {}, but there are {accessor_count}",
+                            a.value()
+                        ),
+                    ));
+                }
+            }
+        }
         for ext in doc.extensions_required() {
             if !SUPPORTED_EXTENSIONS.contains(&ext) {
                 return Err(invalid(
@@ -114,8 +141,17 @@ impl<'p> Loader<'p> {
         let mut errors = Vec::new();
         root.validate(root, gltf::json::Path::new, &mut |p, e| {
             let p = p().to_string();
-            // Required extensions were checked above, against Prism's own list.
-            if !p.starts_with("extensionsRequired") {
+            // Required extensions were checked above, against Prism's own list. The `gltf`
+            // crate calls some legal omissions errors: an accessor without a buffer view
+            // (zeros), a texture without a source (an extension's image), a primitive
+            // without POSITION (skipped), a light of a type from a later version.
+            let legal = p.starts_with("extensionsRequired")
+                || (p.starts_with("accessors[") && p.ends_with("].bufferView"))
+                || (p.starts_with("textures[") && p.ends_with("].source"))
+                || p.ends_with("attributes[\"POSITION\"]")
+                || (p.contains("khrLightsPunctual.lights[") && p.ends_with("].type"))
+                || (p.starts_with("accessors[") && p.ends_with("].type"));
+            if !legal {
                 errors.push(format!("{p}: {e}"));
             }
         });
@@ -400,22 +436,36 @@ impl<'p> Loader<'p> {
     }
 
     fn load_buffer(&mut self, index: usize) -> Result<Vec<u8>, String> {
-        let buffer = self.doc.buffers().nth(index).expect("index in range");
-        let data = match buffer.source() {
-            gltf::buffer::Source::Bin => {
+        let (length, uri) = {
+            let buffer = self.doc.buffers().nth(index).expect("index in range");
+            let uri = match buffer.source() {
+                gltf::buffer::Source::Bin => None,
+                gltf::buffer::Source::Uri(uri) => Some(uri.to_owned()),
+            };
+            (buffer.length(), uri)
+        };
+        let data = match uri.as_deref() {
+            None => {
                 if index != 0 {
                     return Err("only the first buffer may be the GLB binary chunk".into());
                 }
-                self.blob
-                    .take()
-                    .ok_or("the buffer has no uri and the file has no GLB binary chunk")?
+                match self.blob.take() {
+                    Some(b) => b,
+                    None => {
+                        // Legal JSON (the data may be supplied by other means); Prism reads zeros.
+                        self.ignore("a buffer without uri or GLB data reads as zeros");
+                        if length > crate::MAX_SCENE_FILE_BYTES as usize {
+                            return Err("a buffer without data claims more than 256 MiB".into());
+                        }
+                        vec![0; length]
+                    }
+                }
             }
-            gltf::buffer::Source::Uri(uri) => self.uri_bytes(uri)?,
+            Some(uri) => self.uri_bytes(uri)?,
         };
-        if data.len() < buffer.length() {
+        if data.len() < length {
             return Err(format!(
-                "byteLength is {} but the data has only {} bytes",
-                buffer.length(),
+                "byteLength is {length} but the data has only {} bytes",
                 data.len()
             ));
         }
@@ -443,7 +493,12 @@ impl<'p> Loader<'p> {
 
     /// Bytes of a buffer view, bounds-checked.
     fn view_bytes(&mut self, view: &gltf::buffer::View) -> Result<&[u8], SceneError> {
-        self.view_bytes_at(view.index(), view.buffer().index(), view.offset(), view.length())
+        self.view_bytes_at(
+            view.index(),
+            view.buffer().index(),
+            view.offset(),
+            view.length(),
+        )
     }
 
     /// Bytes `offset..offset + length` of buffer `buffer` (buffer view `index`).
@@ -477,6 +532,13 @@ impl<'p> Loader<'p> {
     /// buffer view reads as zeros; sparse values are applied.
     fn accessor(&mut self, acc: &gltf::Accessor) -> Result<(Vec<f64>, usize), SceneError> {
         let at = format!("accessors[{}]", acc.index());
+        let raw = &self.doc.as_json().accessors[acc.index()];
+        if matches!(raw.type_, Checked::Invalid) || matches!(raw.component_type, Checked::Invalid) {
+            return Err(self.err(format!("{at}: unknown type or componentType")));
+        }
+        if acc.view().is_none() && acc.offset() != 0 {
+            return Err(self.err(format!("{at}: byteOffset without a bufferView")));
+        }
         let n = match acc.dimensions() {
             Dimensions::Scalar => 1,
             Dimensions::Vec2 => 2,
@@ -623,7 +685,10 @@ impl<'p> Loader<'p> {
                 self.ignore("points and lines are not rendered (they make no triangles)");
                 continue;
             }
-            let material = prim.material().index().map_or(default_material, |i| i as u32);
+            let material = prim
+                .material()
+                .index()
+                .map_or(default_material, |i| i as u32);
             let mm = materials[material as usize];
             if mm.invisible {
                 continue;
@@ -668,9 +733,7 @@ impl<'p> Loader<'p> {
                         })
                         .collect();
                     if bad {
-                        self.ignore(
-                            "zero or non-finite normals are replaced by the face normal",
-                        );
+                        self.ignore("zero or non-finite normals are replaced by the face normal");
                     }
                     Some(normals)
                 }
@@ -700,7 +763,11 @@ impl<'p> Loader<'p> {
             let indices: Vec<u32> = match prim.indices() {
                 Some(acc) => {
                     let (v, n) = self.accessor(&acc)?;
-                    if n != 1 || !matches!(acc.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                    if n != 1
+                        || !matches!(
+                            acc.data_type(),
+                            DataType::U8 | DataType::U16 | DataType::U32
+                        )
                     {
                         return Err(self.err(format!(
                             "{at}: indices must be unsigned integer scalars (accessors[{}])",
@@ -786,25 +853,23 @@ impl<'p> Loader<'p> {
 
     fn light(&mut self, node: &gltf::Node, world: Mat4) -> Result<Option<Light>, SceneError> {
         use gltf::json::extensions::scene::khr_lights_punctual::Type;
-        let Some(ext) = node
-            .extensions()
-            .and_then(|e| e.get("KHR_lights_punctual"))
-            .cloned()
+        let root = self.doc.as_json();
+        let Some(index) = root.nodes[node.index()]
+            .extensions
+            .as_ref()
+            .and_then(|e| e.khr_lights_punctual.as_ref())
+            .map(|l| l.light.value())
         else {
             return Ok(None);
         };
         let at = format!("nodes[{}].extensions.KHR_lights_punctual", node.index());
-        let Some(index) = ext.get("light").and_then(|v| v.as_u64()) else {
-            return Err(self.err(format!("{at}: missing `light` index")));
-        };
-        let root = self.doc.as_json();
         let lights = root
             .extensions
             .as_ref()
             .and_then(|e| e.khr_lights_punctual.as_ref())
             .map(|l| l.lights.as_slice())
             .unwrap_or(&[]);
-        let Some(l) = lights.get(index as usize) else {
+        let Some(l) = lights.get(index) else {
             return Err(self.err(format!(
                 "{at}: light {index} does not exist ({} lights defined)",
                 lights.len()
@@ -834,8 +899,9 @@ impl<'p> Loader<'p> {
                 intensity: rgb,
             },
             Checked::Valid(Type::Directional) => Light::Directional {
-                direction: direction
-                    .ok_or_else(|| self.err(format!("{at}: the light's node has a degenerate rotation")))?,
+                direction: direction.ok_or_else(|| {
+                    self.err(format!("{at}: the light's node has a degenerate rotation"))
+                })?,
                 irradiance: rgb,
             },
             Checked::Valid(Type::Spot) => {
@@ -846,7 +912,11 @@ impl<'p> Loader<'p> {
                         (s.inner_cone_angle, s.outer_cone_angle)
                     });
                 let half_pi = std::f32::consts::FRAC_PI_2;
-                if !(inner.is_finite() && outer.is_finite() && inner >= 0.0 && inner < outer && outer <= half_pi)
+                if !(inner.is_finite()
+                    && outer.is_finite()
+                    && inner >= 0.0
+                    && inner < outer
+                    && outer <= half_pi)
                 {
                     return Err(self.err(format!(
                         "KHR_lights_punctual.lights[{index}]: spot cone angles must satisfy \
@@ -864,9 +934,8 @@ impl<'p> Loader<'p> {
                 }
             }
             Checked::Invalid => {
-                return Err(self.err(format!(
-                    "KHR_lights_punctual.lights[{index}]: unknown light type"
-                )));
+                self.ignore("lights of an unknown type are left out");
+                return Ok(None);
             }
         }))
     }
@@ -909,7 +978,11 @@ impl<'p> Loader<'p> {
         let (ws, wt) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
         let root = self.doc.as_json();
         let source = root.textures[texture.index()].source.value();
-        let image = root.images.get(source).ok_or("its image does not exist")?.clone();
+        let image = root
+            .images
+            .get(source)
+            .ok_or("its image does not exist")?
+            .clone();
         let bytes = if let Some(view) = image.buffer_view {
             let (buffer, offset, length) = {
                 let v = self
@@ -933,7 +1006,8 @@ impl<'p> Loader<'p> {
     fn uv_transform(&mut self, info: &gltf::texture::Info) -> (UvTransform, u32) {
         match info.texture_transform() {
             Some(t) => {
-                let m = UvTransform::from_offset_rotation_scale(t.offset(), t.rotation(), t.scale());
+                let m =
+                    UvTransform::from_offset_rotation_scale(t.offset(), t.rotation(), t.scale());
                 if m.is_finite() {
                     (m, t.tex_coord().unwrap_or(info.tex_coord()))
                 } else {
@@ -950,7 +1024,13 @@ impl<'p> Loader<'p> {
             Some(i) => format!("materials[{i}]"),
             None => "the default material".to_owned(),
         };
-        let finite01 = |v: f32| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+        let finite01 = |v: f32| {
+            if v.is_finite() {
+                v.clamp(0.0, 1.0)
+            } else {
+                0.0
+            }
+        };
         let pbr = m.pbr_metallic_roughness();
         let base = pbr.base_color_factor().map(finite01);
         let factor = Rgb::new(base[0], base[1], base[2]);
@@ -964,7 +1044,10 @@ impl<'p> Loader<'p> {
             None => None,
         };
         let mean_of = |s: &Self, t: u32| image_texture::mean_rgb(&s.textures[t as usize]);
-        let (mut metal, mut rough) = (finite01(pbr.metallic_factor()), finite01(pbr.roughness_factor()));
+        let (mut metal, mut rough) = (
+            finite01(pbr.metallic_factor()),
+            finite01(pbr.roughness_factor()),
+        );
         if let Some(info) = pbr.metallic_roughness_texture()
             && let Some(t) = self.texture(&info.texture(), false)
         {
@@ -1094,6 +1177,92 @@ impl<'p> Loader<'p> {
             invisible,
             uv_set,
         })
+    }
+}
+
+/// The JSON chunk and the optional BIN chunk of a GLB container, every length checked.
+fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
+    let u32_at = |o: usize| -> Option<usize> {
+        bytes
+            .get(o..o + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    let version = u32_at(4).ok_or("the 12-byte header is truncated")?;
+    if version != 2 {
+        return Err(format!(
+            "container version {version}; Prism reads version 2"
+        ));
+    }
+    let length = u32_at(8).ok_or("the 12-byte header is truncated")?;
+    if length > bytes.len() {
+        return Err(format!(
+            "the header says {length} bytes, but the file has {}",
+            bytes.len()
+        ));
+    }
+    let (mut offset, mut json, mut bin) = (12usize, None, None);
+    while offset + 8 <= length {
+        let (len, kind) = (u32_at(offset).unwrap_or(0), u32_at(offset + 4).unwrap_or(0));
+        let start = offset + 8;
+        let end = start
+            .checked_add(len)
+            .filter(|&e| e <= length)
+            .ok_or_else(|| {
+                format!("a chunk of {len} bytes at offset {offset} overruns the file")
+            })?;
+        match kind {
+            0x4E4F_534A if json.is_none() && offset == 12 => json = Some(&bytes[start..end]),
+            0x4E4F_534A => return Err("a second JSON chunk".into()),
+            0x004E_4942 if bin.is_none() && json.is_some() => bin = Some(&bytes[start..end]),
+            0x004E_4942 => return Err("a misplaced or second BIN chunk".into()),
+            _ => {} // unknown chunks are skipped, as the specification says
+        }
+        offset = end.next_multiple_of(4);
+    }
+    let json = json.ok_or("the first chunk is not JSON")?;
+    Ok((json, bin))
+}
+
+/// A second try at a document the `gltf` crate's strict schema refuses although the
+/// specification allows it: animations are dropped (Prism ignores them, and newer
+/// animation targets lack `node`) and a scene without `nodes` gets an empty list.
+fn relaxed_parse(bytes: &[u8]) -> Option<gltf::Gltf> {
+    if bytes.starts_with(b"glTF") {
+        return None;
+    }
+    let mut v: gltf::json::Value = gltf::json::deserialize::from_slice(bytes).ok()?;
+    integral_floats_to_integers(&mut v);
+    let root = v.as_object_mut()?;
+    root.remove("animations");
+    if let Some(scenes) = root.get_mut("scenes").and_then(|s| s.as_array_mut()) {
+        for s in scenes.iter_mut().filter_map(|s| s.as_object_mut()) {
+            s.entry("nodes")
+                .or_insert_with(|| gltf::json::Value::Array(Vec::new()));
+        }
+    }
+    let json: gltf::json::Root = gltf::json::deserialize::from_value(v).ok()?;
+    Some(gltf::Gltf {
+        document: gltf::Document::from_json_without_validation(json),
+        blob: None,
+    })
+}
+
+/// JSON allows an integer to be written `1.0`; serde's integer fields do not.
+fn integral_floats_to_integers(v: &mut gltf::json::Value) {
+    use gltf::json::Value;
+    match v {
+        Value::Number(n) => {
+            if let Some(f) = n.as_f64()
+                && n.is_f64()
+                && f.fract() == 0.0
+                && (0.0..9.0e15).contains(&f)
+            {
+                *v = Value::from(f as u64);
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(integral_floats_to_integers),
+        Value::Object(o) => o.values_mut().for_each(integral_floats_to_integers),
+        _ => {}
     }
 }
 

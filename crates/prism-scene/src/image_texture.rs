@@ -49,7 +49,15 @@ pub fn decode(bytes: &[u8], srgb: bool, wrap_s: Wrap, wrap_t: Wrap) -> Result<Te
         image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_) => img
             .to_rgba32f()
             .pixels()
-            .map(|p| p.0.map(|c| if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 }))
+            .map(|p| {
+                p.0.map(|c| {
+                    if c.is_finite() {
+                        c.clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    }
+                })
+            })
             .collect(),
         _ if img.color().bytes_per_pixel() / img.color().channel_count().max(1) > 1 => {
             let decode = |c: f32| if srgb { srgb_to_linear(c) } else { c };
@@ -114,13 +122,25 @@ mod tests {
 
     #[test]
     fn decodes_srgb_png_to_linear() {
-        let t = decode(&png(2, 3, [255, 188, 0, 128]), true, Wrap::Repeat, Wrap::Clamp).unwrap();
+        let t = decode(
+            &png(2, 3, [255, 188, 0, 128]),
+            true,
+            Wrap::Repeat,
+            Wrap::Clamp,
+        )
+        .unwrap();
         assert_eq!((t.width(), t.height()), (2, 3));
         let [r, g, b, a] = t.texel(1, 2);
         assert_eq!((r, b), (1.0, 0.0));
         assert!((g - 0.5029).abs() < 1e-3, "{g}");
         assert!((a - 128.0 / 255.0).abs() < 1e-6);
-        let lin = decode(&png(1, 1, [188, 0, 0, 255]), false, Wrap::Repeat, Wrap::Repeat).unwrap();
+        let lin = decode(
+            &png(1, 1, [188, 0, 0, 255]),
+            false,
+            Wrap::Repeat,
+            Wrap::Repeat,
+        )
+        .unwrap();
         assert!((lin.texel(0, 0)[0] - 188.0 / 255.0).abs() < 1e-6);
     }
 

@@ -39,7 +39,10 @@ pub fn single_mesh_scene(
         emission: Vec::new(),
         textures: Vec::new(),
     });
-    let meshes: Vec<Mesh> = meshes.into_iter().filter(|m| !m.triangles.is_empty()).collect();
+    let meshes: Vec<Mesh> = meshes
+        .into_iter()
+        .filter(|m| !m.triangles.is_empty())
+        .collect();
     if meshes.is_empty() {
         warnings.push(format!(
             "{}: the file has no triangles: only the background will show",

@@ -34,7 +34,13 @@ fn text(bytes: &[u8]) -> (String, bool) {
     let utf16 = |be: bool| {
         let units: Vec<u16> = bytes[2..]
             .chunks_exact(2)
-            .map(|c| if be { u16::from_be_bytes([c[0], c[1]]) } else { u16::from_le_bytes([c[0], c[1]]) })
+            .map(|c| {
+                if be {
+                    u16::from_be_bytes([c[0], c[1]])
+                } else {
+                    u16::from_le_bytes([c[0], c[1]])
+                }
+            })
             .collect();
         String::from_utf16_lossy(&units)
     };
@@ -50,7 +56,10 @@ fn text(bytes: &[u8]) -> (String, bool) {
 
 /// `[r, g, b]` parsed from a raw MTL value (`Tf 0.5 0.5 0.5`, or one number for all three).
 fn rgb_param(s: &str) -> Option<Rgb> {
-    let v: Vec<f32> = s.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+    let v: Vec<f32> = s
+        .split_whitespace()
+        .filter_map(|t| t.parse().ok())
+        .collect();
     match v.as_slice() {
         [g] => Some(Rgb::splat(*g)),
         [r, g, b, ..] => Some(Rgb::new(*r, *g, *b)),
@@ -59,7 +68,13 @@ fn rgb_param(s: &str) -> Option<Rgb> {
 }
 
 fn clamp01(c: Rgb) -> Rgb {
-    c.map(|v| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 })
+    c.map(|v| {
+        if v.is_finite() {
+            v.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    })
 }
 
 /// Loads the OBJ file `bytes` read from `path`, with the MTL files it names.
@@ -80,24 +95,25 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
         ignore_lines: true,
     };
     let mtl_problems = std::cell::RefCell::new(Vec::new());
-    let (models, materials) = tobj::load_obj_buf(&mut Cursor::new(source.as_bytes()), &options, |p| {
-        let file = dir.join(p);
-        match read_bytes(&file) {
-            Ok(b) => {
-                let (t, _) = text(&b);
-                tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())).inspect_err(|e| {
-                    mtl_problems
-                        .borrow_mut()
-                        .push(format!("{}: {e}", file.display()));
-                })
+    let (models, materials) =
+        tobj::load_obj_buf(&mut Cursor::new(source.as_bytes()), &options, |p| {
+            let file = dir.join(p);
+            match read_bytes(&file) {
+                Ok(b) => {
+                    let (t, _) = text(&b);
+                    tobj::load_mtl_buf(&mut Cursor::new(t.as_bytes())).inspect_err(|e| {
+                        mtl_problems
+                            .borrow_mut()
+                            .push(format!("{}: {e}", file.display()));
+                    })
+                }
+                Err(e) => {
+                    mtl_problems.borrow_mut().push(e.to_string());
+                    Err(tobj::LoadError::OpenFileFailed)
+                }
             }
-            Err(e) => {
-                mtl_problems.borrow_mut().push(e.to_string());
-                Err(tobj::LoadError::OpenFileFailed)
-            }
-        }
-    })
-    .map_err(|e| invalid(path, format!("not a readable OBJ file: {e}")))?;
+        })
+        .map_err(|e| invalid(path, format!("not a readable OBJ file: {e}")))?;
     for p in mtl_problems.into_inner() {
         warnings.push(format!(
             "{}: material library: {p}; its materials are replaced by the default",
@@ -117,7 +133,15 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
     let mut texture_cache: HashMap<String, Option<u32>> = HashMap::new();
     let mut notes: HashMap<&'static str, usize> = HashMap::new();
     for m in &materials {
-        let (material, emission) = map_material(m, &dir, &mut out, &mut texture_cache, &mut warnings, &mut notes, path);
+        let (material, emission) = map_material(
+            m,
+            &dir,
+            &mut out,
+            &mut texture_cache,
+            &mut warnings,
+            &mut notes,
+            path,
+        );
         out.names.push(m.name.clone());
         out.materials.push(material);
         out.emission.push(emission);
@@ -151,7 +175,10 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
             return Err(invalid(
                 path,
-                format!("object `{}`: vertex {i} is not a finite point ({})", model.name, positions[i]),
+                format!(
+                    "object `{}`: vertex {i} is not a finite point ({})",
+                    model.name, positions[i]
+                ),
             ));
         }
         let material = match m.material_id {
@@ -167,7 +194,11 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
             mesh.normals = Some(
                 m.normals
                     .chunks_exact(3)
-                    .map(|c| Vec3::new(c[0], c[1], c[2]).try_normalize().unwrap_or(Vec3::ZERO))
+                    .map(|c| {
+                        Vec3::new(c[0], c[1], c[2])
+                            .try_normalize()
+                            .unwrap_or(Vec3::ZERO)
+                    })
                     .collect(),
             );
         }
@@ -187,7 +218,10 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
             if t.iter().any(|&i| i as usize >= n) {
                 return Err(invalid(
                     path,
-                    format!("object `{}`: a face refers to a vertex that does not exist", model.name),
+                    format!(
+                        "object `{}`: a face refers to a vertex that does not exist",
+                        model.name
+                    ),
                 ));
             }
             mesh.triangles.push([t[0], t[1], t[2]]);
@@ -219,7 +253,9 @@ fn map_material(
         .map(|v| if v.is_finite() { v.max(0.0) } else { 0.0 });
     let ni = m.optical_density.filter(|v| v.is_finite()).unwrap_or(1.5);
     let ior = if ni < 1.0 {
-        *notes.entry("an index of refraction (Ni) below 1 is raised to 1").or_default() += 1;
+        *notes
+            .entry("an index of refraction (Ni) below 1 is raised to 1")
+            .or_default() += 1;
         1.0
     } else {
         ni
@@ -267,9 +303,7 @@ fn map_material(
     }
     let dielectric = || Material::Dielectric {
         ior,
-        absorption: tf.map_or(Rgb::BLACK, |c| {
-            clamp01(c).map(|v| -(v.max(1e-6)).ln())
-        }),
+        absorption: tf.map_or(Rgb::BLACK, |c| clamp01(c).map(|v| -(v.max(1e-6)).ln())),
     };
     let mirror_or_partial = |albedo: Albedo| {
         if kd.is_black() {

@@ -83,7 +83,8 @@ pub fn load_ply(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
             ));
         }
     }
-    let get = |v: &DefaultElement, keys: &[&str]| keys.iter().find_map(|k| v.get(*k).and_then(scalar));
+    let get =
+        |v: &DefaultElement, keys: &[&str]| keys.iter().find_map(|k| v.get(*k).and_then(scalar));
     let mut mesh = Mesh {
         name: path
             .file_stem()
@@ -102,7 +103,8 @@ pub fn load_ply(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
             return Err(invalid(path, format!("vertex {i} is not finite: {p}")));
         }
         mesh.positions.push(p);
-        if let (Some(nx), Some(ny), Some(nz)) = (get(v, &["nx"]), get(v, &["ny"]), get(v, &["nz"])) {
+        if let (Some(nx), Some(ny), Some(nz)) = (get(v, &["nx"]), get(v, &["ny"]), get(v, &["nz"]))
+        {
             normals.push(
                 Vec3::new(nx as f32, ny as f32, nz as f32)
                     .try_normalize()
@@ -131,7 +133,10 @@ pub fn load_ply(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
             .iter()
             .find_map(|k| face.get(*k).and_then(list))
         else {
-            return Err(invalid(path, format!("face {f} has no vertex_indices list")));
+            return Err(invalid(
+                path,
+                format!("face {f} has no vertex_indices list"),
+            ));
         };
         if let Some(bad) = idx.iter().find(|&&i| i < 0 || i as usize >= n) {
             return Err(invalid(

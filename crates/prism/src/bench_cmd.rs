@@ -181,7 +181,7 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
 
     let ray_path = args.rays.as_deref().expect("clap requires --rays");
     let rays: Vec<FileRay> = bench_rays::read_rays(ray_path)?;
-    let traced: Vec<_> = rays.iter().map(FileRay::to_ray).collect();
+    let traced: Vec<_> = rays.iter().map(|r| r.to_ray()).collect();
     let any = args.query == Query::Any;
     let mut trace_s = f64::INFINITY;
     let (mut hits, mut sum_t) = (0u64, 0.0f64);

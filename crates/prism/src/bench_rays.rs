@@ -35,7 +35,7 @@ pub struct FileRay {
 impl FileRay {
     /// The ray Prism traces: the origin moved to `t_min` (so a hit's `t` is the traced
     /// distance plus `t_min`).
-    pub fn to_ray(&self) -> Ray {
+    pub fn to_ray(self) -> Ray {
         Ray::segment(
             self.origin + self.t_min * self.dir,
             self.dir,

@@ -52,6 +52,10 @@ pub enum Command {
     /// is reported before rendering, with exit status 2.
     Render(RenderArgs),
 
+    /// Print what a scene file contains: meshes, triangles, instances, materials by kind,
+    /// lights by type, cameras, textures, bounds, and the loader's warnings.
+    Info(crate::info_cmd::InfoArgs),
+
     /// Compare a linear image with a reference, as shared/refs/README.md measures it.
     ///
     /// Prints the ratio of mean luminances and the mean and 95th percentile of the relative
@@ -70,6 +74,14 @@ pub enum Command {
     /// every node. The root equals the pixel `prism render` gives for the same arguments, bit
     /// for bit. Without SCENE, the built-in scene.
     Explain(crate::explain_cmd::ExplainArgs),
+
+    /// Open the interactive viewer: the image converges while the camera rests.
+    ///
+    /// One jittered sample per pixel per frame is added while nothing changes; moving the
+    /// camera, switching the view or resizing the window restarts. F1 in the window lists the
+    /// keys. `--headless` renders the same frames without a window; `--script` drives either,
+    /// `--dump-frame` writes frames to files. Without a display the viewer says so (status 2).
+    View(crate::view::ViewArgs),
 }
 
 /// Arguments of `prism compare`.
@@ -170,6 +182,11 @@ pub struct RenderArgs {
     /// colours (normals as 0.5 + 0.5·n, counts and depth as a heat ramp over the image's range).
     #[arg(long, value_name = "NAME", default_value = "whitted", value_parser = crate::integrator_arg::parse)]
     pub integrator: prism_core::IntegratorKind,
+
+    /// Which of a glTF file's cameras to render through, counted from 0 as `prism info`
+    /// lists them. Default: the first perspective camera (or one framing the scene).
+    #[arg(long, value_name = "N")]
+    pub camera: Option<usize>,
 
     /// Also write the render statistics (resolution, spp, time, rays by kind, Mrays/s,
     /// recursion depth, rays cut) as one JSON object to FILE.

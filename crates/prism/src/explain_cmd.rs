@@ -6,7 +6,7 @@ use crate::render_cmd::{MAX_DEPTH, MAX_SPP};
 use crate::scene_input;
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use prism_core::{Light, Material, MAX_IMAGE_SIDE, RenderSettings, Rgb, ShapeGeometry, Vec3};
+use prism_core::{Light, MAX_IMAGE_SIDE, Material, RenderSettings, Rgb, ShapeGeometry, Vec3};
 use prism_cpu::CpuCore;
 use prism_cpu::integrator::explain::{
     Explanation, LightContribution, Outcome, RayNode, Surface, TermSource,
@@ -114,8 +114,16 @@ pub fn run(args: &ExplainArgs) -> Result<()> {
         seed: args.seed,
         ..RenderSettings::default()
     };
-    let explanation = explain(&input.scene, &settings, args.width, args.height, x, y, args.sample)
-        .with_context(|| format!("{}: cannot explain pixel {x},{y}", input.name))?;
+    let explanation = explain(
+        &input.scene,
+        &settings,
+        args.width,
+        args.height,
+        x,
+        y,
+        args.sample,
+    )
+    .with_context(|| format!("{}: cannot explain pixel {x},{y}", input.name))?;
     let text = if args.json {
         let mut v = to_json(&explanation, &input.scene);
         v["scene"] = json!(input.name);
@@ -125,7 +133,13 @@ pub fn run(args: &ExplainArgs) -> Result<()> {
         v["max_depth"] = json!(args.max_depth);
         serde_json::to_string_pretty(&v).context("cannot serialise the explanation")?
     } else {
-        to_text(&explanation, &input.scene, &input.name, args.width, args.height)
+        to_text(
+            &explanation,
+            &input.scene,
+            &input.name,
+            args.width,
+            args.height,
+        )
     };
     let _ = writeln!(std::io::stdout().lock(), "{text}");
     Ok(())
@@ -207,7 +221,9 @@ fn material_name(index: u32, scene: &Scene) -> String {
 
 fn light_name(index: usize, scene: &Scene) -> String {
     match scene.lights.get(index) {
-        Some(Light::Point { position, .. }) => format!("light {index} (point at {})", fv(*position)),
+        Some(Light::Point { position, .. }) => {
+            format!("light {index} (point at {})", fv(*position))
+        }
         Some(Light::Spot { position, .. }) => format!("light {index} (spot at {})", fv(*position)),
         Some(Light::Directional { direction, .. }) => {
             format!("light {index} (directional toward {})", fv(*direction))
@@ -524,7 +540,11 @@ fn node_text(s: &mut String, n: &RayNode, scene: &Scene, ind: &str) {
                                     fv(origin),
                                     fv(dir),
                                     distance,
-                                    if blocked { "BLOCKED (adds 0)" } else { "unblocked" },
+                                    if blocked {
+                                        "BLOCKED (adds 0)"
+                                    } else {
+                                        "unblocked"
+                                    },
                                     cos,
                                     fc(irradiance),
                                     fc(irradiance * cos)

@@ -51,7 +51,11 @@ pub fn heat(t: f32) -> [f32; 3] {
         [1.0, 0.9, 0.0],
         [0.9, 0.1, 0.05],
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let x = t * (STOPS.len() - 1) as f32;
     let i = (x.floor() as usize).min(STOPS.len() - 2);
     let f = x - i as f32;
@@ -74,7 +78,9 @@ pub fn display(kind: IntegratorKind, mut pixels: Vec<Rgb>) -> Vec<Rgb> {
         }
         IntegratorKind::Depth => {
             let hits = pixels.iter().map(|p| p.r).filter(|&d| d > 0.0);
-            let (lo, hi) = hits.fold((f32::INFINITY, 0.0f32), |(lo, hi), d| (lo.min(d), hi.max(d)));
+            let (lo, hi) = hits.fold((f32::INFINITY, 0.0f32), |(lo, hi), d| {
+                (lo.min(d), hi.max(d))
+            });
             let span = (hi - lo).max(1e-6);
             for p in &mut pixels {
                 if p.r > 0.0 {
@@ -117,8 +123,14 @@ mod tests {
         );
         assert_eq!(d[0], Rgb::WHITE);
         assert!(d[1].r < d[0].r && d[2] == Rgb::BLACK);
-        let r = display(IntegratorKind::Rays(None), vec![Rgb::splat(1.0), Rgb::splat(8.0)]);
-        assert!(r[1].r > r[1].b && r[0].b > r[0].r, "low is blue, high is red");
+        let r = display(
+            IntegratorKind::Rays(None),
+            vec![Rgb::splat(1.0), Rgb::splat(8.0)],
+        );
+        assert!(
+            r[1].r > r[1].b && r[0].b > r[0].r,
+            "low is blue, high is red"
+        );
         assert_eq!(heat(2.0), heat(1.0));
     }
 }

@@ -7,12 +7,14 @@ mod bench_cmd;
 mod bench_rays;
 mod cli;
 mod compare_cmd;
+mod info_cmd;
 mod explain_cmd;
 mod integrator_arg;
 mod progress;
 mod render_cmd;
 mod scene_input;
 mod stats;
+mod view;
 
 use clap::Parser;
 use cli::{Cli, Command};
@@ -25,8 +27,10 @@ fn main() -> ExitCode {
     let result = match Cli::parse().into_command() {
         Command::Render(args) => render_cmd::run(&args),
         Command::Compare(args) => compare_cmd::run(&args),
+        Command::Info(args) => info_cmd::run(&args),
         Command::Bench(args) => bench_cmd::run(&args),
         Command::Explain(args) => explain_cmd::run(&args),
+        Command::View(args) => view::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -131,7 +131,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     }
 
-    let input = scene_input::load(plan.scene.as_deref())?;
+    let input = scene_input::load_with(plan.scene.as_deref(), args.camera)?;
     for warning in &input.report.warnings {
         eprintln!("warning: {warning}");
     }

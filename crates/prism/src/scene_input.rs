@@ -17,6 +17,23 @@ pub struct SceneInput {
     pub report: LoadReport,
 }
 
+/// [`load`] with a choice of the file's camera (`--camera N`; glTF).
+pub fn load_with(path: Option<&Path>, camera: Option<usize>) -> Result<SceneInput> {
+    match (path, camera) {
+        (Some(path), Some(_)) => {
+            let options = prism_scene::LoadOptions { camera };
+            let (scene, report) = prism_scene::load_with(path, &options)?;
+            Ok(SceneInput {
+                scene,
+                name: path.display().to_string(),
+                report,
+            })
+        }
+        (None, Some(_)) => anyhow::bail!("--camera needs a scene file"),
+        (_, None) => load(path),
+    }
+}
+
 /// Loads `path`, or takes the built-in default scene when there is none. A loader error
 /// already names the file, line and column, so it is passed on as it is.
 pub fn load(path: Option<&Path>) -> Result<SceneInput> {

@@ -106,8 +106,15 @@ fn jittered_samples_are_explained_too() {
     core.render(&settings, &mut fb, &NoProgress).unwrap();
     for (x, y) in [(80, 50), (60, 70), (10, 90), (120, 40)] {
         let sum: [f64; 3] = (0..3).fold([0.0; 3], |acc, s| {
-            let l = core.explain_pixel(&settings, W, H, x, y, s).unwrap().radiance;
-            [acc[0] + l.r as f64, acc[1] + l.g as f64, acc[2] + l.b as f64]
+            let l = core
+                .explain_pixel(&settings, W, H, x, y, s)
+                .unwrap()
+                .radiance;
+            [
+                acc[0] + l.r as f64,
+                acc[1] + l.g as f64,
+                acc[2] + l.b as f64,
+            ]
         });
         let mean = sum.map(|v| (v / 3.0) as f32);
         assert_eq!(mean, fb.pixel(x, y).to_array(), "pixel ({x}, {y})");
@@ -142,7 +149,10 @@ fn glass_pixel_shows_entering_leaving_fresnel_and_beer() {
     assert_eq!(f(&d["ior"]), 1.5);
     assert!((f(&d["eta"]) - 1.0 / 1.5).abs() < 1e-6);
     let (fr, ft) = (f(&d["fr"]), f(&d["ft"]));
-    assert!(fr > 0.03 && fr < 1.0 && (fr + ft - 1.0).abs() < 1e-6, "{fr} {ft}");
+    assert!(
+        fr > 0.03 && fr < 1.0 && (fr + ft - 1.0).abs() < 1e-6,
+        "{fr} {ft}"
+    );
     let terms = hit["terms"].as_array().unwrap();
     let refr = terms
         .iter()
@@ -157,7 +167,10 @@ fn glass_pixel_shows_entering_leaving_fresnel_and_beer() {
     // Beer over the chord: exp(−σa·d), σa = −ln(c)/0.8 for c = (0.25, 0.65, 0.95).
     let beer = &ih["beer"];
     let dist = f(&beer["distance_inside"]);
-    assert!(dist > 0.0 && dist <= 1.4 + 1e-4, "a chord of a 0.7 m ball: {dist}");
+    assert!(
+        dist > 0.0 && dist <= 1.4 + 1e-4,
+        "a chord of a 0.7 m ball: {dist}"
+    );
     let sigma = rgb(&beer["sigma_a"]);
     let c = [0.25f32, 0.65, 0.95];
     for i in 0..3 {
@@ -175,7 +188,9 @@ fn glass_pixel_shows_entering_leaving_fresnel_and_beer() {
             [fac[0] * v[0], fac[1] * v[1], fac[2] * v[2]]
         })
         .collect();
-    let sum = l.iter().fold([0.0f32; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
+    let sum = l
+        .iter()
+        .fold([0.0f32; 3], |a, b| [a[0] + b[0], a[1] + b[1], a[2] + b[2]]);
     assert_eq!(sum, rgb(&root["radiance"]));
     assert_eq!(rgb(&j["radiance"]), rgb(&root["radiance"]));
 }
@@ -213,7 +228,12 @@ fn floor_pixel_shows_shadow_rays_with_their_terms_and_blocked_flags() {
             return false;
         };
         matches!(h.surface, Surface::Triangle { .. })
-            && d.lights.iter().any(|l| matches!(l, prism_cpu::integrator::explain::LightContribution::Shadow { blocked: true, .. }))
+            && d.lights.iter().any(|l| {
+                matches!(
+                    l,
+                    prism_cpu::integrator::explain::LightContribution::Shadow { blocked: true, .. }
+                )
+            })
             && d.lights.iter().any(|l| l.term().is_some())
     });
     let j = explain_json(&[
@@ -275,7 +295,10 @@ fn text_output_names_the_terms_and_bad_pixels_fail() {
         .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("pixel (400, 300) of <built-in> at 800×512"), "{text}");
+    assert!(
+        text.contains("pixel (400, 300) of <built-in> at 800×512"),
+        "{text}"
+    );
     assert!(text.contains("primary ray, depth 0"), "{text}");
     let out = Command::new(env!("CARGO_BIN_EXE_prism"))
         .args(["explain", "--pixel", "800,3"])

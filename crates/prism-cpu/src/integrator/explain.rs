@@ -473,10 +473,11 @@ impl Recorder for TreeRecorder<'_> {
         open.node.radiance = radiance;
         if let Some(mut h) = open.hit {
             // Cut rays that no term claimed (a dielectric's unsplit branch) added nothing.
-            h.terms.extend(open.pending.into_iter().map(|source| TermNode {
-                factor: None,
-                source,
-            }));
+            h.terms
+                .extend(open.pending.into_iter().map(|source| TermNode {
+                    factor: None,
+                    source,
+                }));
             open.node.outcome = Outcome::Hit(Box::new(h));
         }
         match self.stack.last_mut() {

@@ -73,9 +73,7 @@ impl<'a> Whitted<'a> {
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
         rec.ray(kind, ray, depth, weight, medium);
         let Some(hit) = self.world.accel.closest_hit(ray) else {
-            let l = match self.world.environment {
-                Environment::Constant(c) => c,
-            };
+            let Environment::Constant(l) = self.world.environment;
             rec.miss(l);
             rec.end(l);
             return l;
@@ -116,9 +114,9 @@ impl<'a> Whitted<'a> {
                 }
                 l
             }
-            Material::Dielectric { ior, absorption } => {
-                self.dielectric(ray, &surf, depth, weight, medium, ior, absorption, stats, rec)
-            }
+            Material::Dielectric { ior, absorption } => self.dielectric(
+                ray, &surf, depth, weight, medium, ior, absorption, stats, rec,
+            ),
         };
         let l = transmittance * l;
         rec.end(l);
@@ -224,7 +222,15 @@ impl<'a> Whitted<'a> {
         let dir = reflect(ray.dir, facing * surf.ns);
         let r = spawn(surf, dir);
         stats.rays.reflection += 1;
-        self.trace(&r, RayKind::Reflection, depth + 1, weight, medium, stats, rec)
+        self.trace(
+            &r,
+            RayKind::Reflection,
+            depth + 1,
+            weight,
+            medium,
+            stats,
+            rec,
+        )
     }
 
     /// A smooth dielectric interface: which side the ray comes from follows from the geometric

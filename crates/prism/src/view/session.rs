@@ -1,0 +1,481 @@
+//! The viewer's state, the same with and without a window: scene, CPU core, frame buffer,
+//! camera rig, integrator; one progressive pass per frame, restarted on any change.
+
+use super::camera::CameraRig;
+use super::draw::{Canvas, SrgbTable};
+use super::keys::{self, Key, KeyPress};
+use super::script::Action;
+use anyhow::{Context, Result};
+use prism_core::{
+    FrameBuffer, IntegratorKind, NoProgress, RayKind, RenderCore, RenderSettings, Rgb,
+    ShapeGeometry, Vec3,
+};
+use prism_cpu::CpuCore;
+use prism_cpu::integrator::explain::{
+    Explanation, LightContribution, Outcome, RayNode, TermSource,
+};
+use prism_math::{Aabb, Vec2};
+use prism_render::{RenderSystem, Scene};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Seconds of movement a scripted tap of a movement key stands for.
+pub const TAP_SECONDS: f32 = 0.1;
+
+/// What a frame did, for the overlay and the summary.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameTiming {
+    /// Seconds of the render call (0 when the frame rendered nothing).
+    pub render_seconds: f64,
+    /// Rays traced.
+    pub rays: u64,
+    /// Whether a pass was rendered.
+    pub rendered: bool,
+}
+
+/// The viewer's state.
+pub struct Session {
+    scene: Scene,
+    core: CpuCore,
+    frame: FrameBuffer,
+    settings: RenderSettings,
+    /// The camera.
+    pub rig: CameraRig,
+    /// Stop accumulating at this many samples per pixel (0 = never).
+    pub max_spp: u32,
+    /// Show the overlay.
+    pub overlay: bool,
+    /// Show the key list.
+    pub help: bool,
+    /// Exposure of the display and of PNG saves, stops.
+    pub exposure: f32,
+    table: SrgbTable,
+    changed: bool,
+    /// Timing of the last frame.
+    pub last: FrameTiming,
+    /// Wall-clock seconds of the last whole frame (render + display), for the overlay.
+    pub frame_seconds: f64,
+    /// The explained pixel whose tree is drawn over the image.
+    pub explained: Option<Explanation>,
+    saves: u32,
+}
+
+/// The centre and a size (the bounds' diagonal) of the bounded part of `scene`.
+fn scene_extent(scene: &Scene) -> (Vec3, f32) {
+    let mut b = Aabb::EMPTY;
+    for s in &scene.shapes {
+        b = match s.geometry {
+            ShapeGeometry::Sphere { center, radius } => b
+                .grow(center - Vec3::splat(radius))
+                .grow(center + Vec3::splat(radius)),
+            ShapeGeometry::Disk { center, radius, .. } => b
+                .grow(center - Vec3::splat(radius))
+                .grow(center + Vec3::splat(radius)),
+            ShapeGeometry::Box { min, max } => b.grow(min).grow(max),
+            ShapeGeometry::Plane { point, .. } => b.grow(point),
+        };
+    }
+    for inst in &scene.instances {
+        if let Some(mesh) = scene.meshes.get(inst.mesh as usize) {
+            for p in &mesh.positions {
+                b = b.grow(inst.world_from_object.transform_point3(*p));
+            }
+        }
+    }
+    if b.is_empty() {
+        let p = scene.camera.position();
+        return (
+            p - 5.0 * scene.camera.world_from_camera.z_axis.truncate(),
+            10.0,
+        );
+    }
+    (b.center(), b.extent().length().max(1e-3))
+}
+
+impl Session {
+    /// A session showing `scene` at `width × height` with `settings` (spp and jitter are set
+    /// per pass: one jittered sample per pixel per frame).
+    pub fn new(scene: Scene, width: u32, height: u32, settings: RenderSettings) -> Result<Self> {
+        let mut core = CpuCore::new();
+        RenderSystem::upload_scene(&scene, &mut core)
+            .context("the render core refused the scene")?;
+        let (centre, size) = scene_extent(&scene);
+        let rig = CameraRig::new(scene.camera, centre, 0.15 * size);
+        Ok(Self {
+            frame: FrameBuffer::new(width, height)?,
+            settings: RenderSettings {
+                spp: 1,
+                jitter: true,
+                ..settings
+            },
+            scene,
+            core,
+            rig,
+            max_spp: 0,
+            overlay: true,
+            help: false,
+            exposure: 0.0,
+            table: SrgbTable::new(1.0),
+            changed: true,
+            last: FrameTiming::default(),
+            frame_seconds: 0.0,
+            explained: None,
+            saves: 0,
+        })
+    }
+
+    /// Current resolution.
+    pub fn size(&self) -> (u32, u32) {
+        (self.frame.width(), self.frame.height())
+    }
+
+    /// Samples per pixel accumulated so far.
+    pub fn spp(&self) -> u32 {
+        self.frame.samples_per_pixel()
+    }
+
+    /// The integrator or debug view shown.
+    pub fn integrator(&self) -> IntegratorKind {
+        self.settings.integrator
+    }
+
+    /// Restart accumulation (something changed).
+    pub fn restart(&mut self) {
+        self.changed = true;
+    }
+
+    /// Changes the resolution (a restart).
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<()> {
+        if (width, height) != self.size() {
+            self.frame = FrameBuffer::new(width.max(1), height.max(1))?;
+            self.explained = None;
+            self.changed = true;
+        }
+        Ok(())
+    }
+
+    /// Switches integrator (a restart).
+    pub fn set_integrator(&mut self, kind: IntegratorKind) {
+        if kind != self.settings.integrator {
+            self.settings.integrator = kind;
+            self.changed = true;
+        }
+    }
+
+    /// Moves the camera by `dir` (camera frame, unit steps) for `seconds` at the rig's speed.
+    pub fn fly(&mut self, dir: Vec3, seconds: f32) {
+        if dir != Vec3::ZERO {
+            self.rig.translate(dir * (self.rig.speed * seconds));
+            self.changed = true;
+        }
+    }
+
+    /// Applies a scripted action; returns `Some(seconds)` for a pause, and `Err` for a failed
+    /// save. `Quit` is handled by the caller.
+    pub fn apply(&mut self, action: &Action) -> Result<Option<f32>> {
+        match action {
+            Action::Key(name) => {
+                if let Some(k) = keys::parse_key(name) {
+                    self.key(k)?;
+                }
+            }
+            Action::Move(d) => {
+                self.rig.translate(*d);
+                self.changed = true;
+            }
+            Action::Turn(yaw, pitch) => {
+                self.rig.turn(yaw.to_radians(), pitch.to_radians());
+                self.changed = true;
+            }
+            Action::Fov(deg) => {
+                self.rig.set_fov_deg(*deg);
+                self.changed = true;
+            }
+            Action::LookAt(p, t, fov) => {
+                if !self.rig.look_at(*p, *t, *fov) {
+                    anyhow::bail!("look-at: {p:?} → {t:?} does not define a camera");
+                }
+                self.changed = true;
+            }
+            Action::Orbit(on) => {
+                self.rig.set_orbit(*on);
+                self.changed = true;
+            }
+            Action::Integrator(k) => self.set_integrator(*k),
+            Action::Resize(w, h) => self.resize(*w, *h)?,
+            Action::Save(path) => self.save(path)?,
+            Action::Pause(s) => return Ok(Some(*s)),
+            Action::Quit => {}
+        }
+        Ok(None)
+    }
+
+    /// A key press (movement keys: a tap of [`TAP_SECONDS`]). Returns false for Escape.
+    pub fn key(&mut self, k: KeyPress) -> Result<bool> {
+        if let Some(d) = keys::movement(k.key) {
+            let boost = if k.shift { 4.0 } else { 1.0 };
+            self.fly(Vec3::from(d), TAP_SECONDS * boost);
+            return Ok(true);
+        }
+        match k.key {
+            Key::Escape => return Ok(false),
+            Key::F1 => self.help = !self.help,
+            Key::F12 => {
+                self.saves += 1;
+                let ext = if k.shift { "exr" } else { "png" };
+                let path = PathBuf::from(format!("prism-view-{:04}.{ext}", self.saves));
+                self.save(&path)?;
+                println!("saved {}", path.display());
+            }
+            Key::Tab => {
+                let all = IntegratorKind::ALL;
+                let i = all
+                    .iter()
+                    .position(|&x| x == self.integrator())
+                    .unwrap_or(0);
+                let n = all.len();
+                let j = if k.shift {
+                    (i + n - 1) % n
+                } else {
+                    (i + 1) % n
+                };
+                self.set_integrator(all[j]);
+            }
+            Key::Char('R') => {
+                self.rig.reset();
+                self.changed = true;
+            }
+            Key::Char('O') => {
+                let on = !self.rig.orbit;
+                self.rig.set_orbit(on);
+                self.changed = true;
+            }
+            Key::Char('H') => self.overlay = !self.overlay,
+            Key::Char('=') => self.set_exposure(self.exposure + 0.5),
+            Key::Char('-') => self.set_exposure(self.exposure - 0.5),
+            Key::Char(c @ '0'..='9') => {
+                let i = if c == '0' {
+                    9
+                } else {
+                    c as usize - '1' as usize
+                };
+                if let Some(&kind) = IntegratorKind::ALL.get(i) {
+                    self.set_integrator(kind);
+                }
+            }
+            _ => {}
+        }
+        Ok(true)
+    }
+
+    fn set_exposure(&mut self, stops: f32) {
+        self.exposure = stops.clamp(-20.0, 20.0);
+        self.table = SrgbTable::new(2f32.powf(self.exposure));
+    }
+
+    /// Renders one pass (1 spp), after clearing the frame buffer if anything changed; renders
+    /// nothing once `max_spp` samples are in.
+    pub fn render_frame(&mut self) -> Result<FrameTiming> {
+        if self.changed {
+            self.core.set_view(&self.rig.view())?;
+            self.frame.clear();
+            self.changed = false;
+        }
+        if self.max_spp > 0 && self.frame.samples_per_pixel() >= self.max_spp {
+            self.last = FrameTiming::default();
+            return Ok(self.last);
+        }
+        let start = Instant::now();
+        self.core
+            .render(&self.settings, &mut self.frame, &NoProgress)
+            .context("rendering failed")?;
+        self.last = FrameTiming {
+            render_seconds: start.elapsed().as_secs_f64(),
+            rays: self.core.stats().rays.total(),
+            rendered: true,
+        };
+        Ok(self.last)
+    }
+
+    /// The image as it would be written to a file of `path`'s format.
+    fn pixels_for(&self, path: &Path) -> Result<Vec<Rgb>> {
+        let format = prism_render::image_format_for(path)?;
+        Ok(crate::integrator_arg::for_format(
+            self.integrator(),
+            format,
+            self.frame.to_rgb(),
+        ))
+    }
+
+    /// Writes the current image (PNG with the display exposure; EXR/PFM linear, raw).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let (w, h) = self.size();
+        let pixels = self.pixels_for(path)?;
+        prism_render::write_image(path, w, h, &pixels, self.exposure)?;
+        Ok(())
+    }
+
+    /// Explains pixel `(x, y)` of the current view (sample 0 of the current settings) and
+    /// keeps the tree for drawing.
+    pub fn explain(&mut self, x: u32, y: u32) -> Result<&Explanation> {
+        let (w, h) = self.size();
+        self.core.set_view(&self.rig.view())?;
+        let e = self
+            .core
+            .explain_pixel(&self.settings, w, h, x, y, 0)
+            .context("cannot explain the pixel")?;
+        Ok(self.explained.insert(e))
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The image for the window: `0x00RRGGBB` pixels with overlay, key list and ray tree.
+    pub fn display(&self, out: &mut [u32]) {
+        let (w, h) = self.size();
+        let pixels = crate::integrator_arg::display(self.integrator(), self.frame.to_rgb());
+        for (o, p) in out.iter_mut().zip(&pixels) {
+            *o = self.table.pixel(*p);
+        }
+        let mut canvas = Canvas {
+            pixels: out,
+            width: w,
+            height: h,
+        };
+        if let Some(e) = &self.explained {
+            self.draw_tree(&mut canvas, &e.root);
+        }
+        if self.overlay {
+            canvas.text_box(4, 4, &self.overlay_lines(), 0xFFFFFF);
+        }
+        if self.help {
+            let lines: Vec<String> = keys::HELP.iter().map(|s| s.to_string()).collect();
+            let y = if self.overlay { 4 + 5 * 18 } else { 4 };
+            canvas.text_box(4, y, &lines, 0xFFFF80);
+        }
+    }
+
+    /// The overlay's text.
+    pub fn overlay_lines(&self) -> Vec<String> {
+        let (w, h) = self.size();
+        let t = self.last.render_seconds;
+        let mrays = if t > 0.0 {
+            self.last.rays as f64 / t / 1e6
+        } else {
+            0.0
+        };
+        let fps = if self.frame_seconds > 0.0 {
+            1.0 / self.frame_seconds
+        } else {
+            0.0
+        };
+        let mode = if self.rig.orbit { "orbit" } else { "fly" };
+        let converged = if self.max_spp > 0 && self.spp() >= self.max_spp {
+            " (done)"
+        } else {
+            ""
+        };
+        vec![
+            format!(
+                "frame {:.1} ms ({fps:.1} fps)  render {:.1} ms",
+                self.frame_seconds * 1e3,
+                t * 1e3
+            ),
+            format!("{mrays:.2} Mrays/s  spp {}{converged}", self.spp()),
+            format!("{} view, {w}x{h}", self.integrator().name()),
+            format!(
+                "{mode} camera, fov {:.1}, exposure {:+.1}",
+                self.rig.fov_deg(),
+                self.exposure
+            ),
+            "F1 keys".to_string(),
+        ]
+    }
+
+    /// Draws the explained ray tree projected into the current view, coloured by kind.
+    fn draw_tree(&self, canvas: &mut Canvas, root: &RayNode) {
+        let (w, h) = self.size();
+        let view = self.rig.view();
+        let camera_from_world = view.world_from_camera.inverse();
+        let tan_half = (0.5 * view.fov_y).tan();
+        let aspect = w as f32 / h as f32;
+        let project = |p: Vec3| -> Option<(f32, f32)> {
+            let c = camera_from_world.transform_point3(p);
+            if c.z > -1e-4 {
+                return None;
+            }
+            let ndc = Vec2::new(c.x / (-c.z * tan_half * aspect), c.y / (-c.z * tan_half));
+            Some((
+                (0.5 + 0.5 * ndc.x) * w as f32,
+                (0.5 - 0.5 * ndc.y) * h as f32,
+            ))
+        };
+        // A segment, clipped against the near plane in 3-D before projecting.
+        let segment = |canvas: &mut Canvas, a: Vec3, b: Vec3, colour: u32| {
+            let near = 1e-3;
+            let ca = camera_from_world.transform_point3(a);
+            let cb = camera_from_world.transform_point3(b);
+            let (mut a, mut b) = (a, b);
+            if ca.z > -near && cb.z > -near {
+                return;
+            }
+            if ca.z > -near {
+                a = a + (b - a) * ((ca.z + near) / (ca.z - cb.z));
+            } else if cb.z > -near {
+                b = b + (a - b) * ((cb.z + near) / (cb.z - ca.z));
+            }
+            if let (Some(pa), Some(pb)) = (project(a), project(b)) {
+                canvas.line(pa, pb, colour);
+            }
+        };
+        let colour = |k: RayKind| match k {
+            RayKind::Primary => 0xFFFFFF,
+            RayKind::Shadow => 0xFFD040,
+            RayKind::Reflection => 0x40A0FF,
+            RayKind::Refraction => 0x40FF60,
+        };
+        for node in root.walk() {
+            let c = colour(node.kind);
+            match &node.outcome {
+                Outcome::Miss { .. } => {
+                    segment(canvas, node.origin, node.origin + node.dir * 1e3, c);
+                }
+                Outcome::Hit(hit) => {
+                    // The primary ray would be a single point: draw its hit as a cross.
+                    if node.kind == RayKind::Primary {
+                        if let Some((x, y)) = project(hit.point) {
+                            canvas.line((x - 4.0, y), (x + 4.0, y), c);
+                            canvas.line((x, y - 4.0), (x, y + 4.0), c);
+                        }
+                    } else {
+                        segment(canvas, node.origin, hit.point, c);
+                    }
+                    for t in &hit.terms {
+                        if let TermSource::Direct(d) = &t.source {
+                            for l in &d.lights {
+                                if let LightContribution::Shadow {
+                                    origin,
+                                    dir,
+                                    distance,
+                                    blocked,
+                                    ..
+                                } = *l
+                                {
+                                    let end = origin + dir * distance.min(1e3);
+                                    let c = if blocked {
+                                        0x802020
+                                    } else {
+                                        colour(RayKind::Shadow)
+                                    };
+                                    segment(canvas, origin, end, c);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
