@@ -50,7 +50,11 @@ impl View {
 
     /// This camera with a thin lens of radius `aperture_radius` focused at `focus_distance`.
     pub fn with_lens(self, aperture_radius: f32, focus_distance: f32) -> Self {
-        Self { aperture_radius, focus_distance, ..self }
+        Self {
+            aperture_radius,
+            focus_distance,
+            ..self
+        }
     }
 
     /// The camera's position in the world.

@@ -11,7 +11,7 @@ use prism_math::{Mat3, Quat};
 fn transforms() -> Vec<Mat4> {
     (0..12)
         .map(|i| {
-            let a = i as f32 * 0.5236;
+            let a = i as f32 * std::f32::consts::FRAC_PI_6;
             Mat4::from_scale_rotation_translation(
                 Vec3::splat(0.2 + 0.03 * i as f32),
                 Quat::from_rotation_y(a) * Quat::from_rotation_x(0.3 * a),

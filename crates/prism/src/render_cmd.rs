@@ -148,11 +148,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let render_seconds = start.elapsed().as_secs_f64();
     drop(progress);
 
-    let pixels = crate::integrator_arg::for_format(
-        plan.settings.integrator,
-        plan.format,
-        frame.to_rgb(),
-    );
+    let pixels =
+        crate::integrator_arg::for_format(plan.settings.integrator, plan.format, frame.to_rgb());
     prism_render::write_image(
         &plan.output,
         plan.width,
