@@ -19,6 +19,8 @@
 
 pub mod build;
 pub mod bvh;
+#[cfg(target_arch = "x86_64")]
+mod kernel8;
 mod raybox;
 pub mod tri4;
 pub mod triangle;

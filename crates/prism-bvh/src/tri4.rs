@@ -132,7 +132,8 @@ pub(crate) mod sse {
         unsafe { _mm_loadu_ps(row.as_ptr()) }
     }
 
-    /// The lanes of `g` the ray hits in `(0, t_max)`: a 4-bit mask, with each lane's `t`,
+    /// The lanes of `g` the ray hits in `(0, t_max)`: a 4-bit mask and the same as a lane
+    /// mask (all ones where hit), with each lane's `t`,
     /// `v`, `w` and `1/det` (mask 0 as soon as the edge tests reject every lane); `None` when
     /// an edge function of a lane not yet rejected is exactly zero (the caller then uses the
     /// scalar kernel). A macro, so that it is expanded inside each AVX2
@@ -140,7 +141,9 @@ pub(crate) mod sse {
     macro_rules! lanes {
         ($g:expr, $r:expr, $t_max:expr) => {{
             let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
-            let (kx, ky, kz) = (r.ray.kx, r.ray.ky, r.ray.kz);
+            // `min(2)` changes no axis (all are < 3) but proves the row indices below are < 9,
+            // so the nine row reads need no bounds checks.
+            let (kx, ky, kz) = (r.ray.kx.min(2), r.ray.ky.min(2), r.ray.kz.min(2));
             let vert = |vi: usize| {
                 let x = _mm_sub_ps(load(&g.v[3 * vi + kx]), r.o[0]);
                 let y = _mm_sub_ps(load(&g.v[3 * vi + ky]), r.o[1]);
@@ -176,7 +179,7 @@ pub(crate) mod sse {
             let zero_lanes = _mm_movemask_ps(any_zero);
             let live = (!_mm_movemask_ps(outside) | zero_lanes) & 0xF;
             if live == 0 {
-                Some((0, zero, zero, zero, zero))
+                Some((0, zero, zero, zero, zero, zero))
             } else if zero_lanes != 0 {
                 None
             } else {
@@ -200,7 +203,7 @@ pub(crate) mod sse {
                         _mm_and_ps(_mm_cmpgt_ps(t, zero), _mm_cmplt_ps(t, _mm_set1_ps(t_max))),
                     ),
                 );
-                Some((_mm_movemask_ps(ok) as u32, t, v, w, inv_det))
+                Some((_mm_movemask_ps(ok) as u32, ok, t, v, w, inv_det))
             }
         }};
     }
@@ -209,7 +212,7 @@ pub(crate) mod sse {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn closest(g: &Tri4, r: &Ray4, t_max: f32) -> Option<LaneHit> {
-        let Some((mut mask, t, v, w, inv_det)) = lanes!(g, r, t_max) else {
+        let Some((mut mask, _, t, v, w, inv_det)) = lanes!(g, r, t_max) else {
             return closest_scalar(g, &r.ray, t_max);
         };
         if mask == 0 {
@@ -245,6 +248,25 @@ pub(crate) mod sse {
             Some((mask, ..)) => mask != 0,
             None => any_scalar(g, &r.ray, t_max),
         }
+    }
+
+    /// The lane of `g` with the smallest `t` in `(0, t_max)` (the lowest such lane on a tie, as
+    /// the scalar kernel), and that `t`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn closest_lane(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
+        let Some((mask, ok, t, ..)) = lanes!(g, r, t_max) else {
+            return closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1));
+        };
+        if mask == 0 {
+            return None;
+        }
+        // Lanes not hit become +∞; then the minimum over the four lanes in two shuffles.
+        let t = _mm_blendv_ps(_mm_set1_ps(f32::INFINITY), t, ok);
+        let m = _mm_min_ps(t, _mm_shuffle_ps::<0b10_11_00_01>(t, t));
+        let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+        let lane = (_mm_movemask_ps(_mm_cmpeq_ps(t, m)) as u32 & mask).trailing_zeros();
+        Some((lane, _mm_cvtss_f32(m)))
     }
 }
 

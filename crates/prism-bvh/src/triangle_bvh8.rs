@@ -11,7 +11,7 @@ use prism_math::{Aabb, Ray, Vec3};
 use crate::build::{BuildError, BuildParams};
 use crate::bvh::Bvh;
 use crate::tri4::{self, Tri4};
-use crate::triangle::WatertightRay;
+use crate::triangle::{WatertightRay, intersect_triangle};
 use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bounds};
 use crate::validate::{Seen, ValidateError};
 use crate::wide::{Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
@@ -228,11 +228,24 @@ fn real_lanes(ids: &[u32; 4]) -> usize {
 }
 
 impl TriangleBvh8 {
-    /// Closest hit with the AVX2 kernels: the whole query is AVX2 code, so the node test, the
-    /// leaf closure and the triangle kernel inline into one loop.
+    /// Closest hit with the AVX2 kernels: [`crate::kernel8`] when the tree's stack need fits
+    /// its stack (every tree but pathological ones), else the generic traversal with the AVX2
+    /// node test and the leaf closure inlined.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
+        if self.nodes.stack_need < crate::kernel8::STACK {
+            let (g, lane, t) = crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray)?;
+            return Some(self.finish_hit(ray, g as usize, lane as usize, t));
+        }
+        self.closest_avx2_generic(ray)
+    }
+
+    /// [`Self::closest_avx2`] through the generic traversal ([`Nodes8::traverse_avx2`]), whose
+    /// stack has no fixed capacity.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn closest_avx2_generic(&self, ray: &Ray) -> Option<Hit> {
         let wray = WatertightRay::new(ray);
         let r4 = tri4::sse::Ray4::new(&wray);
         let mut best: Option<(usize, usize, f32, f32, f32)> = None;
@@ -257,6 +270,16 @@ impl TriangleBvh8 {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn any_avx2(&self, ray: &Ray) -> bool {
+        if self.nodes.stack_need < crate::kernel8::STACK {
+            return crate::kernel8::any(&self.nodes.nodes, &self.groups, ray);
+        }
+        self.any_avx2_generic(ray)
+    }
+
+    /// [`Self::any_avx2`] through the generic traversal.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn any_avx2_generic(&self, ray: &Ray) -> bool {
         let wray = WatertightRay::new(ray);
         let r4 = tri4::sse::Ray4::new(&wray);
         self.nodes
@@ -265,6 +288,18 @@ impl TriangleBvh8 {
                     .iter()
                     .any(|g| tri4::sse::any(g, &r4, *t_max))
             })
+    }
+
+    /// The hit record of the winner `(group, lane)` at `t`: its barycentrics from the scalar
+    /// kernel, which computes bit for bit what the SIMD kernel did (so `t` is unchanged).
+    #[cold]
+    #[inline(never)]
+    fn finish_hit(&self, ray: &Ray, group: usize, lane: usize, t: f32) -> Hit {
+        let [v0, v1, v2] = self.groups[group].triangle(lane);
+        let h = intersect_triangle(&WatertightRay::new(ray), f32::INFINITY, v0, v1, v2)
+            .expect("the scalar kernel hits the triangle the SIMD kernel hit");
+        debug_assert_eq!(h.t.to_bits(), t.to_bits());
+        self.hit_from(group, lane, h.t, h.b1, h.b2)
     }
 }
 
@@ -310,5 +345,82 @@ impl RayQuery for TriangleBvh8 {
                     .iter()
                     .any(|g| tri4::any_scalar(g, &wray, *t_max))
             })
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::brute_force_closest;
+
+    /// The flat-stack kernel ([`crate::kernel8`]) answers exactly as the generic AVX2 traversal
+    /// (same triangle, same `t`, `b1`, `b2` bits: the visiting order is the same) and as brute
+    /// force, on soups with tiny, huge and axis-aligned triangles and rays with zero direction
+    /// components and finite ends.
+    #[test]
+    fn flat_stack_kernel_equals_the_generic_traversal_and_brute_force() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for case in 0..24usize {
+            let n = 1 + case * case * 7;
+            let mut tris: Vec<Triangle> = Vec::with_capacity(n);
+            for i in 0..n {
+                let c = Vec3::new(f(), f(), f()) * 4.0 - 2.0;
+                let size = [0.3, 1e-4, 3.0][i % 3];
+                let mut e = || (Vec3::new(f(), f(), f()) - 0.5) * size;
+                let (mut a, mut b) = (e(), e());
+                if i % 5 == 0 {
+                    // Axis-aligned: flat in z.
+                    a.z = 0.0;
+                    b.z = 0.0;
+                }
+                tris.push([c, c + a, c + b]);
+            }
+            let bvh = TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap();
+            assert!(bvh.nodes.stack_need < crate::kernel8::STACK);
+            for r in 0..300 {
+                let o = Vec3::new(f(), f(), f()) * 8.0 - 4.0;
+                let target = tris[r % tris.len()][0] + (Vec3::new(f(), f(), f()) - 0.5) * 0.2;
+                let mut d = target - o;
+                if r % 7 == 0 {
+                    d.x = 0.0;
+                }
+                if r % 11 == 0 {
+                    d.y = -0.0;
+                }
+                if d == Vec3::ZERO {
+                    d = Vec3::Z;
+                }
+                let t_max = if r % 3 == 0 { f() * 2.0 } else { f32::INFINITY };
+                let ray = Ray::segment(o, d, t_max);
+                // SAFETY: AVX2 was detected above.
+                let (fast, generic, fast_any, generic_any) = unsafe {
+                    (
+                        bvh.closest_avx2(&ray),
+                        bvh.closest_avx2_generic(&ray),
+                        bvh.any_avx2(&ray),
+                        bvh.any_avx2_generic(&ray),
+                    )
+                };
+                let bits = |h: Option<Hit>| h.map(|h| (h.prim, h.t.to_bits(), h.b1, h.b2));
+                assert_eq!(bits(fast), bits(generic), "case {case} ray {r}");
+                let want = brute_force_closest(&tris, &ray);
+                assert_eq!(
+                    fast.map(|h| h.t.to_bits()),
+                    want.map(|h| h.t.to_bits()),
+                    "case {case} ray {r}"
+                );
+                assert_eq!(fast_any, want.is_some());
+                assert_eq!(generic_any, fast_any);
+            }
+        }
     }
 }

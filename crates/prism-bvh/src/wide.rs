@@ -370,7 +370,7 @@ impl Nodes8 {
 
 /// Sorts up to eight keys ascending (insertion sort: the lists are tiny).
 #[inline(always)]
-fn sort_keys(keys: &mut [u32]) {
+pub(crate) fn sort_keys(keys: &mut [u32]) {
     for i in 1..keys.len() {
         let k = keys[i];
         let mut j = i;

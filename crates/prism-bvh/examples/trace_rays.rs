@@ -1,0 +1,141 @@
+//! Traces a `prism bench rays` ray file through a `TriangleBvh8` over a `.tri` soup, one
+//! thread: the same files, checksums and figure (Mrays/s) as `prism bench rays` and the Embree
+//! harness in `bench/embree/`, without the rest of Prism (fast to rebuild; for profiling).
+//!
+//! ```text
+//! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
+//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C]
+//! ```
+//! Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
+//! disturbs them less than wall-clock time: the best of `--reps` (default 5) samples of at
+//! least 0.25 s each (`--reps 1`: one pass, for callgrind).
+//! `--scalar` forces the portable kernel. The tracing runs in `trace_all` (never inlined), so
+//! `valgrind --tool=callgrind --toggle-collect='*trace_all*'` counts the traversal alone.
+//! Formats (little-endian `f32`, no header): `.tri` 9 per triangle; rays 8 per ray
+//! (`origin.xyz tmin dir.xyz tmax`); a ray is traced from `origin + tmin·dir` over
+//! `tmax − tmin`.
+
+use std::time::Instant;
+
+use prism_bvh::{Kernel, RayQuery, Triangle, TriangleBvh8};
+use prism_math::{Ray, Vec3};
+
+/// Seconds this thread has run on a CPU (Linux `/proc/thread-self/schedstat`, nanoseconds), so
+/// that time spent descheduled on a busy shared machine is not counted; wall-clock time where
+/// that file is absent.
+fn cpu_seconds(wall: &Instant) -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns as f64 * 1e-9)
+}
+
+fn read_f32s(path: &str, per: usize) -> Vec<f32> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    assert!(bytes.len().is_multiple_of(4 * per), "{path}: bad size");
+    bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+        .collect()
+}
+
+/// Every ray once: (hits, sum of t).
+#[inline(never)]
+fn trace_all(bvh: &TriangleBvh8, rays: &[Ray], any: bool) -> (u64, f64) {
+    let (mut hits, mut sum_t) = (0u64, 0.0f64);
+    for ray in rays {
+        if any {
+            hits += u64::from(bvh.any_hit(ray));
+        } else if let Some(h) = bvh.closest_hit(ray) {
+            hits += 1;
+            sum_t += h.t as f64;
+        }
+    }
+    (hits, sum_t)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let flag = |f: &str| args.iter().any(|a| a == f);
+    let reps: usize = args
+        .iter()
+        .position(|a| a == "--reps")
+        .and_then(|i| args.get(i + 1)?.parse().ok())
+        .unwrap_or(5);
+    let pos: Vec<&String> = args
+        .iter()
+        .enumerate()
+        .filter(|(i, a)| !a.starts_with("--") && (*i == 0 || !args[i - 1].starts_with("--")))
+        .map(|(_, a)| a)
+        .collect();
+    assert!(
+        pos.len() >= 2,
+        "usage: trace_rays MESH.tri RAYS [closest|any] [--reps N] [--scalar]"
+    );
+    let any = pos.get(2).is_some_and(|q| q.as_str() == "any");
+    let tris: Vec<Triangle> = read_f32s(pos[0], 9)
+        .chunks_exact(9)
+        .map(|c| {
+            [
+                Vec3::new(c[0], c[1], c[2]),
+                Vec3::new(c[3], c[4], c[5]),
+                Vec3::new(c[6], c[7], c[8]),
+            ]
+        })
+        .collect();
+    let rays: Vec<Ray> = read_f32s(pos[1], 8)
+        .chunks_exact(8)
+        .map(|c| {
+            let (o, d) = (Vec3::new(c[0], c[1], c[2]), Vec3::new(c[4], c[5], c[6]));
+            Ray::segment(o + c[3] * d, d, c[7] - c[3])
+        })
+        .collect();
+    let start = Instant::now();
+    let num = |f: &str| {
+        args.iter()
+            .position(|a| a == f)
+            .and_then(|i| args.get(i + 1)?.parse::<f32>().ok())
+    };
+    let mut params = TriangleBvh8::params();
+    if let Some(n) = num("--max-leaf") {
+        params.max_leaf_size = n as u32;
+    }
+    if let Some(c) = num("--traversal-cost") {
+        params.traversal_cost = c;
+    }
+    let mut bvh = TriangleBvh8::new(&tris, &params).expect("build");
+    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    if flag("--scalar") {
+        bvh = bvh.with_kernel(Kernel::Scalar);
+    }
+    let mut best = f64::INFINITY;
+    let mut result = (0, 0.0);
+    // Each sample repeats the whole ray set for at least 0.25 s of thread CPU time (the
+    // schedstat clock advances in scheduler ticks); the best sample is reported.
+    let wall = Instant::now();
+    for _ in 0..reps.max(1) {
+        let start = cpu_seconds(&wall);
+        let mut passes = 0u32;
+        let mut elapsed;
+        loop {
+            result = trace_all(&bvh, &rays, any);
+            passes += 1;
+            elapsed = cpu_seconds(&wall) - start;
+            if elapsed >= 0.25 || reps == 1 {
+                break;
+            }
+        }
+        best = best.min(elapsed / f64::from(passes));
+    }
+    println!(
+        "{{\"engine\":\"prism-bvh\",\"mode\":\"single\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
+         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
+        bvh.kernel(),
+        tris.len(),
+        rays.len(),
+        if any { "any" } else { "closest" },
+        rays.len() as f64 / best / 1e6,
+        result.0,
+        result.1
+    );
+}
