@@ -5,7 +5,7 @@ use crate::bench_rays::{self, FileRay};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
 use prism_bvh::{RayQuery, Triangle, TriangleBvh8};
-use prism_math::Aabb;
+use prism_math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -78,6 +78,15 @@ pub struct BenchRaysArgs {
     #[arg(long, value_enum, requires = "out")]
     pub generate: Option<RaySet>,
 
+    /// Camera position for --generate (`x,y,z`), instead of the framing camera; for scenes
+    /// seen from inside, such as Sponza.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, requires = "target")]
+    pub eye: Option<Vec3>,
+
+    /// Point the --eye camera looks at (`x,y,z`).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, requires = "eye")]
+    pub target: Option<Vec3>,
+
     /// Where --generate writes the rays.
     #[arg(long, value_name = "RAYS")]
     pub out: Option<PathBuf>,
@@ -97,6 +106,18 @@ pub struct BenchRaysArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Parses `x,y,z` into a finite point.
+fn parse_point(s: &str) -> Result<Vec3, String> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f32>().map_err(|e| format!("{c:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(Vec3::new(x, y, z)),
+        _ => Err(format!("expected three finite numbers x,y,z, got {s:?}")),
+    }
 }
 
 /// Runs `prism bench`.
@@ -164,7 +185,11 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
     if let Some(set) = args.generate {
         let out = args.out.as_deref().expect("clap requires --out");
         let bounds = Aabb::from_points(triangles.iter().flatten().copied());
-        let (eye, target) = bench_rays::framing_camera(&bounds);
+        let (eye, target) = match (args.eye, args.target) {
+            (Some(eye), Some(target)) if eye != target => (eye, target),
+            (Some(_), Some(_)) => bail!("--eye and --target must differ"),
+            _ => bench_rays::framing_camera(&bounds),
+        };
         let primary = bench_rays::primary_rays(eye, target);
         let rays = match set {
             RaySet::Primary => primary,
