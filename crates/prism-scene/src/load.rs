@@ -38,6 +38,19 @@ pub fn load(path: &Path) -> Result<(Scene, LoadReport), SceneError> {
 /// files), `.ply` the Stanford polygon format; every file is read whole, under
 /// [`MAX_SCENE_FILE_BYTES`].
 pub fn load_with(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadReport), SceneError> {
+    load_at_depth(path, options, 0)
+}
+
+/// Loads a file named by an `[[include]]` of a file `depth − 1` includes deep.
+pub(crate) fn load_nested(path: &Path, depth: u32) -> Result<(Scene, LoadReport), SceneError> {
+    load_at_depth(path, &LoadOptions::default(), depth)
+}
+
+fn load_at_depth(
+    path: &Path,
+    options: &LoadOptions,
+    depth: u32,
+) -> Result<(Scene, LoadReport), SceneError> {
     let invalid = |message: String| SceneError::Invalid {
         path: path.to_owned(),
         line: None,
@@ -68,7 +81,7 @@ pub fn load_with(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadRepor
         }
     }
     let text = read_text(path)?;
-    parse_toml(&text, path)
+    crate::toml_loader::parse_toml_nested(&text, path, depth)
 }
 
 /// Prism's default scene: the `whitted_classic` reference scene of `shared/refs`

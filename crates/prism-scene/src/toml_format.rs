@@ -406,3 +406,17 @@ impl<'de> Deserialize<'de> for ScaleValue {
         deserializer.deserialize_any(V)
     }
 }
+
+/// `[[include]]`: another scene file placed into this one.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct IncludeToml {
+    /// The file, relative to this file's folder (any format Prism reads).
+    pub file: Spanned<String>,
+    /// Placement of everything in the file; default identity.
+    pub transform: Option<TransformToml>,
+    /// A material of this file that replaces every material of the included one.
+    pub material: Option<Spanned<String>>,
+    /// Whether the included file's own lights come along; default true.
+    pub lights: Option<bool>,
+}

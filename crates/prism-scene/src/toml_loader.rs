@@ -10,20 +10,29 @@ use crate::scene::{Mesh, Scene};
 use crate::source_map::LineIndex;
 use crate::toml_format::{
     BoxToml, CameraToml, CheckerToml, DielectricToml, DiffuseToml, DirectionalLightToml, DiskToml,
-    MeshToml, MirrorToml, Num, PartialSpecularToml, PlaneToml, PointLightToml, Scale, SphereToml,
-    SpotLightToml, TransformToml, TriangleToml, Triple,
+    IncludeToml, MeshToml, MirrorToml, Num, PartialSpecularToml, PlaneToml, PointLightToml, Scale,
+    SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
 };
-use prism_core::{Albedo, Environment, Instance, Light, Material, Shape, ShapeGeometry, View};
+use prism_core::{
+    Albedo, Environment, Instance, Light, Material, Shape, ShapeGeometry, Texture, View,
+};
 use prism_math::{Mat4, Rgb, Vec2, Vec3};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 /// The keys allowed at the top level of a scene file.
-const TOP_LEVEL_KEYS: [&str; 5] = ["background", "camera", "materials", "lights", "shapes"];
+const TOP_LEVEL_KEYS: [&str; 6] = [
+    "background",
+    "camera",
+    "materials",
+    "lights",
+    "shapes",
+    "include",
+];
 /// The values of `type` in `[materials.NAME]`.
 const MATERIAL_TYPES: [&str; 4] = ["diffuse", "mirror", "partial_specular", "dielectric"];
 /// The values of `type` in `[[lights]]`.
@@ -37,6 +46,15 @@ const SHAPE_TYPES: [&str; 6] = ["sphere", "plane", "disk", "box", "triangle", "m
 /// [`SceneError::Invalid`] with the line and column of the offending key or value where the
 /// document has one.
 pub fn parse_toml(text: &str, path: &Path) -> std::result::Result<(Scene, LoadReport), SceneError> {
+    parse_toml_nested(text, path, 0)
+}
+
+/// [`parse_toml`] for a file reached through `depth` levels of `[[include]]`.
+pub(crate) fn parse_toml_nested(
+    text: &str,
+    path: &Path,
+    depth: u32,
+) -> std::result::Result<(Scene, LoadReport), SceneError> {
     let lines = LineIndex::new(text);
     let locate = |span: Option<Range<usize>>| match span {
         Some(s) => {
@@ -45,7 +63,11 @@ pub fn parse_toml(text: &str, path: &Path) -> std::result::Result<(Scene, LoadRe
         }
         None => (None, None),
     };
-    let mut builder = Builder::default();
+    let mut builder = Builder {
+        base_dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        depth,
+        ..Builder::default()
+    };
     match builder.document(text) {
         Ok(scene) => {
             let warnings = builder
@@ -116,7 +138,14 @@ struct Builder {
     /// All `type = "triangle"` shapes, gathered into one mesh at the end.
     loose_triangles: Mesh,
     lights: Vec<Light>,
+    textures: Vec<Texture>,
+    /// Emission of included materials (index, radiance); TOML materials emit nothing.
+    emission: Vec<(u32, Rgb)>,
     warnings: Vec<Problem>,
+    /// The folder `[[include]]` paths are relative to.
+    base_dir: PathBuf,
+    /// How many includes deep this file is.
+    depth: u32,
 }
 
 impl Builder {
@@ -171,6 +200,13 @@ impl Builder {
                 self.shape(i + 1, item)?;
             }
         }
+        if let Some(v) = root.remove("include") {
+            for (i, item) in array_of_tables(v, "include")?.into_iter().enumerate() {
+                let ctx = format!("include {}", i + 1);
+                let inc: IncludeToml = deserialize(item, &ctx)?;
+                self.include(&inc, &ctx)?;
+            }
+        }
         Ok(self.finish(camera, environment))
     }
 
@@ -208,6 +244,15 @@ impl Builder {
                 "the scene has no lights: diffuse surfaces will be black",
             ));
         }
+        let emission = if self.emission.is_empty() {
+            Vec::new()
+        } else {
+            let mut e = vec![Rgb::BLACK; self.materials.len()];
+            for &(i, rgb) in &self.emission {
+                e[i as usize] = rgb;
+            }
+            e
+        };
         Scene {
             camera,
             materials: std::mem::take(&mut self.materials),
@@ -217,9 +262,126 @@ impl Builder {
             shapes: std::mem::take(&mut self.shapes),
             lights: std::mem::take(&mut self.lights),
             environment,
-            textures: Vec::new(),
-            emission: Vec::new(),
+            textures: std::mem::take(&mut self.textures),
+            emission,
         }
+    }
+
+    /// `[[include]]`: loads the file and merges its meshes, instances, materials, textures
+    /// and (unless `lights = false`) lights, placed by `transform`; its camera and background
+    /// are ignored. With `material`, every included triangle uses that material of this file.
+    fn include(&mut self, inc: &IncludeToml, ctx: &str) -> Result<()> {
+        let path = self.base_dir.join(inc.file.get_ref());
+        let at = |m: String| {
+            problem(
+                inc.file.span(),
+                format!("{ctx} (`{}`): {m}", inc.file.get_ref()),
+            )
+        };
+        if self.depth >= MAX_INCLUDE_DEPTH {
+            return Err(at(format!(
+                "includes nest deeper than {MAX_INCLUDE_DEPTH} levels (does a file include itself?)"
+            )));
+        }
+        let (scene, report) =
+            crate::load::load_nested(&path, self.depth + 1).map_err(|e| at(e.to_string()))?;
+        let place = match &inc.transform {
+            Some(t) => transform(t, ctx)?,
+            None => Mat4::IDENTITY,
+        };
+        let identity = place == Mat4::IDENTITY;
+        let override_material = match &inc.material {
+            Some(name) => Some(self.material_ref(name, ctx)?),
+            None => None,
+        };
+        // Materials and textures, re-indexed.
+        let material_base = self.materials.len() as u32;
+        let texture_base = self.textures.len() as u32;
+        if override_material.is_none() {
+            for (i, m) in scene.materials.iter().enumerate() {
+                let mut m = *m;
+                reindex_textures(&mut m, texture_base);
+                let name = format!(
+                    "{}:{}",
+                    inc.file.get_ref(),
+                    scene.material_names.get(i).map_or("", |n| n)
+                );
+                self.materials.push(m);
+                self.material_names.push(name);
+                self.material_used.push(true);
+                self.material_spans.push(inc.file.span());
+            }
+            self.textures.extend(scene.textures);
+            for (i, e) in scene.emission.iter().enumerate() {
+                if !e.is_black() {
+                    self.emission.push((material_base + i as u32, *e));
+                }
+            }
+        }
+        let remap = |m: u32| override_material.unwrap_or(material_base + m);
+        // Meshes and their placements.
+        let mesh_base = self.meshes.len() as u32;
+        for mut mesh in scene.meshes {
+            mesh.materials.iter_mut().for_each(|m| *m = remap(*m));
+            self.meshes.push(mesh);
+        }
+        for inst in scene.instances {
+            self.instances.push(Instance {
+                mesh: mesh_base + inst.mesh,
+                world_from_object: place * inst.world_from_object,
+            });
+        }
+        if !scene.shapes.is_empty() && !identity {
+            return Err(at(
+                "has analytic shapes, which cannot be transformed: include it without `transform`"
+                    .into(),
+            ));
+        }
+        for mut shape in scene.shapes {
+            shape.material = remap(shape.material);
+            self.shapes.push(shape);
+        }
+        // Lights, unless the loader made them up or the include says no.
+        if inc.lights.unwrap_or(true) && !report.default_light {
+            let linear = prism_math::Mat3::from_mat4(place);
+            let dir = |d: Vec3| (linear * d).normalize_or(d);
+            for light in scene.lights {
+                self.lights.push(match light {
+                    Light::Point {
+                        position,
+                        intensity,
+                    } => Light::Point {
+                        position: place.transform_point3(position),
+                        intensity,
+                    },
+                    Light::Directional {
+                        direction,
+                        irradiance,
+                    } => Light::Directional {
+                        direction: dir(direction),
+                        irradiance,
+                    },
+                    Light::Spot {
+                        position,
+                        direction,
+                        intensity,
+                        inner_cone,
+                        outer_cone,
+                    } => Light::Spot {
+                        position: place.transform_point3(position),
+                        direction: dir(direction),
+                        intensity,
+                        inner_cone,
+                        outer_cone,
+                    },
+                });
+            }
+        }
+        for w in report.warnings {
+            self.warnings
+                .push(problem(inc.file.span(), format!("{ctx}: {w}")));
+        }
+        Ok(())
     }
 
     /// `[camera]`.
@@ -1017,4 +1179,18 @@ fn is_degenerate(a: Vec3, b: Vec3, c: Vec3) -> bool {
     let cross = e1.cross(e2).length();
     // Written so that a NaN (from coordinates near f32::MAX) counts as degenerate too.
     cross.partial_cmp(&(1e-7 * e1.length() * e2.length())) != Some(std::cmp::Ordering::Greater)
+}
+
+/// How deep `[[include]]` may nest.
+const MAX_INCLUDE_DEPTH: u32 = 8;
+
+/// Shifts the texture indices a material refers to by `base`.
+fn reindex_textures(m: &mut Material, base: u32) {
+    let albedo = match m {
+        Material::Diffuse { albedo } | Material::PartialSpecular { albedo, .. } => albedo,
+        _ => return,
+    };
+    if let Albedo::Texture { texture, .. } = albedo {
+        *texture += base;
+    }
 }
