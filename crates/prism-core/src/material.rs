@@ -69,18 +69,6 @@ impl Albedo {
             Albedo::Texture { factor, .. } => factor,
         }
     }
-
-    /// The largest reflectance anywhere on the surface, per channel (for a texture, its
-    /// factor: texels are at most 1).
-    pub fn max(&self) -> Rgb {
-        match *self {
-            Albedo::Constant(c) => c,
-            Albedo::Checker { even, odd, .. } => {
-                Rgb::new(even.r.max(odd.r), even.g.max(odd.g), even.b.max(odd.b))
-            }
-            Albedo::Texture { factor, .. } => factor,
-        }
-    }
 }
 
 /// A surface's response to light, after the lecture's Whitted model.

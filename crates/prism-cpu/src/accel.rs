@@ -54,11 +54,6 @@ impl MeshAccel {
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(self.triangles.iter().flatten().copied())
     }
-
-    /// Bytes of BVH and triangle data.
-    pub fn memory_bytes(&self) -> usize {
-        self.bvh.memory_bytes() + self.triangles.len() * std::mem::size_of::<[Vec3; 3]>()
-    }
 }
 
 /// One placement of a mesh.

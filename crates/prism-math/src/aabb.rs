@@ -87,14 +87,6 @@ impl Aabb {
         2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
     }
 
-    /// The largest |coordinate| of any point of the box (0 for the empty box).
-    pub fn max_abs_coordinate(&self) -> f32 {
-        if self.is_empty() {
-            return 0.0;
-        }
-        self.min.abs().max(self.max.abs()).max_element()
-    }
-
     /// Slab test (Kay & Kajiya 1986): the parametric interval `[t0, t1]` of `origin + t·dir`
     /// inside the box, clipped to `[0, t_max)`, or `None` when the ray misses.
     /// `inv_dir` is `1/dir` per component (±∞ for zero components is fine).
