@@ -79,27 +79,52 @@ pub enum Material {
         /// Reflectance ρ, each channel in `[0, 1]`.
         albedo: Albedo,
     },
-    /// A perfect mirror: the reflected ray's radiance times `tint`; no direct light.
+    /// A mirror: the reflected ray's radiance times `tint`; no direct light. With roughness 0 a
+    /// perfect mirror; otherwise (in the `cook` integrator) a glossy conductor whose microfacets
+    /// follow GGX with `α = roughness²` (glTF's convention). The `whitted` integrator treats
+    /// every mirror as perfect.
     Mirror {
         /// Reflectance per channel, `[0, 1]`.
         tint: Rgb,
+        /// Perceptual roughness in `[0, 1]`; 0 is the perfect mirror.
+        roughness: f32,
     },
     /// The lecture's partially reflective material of specularity `s`:
     /// `L = s · ρ · L_reflected + (1 − s) · L_diffuse(ρ)`, ρ the albedo.
+    ///
+    /// The mirrored part is glossy when `roughness > 0` (GGX, as for [`Material::Mirror`]).
     PartialSpecular {
         /// Reflectance ρ of both parts.
         albedo: Albedo,
         /// Specularity `s ∈ [0, 1]`: the mirrored fraction.
         specularity: f32,
+        /// Perceptual roughness of the mirrored part in `[0, 1]`; 0 is a perfect mirror.
+        roughness: f32,
     },
     /// A smooth dielectric interface (glass, water) of refractive index `ior` against vacuum,
     /// with exact Fresnel and Beer absorption `exp(−σa·d)` over the distance `d` inside.
+    /// With roughness > 0 (in the `cook` integrator) a rough interface whose microfacets follow
+    /// GGX with `α = roughness²` (Walter et al. 2007): frosted glass, translucency.
     Dielectric {
         /// Index of refraction, ≥ 1.
         ior: f32,
         /// Absorption coefficient σa per channel, per scene unit; ≥ 0.
         absorption: Rgb,
+        /// Perceptual roughness in `[0, 1]`; 0 is smooth glass.
+        roughness: f32,
     },
+}
+
+impl Material {
+    /// The perceptual roughness of the material's specular lobe (0 for diffuse surfaces).
+    pub fn roughness(&self) -> f32 {
+        match *self {
+            Material::Diffuse { .. } => 0.0,
+            Material::Mirror { roughness, .. }
+            | Material::PartialSpecular { roughness, .. }
+            | Material::Dielectric { roughness, .. } => roughness,
+        }
+    }
 }
 
 /// What a ray that leaves the scene sees.
@@ -107,6 +132,17 @@ pub enum Material {
 pub enum Environment {
     /// Constant radiance from every direction, W/(m²·sr).
     Constant(Rgb),
+    /// An equirectangular (latitude–longitude) image of the sky, the reflection map of Blinn &
+    /// Newell 1976: the texel seen in unit world direction `d` (+Y up) is at
+    /// `u = ½ + atan2(d.x, −d.z) / 2π`, `v = acos(d.y) / π` (v = 0 at the zenith, row 0 of
+    /// the image; u = ½ looks down −Z), radiance = texel RGB × `scale`, W/(m²·sr). The texture
+    /// may hold any finite values ≥ 0 (HDR).
+    Map {
+        /// Index into the textures given to [`crate::RenderCore::set_textures`].
+        texture: u32,
+        /// Multiplies every texel, per channel, ≥ 0.
+        scale: Rgb,
+    },
 }
 
 impl Default for Environment {

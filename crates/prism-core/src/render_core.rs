@@ -1,8 +1,8 @@
 //! The `RenderCore` trait: the whole contract between the render system and a core.
 
 use crate::{
-    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material,
-    RenderSettings, Shape, Texture, View,
+    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
+    RenderSettings, Rgb, Shape, Texture, View,
 };
 
 /// A render core: it receives plain scene data, keeps its own copy in whatever layout it likes
@@ -51,6 +51,34 @@ pub trait RenderCore: Send {
                 texture: None,
                 reason: format!("the {} core does not support textures", self.name()),
             })
+        }
+    }
+
+    /// Sets the radiance (W/(m²·sr)) each material emits from both sides of its surfaces, by
+    /// material index; empty (the default) when nothing emits. Emissive triangles are lights
+    /// for integrators that sample areas (`cook`); the `whitted` integrator ignores emission.
+    /// A core that cannot render emission refuses a non-black set (the default).
+    fn set_emission(&mut self, emission: &[Rgb]) -> Result<(), CoreError> {
+        if emission.iter().all(|e| e.is_black()) {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidSettings(format!(
+                "the {} core does not render emissive materials",
+                self.name()
+            )))
+        }
+    }
+
+    /// Sets the motions over the shutter (replacing any previous set); what no motion names
+    /// stays still. A core that cannot render motion refuses a non-empty set (the default).
+    fn set_motion(&mut self, motion: &[Motion]) -> Result<(), CoreError> {
+        if motion.is_empty() {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidSettings(format!(
+                "the {} core does not render motion",
+                self.name()
+            )))
         }
     }
 

@@ -1,11 +1,16 @@
 //! What a render call is asked to do.
 
+use prism_math::Vec2;
+
 /// Which light-transport algorithm a core runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum IntegratorKind {
     /// Whitted 1980: direct light with shadow rays, perfect mirror and dielectric recursion.
     #[default]
     Whitted,
+    /// Cook, Porter & Carpenter 1984, distributed ray tracing: every integral of the Whitted
+    /// model (pixel, lens, shutter, glossy lobes, light areas) sampled.
+    Cook,
     /// Debug view: the shading normal at the first hit, raw components in `[−1, 1]` (world
     /// space, turned toward the camera); black on a miss.
     Normals,
@@ -21,12 +26,16 @@ pub enum IntegratorKind {
     /// Debug view: the deepest recursion level of the Whitted tree per sample (0 = the primary
     /// ray only), in all three channels.
     RecursionDepth,
+    /// Debug view: BVH nodes visited plus primitives tested by the primary ray, in all three
+    /// channels.
+    BvhCost,
 }
 
 impl IntegratorKind {
     /// Every kind, in the order a viewer cycles through them.
-    pub const ALL: [IntegratorKind; 10] = [
+    pub const ALL: [IntegratorKind; 12] = [
         IntegratorKind::Whitted,
+        IntegratorKind::Cook,
         IntegratorKind::Normals,
         IntegratorKind::Albedo,
         IntegratorKind::Depth,
@@ -36,6 +45,7 @@ impl IntegratorKind {
         IntegratorKind::Rays(Some(crate::RayKind::Reflection)),
         IntegratorKind::Rays(Some(crate::RayKind::Refraction)),
         IntegratorKind::RecursionDepth,
+        IntegratorKind::BvhCost,
     ];
 
     /// The name used on command lines and in overlays (`whitted`, `normals`, `rays-shadow`…).
@@ -43,6 +53,7 @@ impl IntegratorKind {
         use crate::RayKind as K;
         match self {
             IntegratorKind::Whitted => "whitted",
+            IntegratorKind::Cook => "cook",
             IntegratorKind::Normals => "normals",
             IntegratorKind::Albedo => "albedo",
             IntegratorKind::Depth => "depth",
@@ -52,6 +63,7 @@ impl IntegratorKind {
             IntegratorKind::Rays(Some(K::Reflection)) => "rays-reflection",
             IntegratorKind::Rays(Some(K::Refraction)) => "rays-refraction",
             IntegratorKind::RecursionDepth => "recursion-depth",
+            IntegratorKind::BvhCost => "bvh-cost",
         }
     }
 
@@ -62,8 +74,151 @@ impl IntegratorKind {
 
     /// True for the debug views (everything but a light-transport algorithm).
     pub fn is_debug_view(self) -> bool {
-        !matches!(self, IntegratorKind::Whitted)
+        !matches!(self, IntegratorKind::Whitted | IntegratorKind::Cook)
     }
+}
+
+/// A separable pixel filter with its support radius in pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PixelFilter {
+    /// Constant over `[−r, r]` (r = 0.5 is the plain box filter of the pixel).
+    Box {
+        /// Radius, pixels.
+        radius: f32,
+    },
+    /// `max(0, r − |x|)`.
+    Tent {
+        /// Radius, pixels.
+        radius: f32,
+    },
+    /// `exp(−x²/(2σ²)) − exp(−r²/(2σ²))`, σ = r/3 (pbrt's truncated Gaussian).
+    Gaussian {
+        /// Radius, pixels.
+        radius: f32,
+    },
+    /// Mitchell & Netravali (SIGGRAPH 1988) cubic with B = C = 1/3, scaled to `[−r, r]`.
+    Mitchell {
+        /// Radius, pixels.
+        radius: f32,
+    },
+    /// The 4-term Blackman–Harris window (Harris, Proc. IEEE 1978) over `[−r, r]`.
+    BlackmanHarris {
+        /// Radius, pixels.
+        radius: f32,
+    },
+}
+
+impl PixelFilter {
+    /// The filter's support radius in pixels.
+    pub fn radius(&self) -> f32 {
+        match *self {
+            PixelFilter::Box { radius }
+            | PixelFilter::Tent { radius }
+            | PixelFilter::Gaussian { radius }
+            | PixelFilter::Mitchell { radius }
+            | PixelFilter::BlackmanHarris { radius } => radius,
+        }
+    }
+
+    /// The 1-D profile `f₁(x)`, zero outside `[−r, r]`.
+    pub fn eval_1d(&self, x: f32) -> f32 {
+        let r = self.radius();
+        let ax = x.abs();
+        if ax > r {
+            return 0.0;
+        }
+        match self {
+            PixelFilter::Box { .. } => 1.0,
+            PixelFilter::Tent { .. } => r - ax,
+            PixelFilter::Gaussian { .. } => {
+                let sigma = r / 3.0;
+                let g = |v: f32| (-v * v / (2.0 * sigma * sigma)).exp();
+                (g(ax) - g(r)).max(0.0)
+            }
+            PixelFilter::Mitchell { .. } => mitchell_1d(2.0 * ax / r, 1.0 / 3.0, 1.0 / 3.0),
+            PixelFilter::BlackmanHarris { .. } => {
+                // w(t) over t ∈ [0, 1] with the window's centre at t = 1/2.
+                let t = 0.5 + 0.5 * x / r;
+                let tau = std::f32::consts::TAU;
+                0.35875 - 0.48829 * (tau * t).cos() + 0.14128 * (2.0 * tau * t).cos()
+                    - 0.01168 * (3.0 * tau * t).cos()
+            }
+        }
+    }
+
+    /// `f(x, y) = f₁(x)·f₁(y)`.
+    pub fn eval(&self, offset: Vec2) -> f32 {
+        self.eval_1d(offset.x) * self.eval_1d(offset.y)
+    }
+}
+
+/// The Mitchell–Netravali cubic at `|x| ∈ [0, 2]` (its natural support).
+fn mitchell_1d(x: f32, b: f32, c: f32) -> f32 {
+    let x = x.abs();
+    let v = if x < 1.0 {
+        (12.0 - 9.0 * b - 6.0 * c) * x * x * x
+            + (-18.0 + 12.0 * b + 6.0 * c) * x * x
+            + (6.0 - 2.0 * b)
+    } else if x < 2.0 {
+        (-b - 6.0 * c) * x * x * x
+            + (6.0 * b + 30.0 * c) * x * x
+            + (-12.0 * b - 48.0 * c) * x
+            + (8.0 * b + 24.0 * c)
+    } else {
+        0.0
+    };
+    v / 6.0
+}
+
+impl PixelFilter {
+    /// Every filter's name on command lines, with its default radius in pixels.
+    pub const NAMES: [(&'static str, f32); 5] = [
+        ("box", 0.5),
+        ("tent", 1.0),
+        ("gaussian", 1.5),
+        ("mitchell", 2.0),
+        ("blackman-harris", 2.0),
+    ];
+
+    /// The filter called `name` with `radius` (see [`PixelFilter::NAMES`]).
+    pub fn from_name(name: &str, radius: f32) -> Option<PixelFilter> {
+        Some(match name {
+            "box" => PixelFilter::Box { radius },
+            "tent" => PixelFilter::Tent { radius },
+            "gaussian" => PixelFilter::Gaussian { radius },
+            "mitchell" => PixelFilter::Mitchell { radius },
+            "blackman-harris" => PixelFilter::BlackmanHarris { radius },
+            _ => return None,
+        })
+    }
+
+    /// The name of the filter's kind (`"box"`, `"tent"`…).
+    pub fn name(&self) -> &'static str {
+        match self {
+            PixelFilter::Box { .. } => "box",
+            PixelFilter::Tent { .. } => "tent",
+            PixelFilter::Gaussian { .. } => "gaussian",
+            PixelFilter::Mitchell { .. } => "mitchell",
+            PixelFilter::BlackmanHarris { .. } => "blackman-harris",
+        }
+    }
+}
+
+impl Default for PixelFilter {
+    /// Blackman–Harris of radius 2 px: smooth, nearly free of ringing.
+    fn default() -> Self {
+        PixelFilter::BlackmanHarris { radius: 2.0 }
+    }
+}
+
+/// Which sequence the `cook` integrator draws its samples from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SampleSequence {
+    /// Owen-scrambled Sobol points (Burley 2020), stratified per dimension pair.
+    #[default]
+    Sobol,
+    /// Independent uniform random numbers (PCG), for comparison.
+    Independent,
 }
 
 /// Parameters of one [`crate::RenderCore::render`] call.
@@ -85,6 +240,10 @@ pub struct RenderSettings {
     pub threads: usize,
     /// The light-transport algorithm.
     pub integrator: IntegratorKind,
+    /// The pixel reconstruction filter of the `cook` integrator.
+    pub filter: PixelFilter,
+    /// The sample sequence of the `cook` integrator.
+    pub sequence: SampleSequence,
 }
 
 impl Default for RenderSettings {
@@ -97,6 +256,8 @@ impl Default for RenderSettings {
             seed: 0,
             threads: 0,
             integrator: IntegratorKind::Whitted,
+            filter: PixelFilter::default(),
+            sequence: SampleSequence::default(),
         }
     }
 }

@@ -15,6 +15,12 @@ pub struct View {
     pub aperture_radius: f32,
     /// Distance along the view direction of the plane in focus, scene units, > 0.
     pub focus_distance: f32,
+    /// When the shutter opens, seconds. Camera rays sample times in `[shutter_open,
+    /// shutter_close]` (the `cook` integrator); the `whitted` integrator renders the instant
+    /// `shutter_open`.
+    pub shutter_open: f32,
+    /// When the shutter closes, seconds, ≥ `shutter_open` (equal: no motion blur).
+    pub shutter_close: f32,
 }
 
 impl View {
@@ -45,6 +51,8 @@ impl View {
             fov_y,
             aperture_radius: 0.0,
             focus_distance: (target - position).length(),
+            shutter_open: 0.0,
+            shutter_close: 0.0,
         })
     }
 
@@ -53,6 +61,15 @@ impl View {
         Self {
             aperture_radius,
             focus_distance,
+            ..self
+        }
+    }
+
+    /// This camera with the shutter open over `[open, close]` seconds.
+    pub fn with_shutter(self, open: f32, close: f32) -> Self {
+        Self {
+            shutter_open: open,
+            shutter_close: close,
             ..self
         }
     }

@@ -4,6 +4,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod environment;
 pub mod filter;
 pub mod integrator;
 pub mod light;
@@ -91,7 +92,7 @@ impl CpuCore {
                 &self.shapes,
                 self.materials.len(),
             )?;
-            texture::references(&self.materials, self.textures.len())?;
+            texture::references(&self.materials, &self.environment, &self.textures)?;
             let placed: Vec<_> = self
                 .instances
                 .iter()
@@ -236,10 +237,13 @@ impl RenderCore for CpuCore {
     }
 
     fn set_environment(&mut self, environment: &Environment) -> Result<(), CoreError> {
-        let Environment::Constant(c) = environment;
+        let c = match *environment {
+            Environment::Constant(c) => c,
+            Environment::Map { scale, .. } => scale,
+        };
         if !c.is_finite() || c.r < 0.0 || c.g < 0.0 || c.b < 0.0 {
             return Err(CoreError::InvalidSettings(format!(
-                "environment radiance must be finite and ≥ 0, got {c:?}"
+                "environment radiance (or map scale) must be finite and ≥ 0, got {c:?}"
             )));
         }
         self.environment = *environment;

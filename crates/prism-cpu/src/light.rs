@@ -17,7 +17,12 @@ pub struct LightSample {
 }
 
 /// How `light` illuminates point `p`, or `None` when it gives nothing there (outside a spot
-/// cone, or at the light's own position).
+/// cone, or at the light's own position, or behind a one-sided emitter).
+///
+/// Area lights are taken as point lights at their centre with their far-field intensity: a
+/// sphere `I = π·r²·L` in every direction, a rectangle or disk of area `A` and normal `n`
+/// `I(ω) = L·A·max(0, n·ω)` (a Lambertian emitter). That is the Whitted integrator's view of
+/// them; the `cook` integrator samples their areas instead.
 #[inline]
 pub fn sample_light(light: &Light, p: Vec3) -> Option<LightSample> {
     match *light {
@@ -66,7 +71,77 @@ pub fn sample_light(light: &Light, p: Vec3) -> Option<LightSample> {
                 irradiance: intensity * (falloff / d2),
             })
         }
+        Light::Sphere {
+            center,
+            radius,
+            radiance,
+        } => {
+            let to = center - p;
+            let d2 = to.length_squared();
+            if d2 <= radius * radius {
+                return None;
+            }
+            let distance = d2.sqrt();
+            Some(LightSample {
+                wi: to / distance,
+                distance,
+                irradiance: radiance * (std::f32::consts::PI * radius * radius / d2),
+            })
+        }
+        Light::Rect {
+            corner,
+            edge_u,
+            edge_v,
+            radiance,
+        } => {
+            let n = edge_u.cross(edge_v);
+            let area = n.length();
+            lambertian_emitter(
+                corner + 0.5 * (edge_u + edge_v),
+                n / area,
+                area,
+                radiance,
+                p,
+            )
+        }
+        Light::Disk {
+            center,
+            normal,
+            radius,
+            radiance,
+        } => lambertian_emitter(
+            center,
+            normal,
+            std::f32::consts::PI * radius * radius,
+            radiance,
+            p,
+        ),
     }
+}
+
+/// A flat one-sided emitter of `area` and unit `normal` at `center` seen from `p` as a point
+/// light of intensity `L·A·cos θ`.
+#[inline]
+fn lambertian_emitter(
+    center: Vec3,
+    normal: Vec3,
+    area: f32,
+    radiance: Rgb,
+    p: Vec3,
+) -> Option<LightSample> {
+    let to = center - p;
+    let d2 = to.length_squared();
+    if d2 == 0.0 {
+        return None;
+    }
+    let distance = d2.sqrt();
+    let wi = to / distance;
+    let cos_emit = -wi.dot(normal);
+    (cos_emit > 0.0).then(|| LightSample {
+        wi,
+        distance,
+        irradiance: radiance * (area * cos_emit / d2),
+    })
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! Texture lookups: glTF wrap modes, bilinear filtering, textured albedo and alpha masks.
 
-use prism_core::{Albedo, CoreError, Material, Texture, Wrap};
+use prism_core::{Albedo, CoreError, Environment, Material, Texture, Wrap};
 use prism_math::{Rgb, Vec2, Vec3};
 
 /// A continuous texel coordinate `x` (texel centres at `i + ½`) wrapped onto `0..n`:
@@ -89,17 +89,18 @@ pub fn alpha_covered(material: &Material, uv: Vec2, textures: &[Texture]) -> boo
     }
 }
 
-/// A texture's texels are finite and in `[0, 1]` (they are reflectances and coverage).
+/// A texture's texels are finite and ≥ 0 (an environment map may hold any such radiance;
+/// textures used as reflectance are held to `[0, 1]` by [`references`]).
 pub fn validate(index: usize, texture: &Texture) -> Result<(), CoreError> {
     if let Some(i) = texture
         .texels()
         .iter()
-        .position(|t| !t.iter().all(|c| (0.0..=1.0).contains(c)))
+        .position(|t| !t.iter().all(|c| c.is_finite() && *c >= 0.0))
     {
         return Err(CoreError::InvalidTexture {
             texture: Some(index),
             reason: format!(
-                "texel {i} is {:?}; texels must be finite and in [0, 1]",
+                "texel {i} is {:?}; texels must be finite and ≥ 0",
                 texture.texels()[i]
             ),
         });
@@ -107,8 +108,19 @@ pub fn validate(index: usize, texture: &Texture) -> Result<(), CoreError> {
     Ok(())
 }
 
-/// Every textured albedo names a texture that exists.
-pub fn references(materials: &[Material], texture_count: usize) -> Result<(), CoreError> {
+/// Every textured albedo and the environment map name a texture that exists, and the
+/// textures used as reflectance (albedo, coverage) hold values in `[0, 1]`.
+pub fn references(
+    materials: &[Material],
+    environment: &Environment,
+    textures: &[Texture],
+) -> Result<(), CoreError> {
+    let texture_count = textures.len();
+    let missing = |texture: u32, user: String| CoreError::InvalidTexture {
+        texture: Some(texture as usize),
+        reason: format!("{user} uses it, but only {texture_count} textures are set"),
+    };
+    let mut reflectance = vec![false; texture_count];
     for (m, material) in materials.iter().enumerate() {
         if let Material::Diffuse {
             albedo: Albedo::Texture { texture, .. },
@@ -117,11 +129,27 @@ pub fn references(materials: &[Material], texture_count: usize) -> Result<(), Co
             albedo: Albedo::Texture { texture, .. },
             ..
         } = material
-            && *texture as usize >= texture_count
         {
+            match reflectance.get_mut(*texture as usize) {
+                Some(r) => *r = true,
+                None => return Err(missing(*texture, format!("material {m}"))),
+            }
+        }
+    }
+    if let Environment::Map { texture, .. } = environment
+        && *texture as usize >= texture_count
+    {
+        return Err(missing(*texture, "the environment".into()));
+    }
+    for (index, used) in reflectance.into_iter().enumerate() {
+        let texels = textures[index].texels();
+        if used && let Some(i) = texels.iter().position(|t| t.iter().any(|c| *c > 1.0)) {
             return Err(CoreError::InvalidTexture {
-                texture: Some(*texture as usize),
-                reason: format!("material {m} uses it, but only {texture_count} textures are set"),
+                texture: Some(index),
+                reason: format!(
+                    "texel {i} is {:?}; a texture used as reflectance must lie in [0, 1]",
+                    texels[i]
+                ),
             });
         }
     }
@@ -183,7 +211,19 @@ mod tests {
         let m = Material::Diffuse { albedo: a };
         assert!(alpha_covered(&m, Vec2::new(0.75, 0.5), &textures));
         assert!(!alpha_covered(&m, Vec2::new(0.25, 0.5), &textures));
-        assert!(references(&[m], 1).is_ok());
-        assert!(references(&[m], 0).is_err());
+        let env = Environment::default();
+        assert!(references(&[m], &env, &textures).is_ok());
+        assert!(references(&[m], &env, &[]).is_err());
+        // HDR texels are fine for the environment, not for a reflectance.
+        let hdr =
+            [Texture::new(1, 1, vec![[4.0, 2.0, 1.0, 1.0]], Wrap::Clamp, Wrap::Clamp).unwrap()];
+        assert!(validate(0, &hdr[0]).is_ok());
+        let sky = Environment::Map {
+            texture: 0,
+            scale: Rgb::WHITE,
+        };
+        assert!(references(&[], &sky, &hdr).is_ok());
+        assert!(references(&[m], &sky, &hdr).is_err());
+        assert!(references(&[], &sky, &[]).is_err());
     }
 }

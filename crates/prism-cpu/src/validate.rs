@@ -133,20 +133,24 @@ fn albedo_ok(a: &Albedo) -> bool {
 
 /// A material's parameters are in their domains.
 pub fn material(index: usize, m: &Material) -> Result<(), CoreError> {
-    let ok = match m {
-        Material::Diffuse { albedo } => albedo_ok(albedo),
-        Material::Mirror { tint } => reflectance(*tint),
-        Material::PartialSpecular {
-            albedo,
-            specularity,
-        } => albedo_ok(albedo) && (0.0..=1.0).contains(specularity),
-        Material::Dielectric { ior, absorption } => {
-            ior.is_finite()
-                && *ior >= 1.0
-                && absorption.is_finite()
-                && absorption.to_array().iter().all(|s| *s >= 0.0)
-        }
-    };
+    let ok = (0.0..=1.0).contains(&m.roughness())
+        && match m {
+            Material::Diffuse { albedo } => albedo_ok(albedo),
+            Material::Mirror { tint, .. } => reflectance(*tint),
+            Material::PartialSpecular {
+                albedo,
+                specularity,
+                ..
+            } => albedo_ok(albedo) && (0.0..=1.0).contains(specularity),
+            Material::Dielectric {
+                ior, absorption, ..
+            } => {
+                ior.is_finite()
+                    && *ior >= 1.0
+                    && absorption.is_finite()
+                    && absorption.to_array().iter().all(|s| *s >= 0.0)
+            }
+        };
     if ok {
         Ok(())
     } else {
@@ -186,6 +190,35 @@ pub fn light(index: usize, l: &Light) -> Result<(), CoreError> {
                 && inner_cone <= outer_cone
                 && outer_cone <= std::f32::consts::FRAC_PI_2 + 1e-6
         }
+        Light::Sphere {
+            center,
+            radius,
+            radiance,
+        } => finite3(center) && radius.is_finite() && radius > 0.0 && radiant(radiance),
+        Light::Rect {
+            corner,
+            edge_u,
+            edge_v,
+            radiance,
+        } => {
+            finite3(corner)
+                && finite3(edge_u)
+                && finite3(edge_v)
+                && edge_u.cross(edge_v).length() > 0.0
+                && radiant(radiance)
+        }
+        Light::Disk {
+            center,
+            normal,
+            radius,
+            radiance,
+        } => {
+            finite3(center)
+                && unit(normal)
+                && radius.is_finite()
+                && radius > 0.0
+                && radiant(radiance)
+        }
     };
     if ok {
         Ok(())
@@ -214,6 +247,15 @@ pub fn view(v: &View) -> Result<(), CoreError> {
         return Err(CoreError::InvalidView(format!(
             "focus distance must be finite and > 0, got {}",
             v.focus_distance
+        )));
+    }
+    if !(v.shutter_open.is_finite()
+        && v.shutter_close.is_finite()
+        && v.shutter_open <= v.shutter_close)
+    {
+        return Err(CoreError::InvalidView(format!(
+            "shutter interval must be finite with open ≤ close, got [{}, {}]",
+            v.shutter_open, v.shutter_close
         )));
     }
     if !(v.fov_y > 0.0 && v.fov_y < std::f32::consts::PI) {

@@ -72,6 +72,12 @@ impl World {
         crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
     }
 
+    /// Radiance of the environment seen along unit direction `dir` by a ray that escapes.
+    #[inline]
+    pub fn escaped(&self, dir: Vec3) -> Rgb {
+        crate::environment::radiance(&self.environment, &self.textures, dir)
+    }
+
     /// The surface of the hit `hit` of `ray`.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         if hit.prim < self.accel.triangle_count() {

@@ -13,6 +13,7 @@ fn scene() -> prism_cpu::CpuCore {
         &[
             diffuse(Rgb::new(0.8, 0.4, 0.2)),
             Material::Mirror {
+                roughness: 0.0,
                 tint: Rgb::new(0.9, 0.9, 0.5),
             },
         ],

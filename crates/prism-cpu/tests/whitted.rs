@@ -124,6 +124,7 @@ fn shadow_rays_are_blocked_by_any_geometry() {
         material: 0,
     };
     let glass = Material::Dielectric {
+        roughness: 0.0,
         ior: 1.5,
         absorption: Rgb::BLACK,
     };
@@ -177,12 +178,23 @@ fn mirror_tints_and_partial_specular_mixes_as_the_lecture_says() {
     };
     let eye = Vec3::new(0.0, 0.0, 5.0);
     let tint = Rgb::new(0.9, 0.5, 0.1);
-    assert_eq!(furnace(Material::Mirror { tint }, ball, eye), tint);
+    assert_eq!(
+        furnace(
+            Material::Mirror {
+                roughness: 0.0,
+                tint
+            },
+            ball,
+            eye
+        ),
+        tint
+    );
     let rho = Rgb::new(0.8, 0.6, 0.4);
     let s = 0.25;
     // No lights: only the mirrored part, s · ρ · L_env.
     let l = furnace(
         Material::PartialSpecular {
+            roughness: 0.0,
             albedo: Albedo::Constant(rho),
             specularity: s,
         },
@@ -206,6 +218,7 @@ fn glass_slab_conserves_energy_and_absorbs_by_beer_over_the_true_distance() {
     let eye = Vec3::new(0.0, 0.0, 4.0);
     let clear = furnace(
         Material::Dielectric {
+            roughness: 0.0,
             ior: 1.5,
             absorption: Rgb::BLACK,
         },
@@ -219,6 +232,7 @@ fn glass_slab_conserves_energy_and_absorbs_by_beer_over_the_true_distance() {
     let sigma = Rgb::new(0.2, 1.0, 3.0);
     let l = furnace(
         Material::Dielectric {
+            roughness: 0.0,
             ior: 1.5,
             absorption: sigma,
         },
@@ -238,10 +252,12 @@ fn image_is_identical_for_any_thread_count() {
     let materials = [
         diffuse(Rgb::new(0.7, 0.7, 0.7)),
         Material::Dielectric {
+            roughness: 0.0,
             ior: 1.5,
             absorption: Rgb::new(0.5, 0.1, 0.0),
         },
         Material::Mirror {
+            roughness: 0.0,
             tint: Rgb::splat(0.9),
         },
     ];
@@ -381,6 +397,7 @@ fn closed_mesh_does_not_leak_light_through_shared_edges() {
 #[test]
 fn statistics_count_rays_by_kind_and_depth() {
     let glass = Material::Dielectric {
+        roughness: 0.0,
         ior: 1.5,
         absorption: Rgb::BLACK,
     };

@@ -14,6 +14,9 @@ pub struct Ray {
     pub dir: Vec3,
     /// The far end of the segment (exclusive); `f32::INFINITY` for an unbounded ray.
     pub t_max: f32,
+    /// The instant the ray samples, in the scene's time units (seconds): moving geometry is
+    /// where it is at this time. 0 unless motion blur asks otherwise.
+    pub time: f32,
 }
 
 impl Ray {
@@ -23,12 +26,24 @@ impl Ray {
             origin,
             dir,
             t_max: f32::INFINITY,
+            time: 0.0,
         }
     }
 
     /// A ray segment ending (exclusively) at `t_max`.
     pub fn segment(origin: Vec3, dir: Vec3, t_max: f32) -> Self {
-        Self { origin, dir, t_max }
+        Self {
+            origin,
+            dir,
+            t_max,
+            time: 0.0,
+        }
+    }
+
+    /// This ray at instant `time` (see [`Ray::time`]).
+    #[inline]
+    pub fn at_time(self, time: f32) -> Self {
+        Self { time, ..self }
     }
 
     /// The point at parameter `t`.

@@ -1150,7 +1150,11 @@ impl<'p> Loader<'p> {
             if alpha.is_some() {
                 self.ignore("alpha masks on transmissive materials are ignored");
             }
-            Material::Dielectric { ior, absorption }
+            Material::Dielectric {
+                ior,
+                absorption,
+                roughness: rough,
+            }
         } else {
             let s = metal * (1.0 - rough) * (1.0 - rough);
             if s >= 0.98 {
@@ -1161,11 +1165,15 @@ impl<'p> Loader<'p> {
                 if alpha.is_some() {
                     self.ignore("alpha masks on mirror materials are ignored");
                 }
-                Material::Mirror { tint }
+                Material::Mirror {
+                    tint,
+                    roughness: rough,
+                }
             } else if s > 0.02 {
                 Material::PartialSpecular {
                     albedo,
                     specularity: s,
+                    roughness: rough,
                 }
             } else {
                 Material::Diffuse { albedo }

@@ -304,16 +304,21 @@ fn map_material(
     let dielectric = || Material::Dielectric {
         ior,
         absorption: tf.map_or(Rgb::BLACK, |c| clamp01(c).map(|v| -(v.max(1e-6)).ln())),
+        roughness: 0.0,
     };
     let mirror_or_partial = |albedo: Albedo| {
         if kd.is_black() {
-            Material::Mirror { tint: ks }
+            Material::Mirror {
+                tint: ks,
+                roughness: 0.0,
+            }
         } else if ks.is_black() {
             Material::Diffuse { albedo }
         } else {
             Material::PartialSpecular {
                 albedo,
                 specularity: (ks.r + ks.g + ks.b) / 3.0,
+                roughness: 0.0,
             }
         }
     };
@@ -321,6 +326,7 @@ fn map_material(
         Some(3) => mirror_or_partial(albedo),
         Some(5 | 8) => Material::Mirror {
             tint: if ks.is_black() { Rgb::WHITE } else { ks },
+            roughness: 0.0,
         },
         Some(4 | 6 | 7 | 9) => dielectric(),
         Some(0..=2 | 10) | None => {

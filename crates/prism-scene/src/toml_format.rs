@@ -192,6 +192,8 @@ pub(crate) struct DiffuseToml {
 pub(crate) struct MirrorToml {
     /// Reflectance; default white.
     pub tint: Option<Triple>,
+    /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
+    pub roughness: Option<Num>,
 }
 
 /// `type = "partial_specular"`.
@@ -204,6 +206,8 @@ pub(crate) struct PartialSpecularToml {
     pub checker: Option<Spanned<CheckerToml>>,
     /// Mirrored fraction in `[0, 1]`.
     pub specularity: Num,
+    /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
+    pub roughness: Option<Num>,
 }
 
 /// `type = "dielectric"`.
@@ -218,6 +222,8 @@ pub(crate) struct DielectricToml {
     pub attenuation_color: Option<Triple>,
     /// The distance at which the light has `attenuation_color`.
     pub attenuation_distance: Option<Num>,
+    /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
+    pub roughness: Option<Num>,
 }
 
 /// `type = "point"`.

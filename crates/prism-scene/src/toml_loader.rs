@@ -343,38 +343,8 @@ impl Builder {
         }
         // Lights, unless the loader made them up or the include says no.
         if inc.lights.unwrap_or(true) && !report.default_light {
-            let linear = prism_math::Mat3::from_mat4(place);
-            let dir = |d: Vec3| (linear * d).normalize_or(d);
             for light in scene.lights {
-                self.lights.push(match light {
-                    Light::Point {
-                        position,
-                        intensity,
-                    } => Light::Point {
-                        position: place.transform_point3(position),
-                        intensity,
-                    },
-                    Light::Directional {
-                        direction,
-                        irradiance,
-                    } => Light::Directional {
-                        direction: dir(direction),
-                        irradiance,
-                    },
-                    Light::Spot {
-                        position,
-                        direction,
-                        intensity,
-                        inner_cone,
-                        outer_cone,
-                    } => Light::Spot {
-                        position: place.transform_point3(position),
-                        direction: dir(direction),
-                        intensity,
-                        inner_cone,
-                        outer_cone,
-                    },
-                });
+                self.lights.push(light.transformed(&place));
             }
         }
         for w in report.warnings {
@@ -465,7 +435,10 @@ impl Builder {
                         Some(t) => reflectance(t, &ctx, "tint")?,
                         None => Rgb::WHITE,
                     };
-                    Material::Mirror { tint }
+                    Material::Mirror {
+                        tint,
+                        roughness: roughness(&m.roughness, &ctx)?,
+                    }
                 }
                 "partial_specular" => {
                     let body_span = body.span();
@@ -480,6 +453,7 @@ impl Builder {
                     Material::PartialSpecular {
                         albedo: albedo(m.color, m.checker, body_span, &ctx)?,
                         specularity: s.value,
+                        roughness: roughness(&m.roughness, &ctx)?,
                     }
                 }
                 _ => {
@@ -1121,7 +1095,23 @@ fn dielectric(m: &DielectricToml, ctx: &str) -> Result<Material> {
         }
         (None, None, None) => Rgb::BLACK,
     };
-    Ok(Material::Dielectric { ior, absorption })
+    Ok(Material::Dielectric {
+        ior,
+        absorption,
+        roughness: roughness(&m.roughness, ctx)?,
+    })
+}
+
+/// The optional `roughness` key: in `[0, 1]`, default 0.
+fn roughness(r: &Option<Num>, ctx: &str) -> Result<f32> {
+    match r {
+        None => Ok(0.0),
+        Some(n) if (0.0..=1.0).contains(&n.value) => Ok(n.value),
+        Some(n) => Err(problem(
+            n.span.clone(),
+            format!("{ctx}: roughness must be in [0, 1], got {}", n.value),
+        )),
+    }
 }
 
 /// `transform = { translate, rotate_degrees, scale }` → `T · Rz · Ry · Rx · S`.

@@ -138,7 +138,10 @@ fn whitted_classic_is_the_reference_scene() {
         (
             Vec3::new(-1.5, 1.0, -1.5),
             1.0,
-            Material::Mirror { tint: Rgb::WHITE }
+            Material::Mirror {
+                roughness: 0.0,
+                tint: Rgb::WHITE
+            }
         )
     );
     assert_eq!(
@@ -147,6 +150,7 @@ fn whitted_classic_is_the_reference_scene() {
             Vec3::new(0.6, 0.8, 1.2),
             0.8,
             Material::Dielectric {
+                roughness: 0.0,
                 ior: 1.5,
                 absorption: Rgb::BLACK
             }
@@ -154,7 +158,10 @@ fn whitted_classic_is_the_reference_scene() {
     );
     let (center, radius, material) = sphere(&scene, 2);
     assert_eq!((center, radius), (Vec3::new(2.4, 0.7, -0.6), 0.7));
-    let Material::Dielectric { ior, absorption } = material else {
+    let Material::Dielectric {
+        ior, absorption, ..
+    } = material
+    else {
         panic!()
     };
     assert_eq!(ior, 1.5);
@@ -306,6 +313,7 @@ fn showcase_has_one_of_everything() {
             Light::Point { .. } => 0,
             Light::Directional { .. } => 1,
             Light::Spot { .. } => 2,
+            _ => 3,
         })
         .collect();
     assert_eq!(light_kinds, [0, 1, 2]);

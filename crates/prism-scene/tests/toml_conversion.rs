@@ -72,10 +72,17 @@ fn materials_keep_file_order_and_names() {
     );
     let (scene, report) = parse(&text);
     assert_eq!(scene.material_names, ["zeta", "alpha"]);
-    assert_eq!(scene.materials[0], Material::Mirror { tint: Rgb::WHITE });
+    assert_eq!(
+        scene.materials[0],
+        Material::Mirror {
+            roughness: 0.0,
+            tint: Rgb::WHITE
+        }
+    );
     assert_eq!(
         scene.materials[1],
         Material::Mirror {
+            roughness: 0.0,
             tint: Rgb::splat(0.5)
         }
     );
@@ -145,6 +152,7 @@ fn partial_specular() {
     assert_eq!(
         scene.materials[0],
         Material::PartialSpecular {
+            roughness: 0.0,
             albedo: Albedo::Constant(Rgb::splat(0.5)),
             specularity: 0.3
         }
@@ -162,6 +170,7 @@ fn dielectric_absorption_three_ways() {
     assert_eq!(
         scene.materials[0],
         Material::Dielectric {
+            roughness: 0.0,
             ior: 1.33,
             absorption: Rgb::BLACK
         }
@@ -169,12 +178,16 @@ fn dielectric_absorption_three_ways() {
     assert_eq!(
         scene.materials[1],
         Material::Dielectric {
+            roughness: 0.0,
             ior: 1.5,
             absorption: Rgb::new(0.1, 0.0, 2.0)
         }
     );
     // KHR_materials_volume: σa = −ln(c) / d; a channel of 1 absorbs nothing, exactly.
-    let Material::Dielectric { ior, absorption } = scene.materials[2] else {
+    let Material::Dielectric {
+        ior, absorption, ..
+    } = scene.materials[2]
+    else {
         panic!()
     };
     assert_eq!(ior, 1.0);
@@ -487,5 +500,11 @@ fn comments_crlf_and_inline_tables_are_plain_toml() {
                 [[lights]]\r\ntype = \"point\"\r\nposition = [0, 5, 0]\r\nintensity = 1\r\n";
     let (scene, report) = parse(text);
     assert!(report.warnings.is_empty(), "{:?}", report.warnings);
-    assert_eq!(scene.materials, [Material::Mirror { tint: Rgb::WHITE }]);
+    assert_eq!(
+        scene.materials,
+        [Material::Mirror {
+            roughness: 0.0,
+            tint: Rgb::WHITE
+        }]
+    );
 }

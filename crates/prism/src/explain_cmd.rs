@@ -228,6 +228,18 @@ fn light_name(index: usize, scene: &Scene) -> String {
         Some(Light::Directional { direction, .. }) => {
             format!("light {index} (directional toward {})", fv(*direction))
         }
+        Some(Light::Sphere { center, radius, .. }) => format!(
+            "light {index} (sphere of radius {radius} at {}, as a point)",
+            fv(*center)
+        ),
+        Some(Light::Rect { corner, .. }) => format!(
+            "light {index} (rectangle at corner {}, as a point at its centre)",
+            fv(*corner)
+        ),
+        Some(Light::Disk { center, radius, .. }) => format!(
+            "light {index} (disk of radius {radius} at {}, as a point)",
+            fv(*center)
+        ),
         None => format!("light {index}"),
     }
 }

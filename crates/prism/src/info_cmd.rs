@@ -66,7 +66,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     println!("  materials: {} ({})", scene.materials.len(), join(&kinds));
     let emissive = scene.emission.iter().filter(|e| !e.is_black()).count();
     if emissive > 0 {
-        println!("  emissive materials: {emissive} (not shown by the Whitted integrator)");
+        println!(
+            "  emissive materials: {emissive} (lights for the cook integrator; not shown by whitted)"
+        );
     }
     let mut lights: BTreeMap<&str, usize> = BTreeMap::new();
     for l in &scene.lights {
@@ -74,6 +76,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             Light::Point { .. } => "point",
             Light::Directional { .. } => "directional",
             Light::Spot { .. } => "spot",
+            Light::Sphere { .. } => "sphere",
+            Light::Rect { .. } => "rectangle",
+            Light::Disk { .. } => "disk",
         };
         *lights.entry(kind).or_default() += 1;
     }

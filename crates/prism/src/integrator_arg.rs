@@ -67,7 +67,7 @@ pub fn heat(t: f32) -> [f32; 3] {
 /// the Whitted image and the albedo view are returned as they are.
 pub fn display(kind: IntegratorKind, mut pixels: Vec<Rgb>) -> Vec<Rgb> {
     match kind {
-        IntegratorKind::Whitted | IntegratorKind::Albedo => {}
+        IntegratorKind::Whitted | IntegratorKind::Cook | IntegratorKind::Albedo => {}
         IntegratorKind::Normals => {
             for p in &mut pixels {
                 if !p.is_black() {
@@ -89,7 +89,7 @@ pub fn display(kind: IntegratorKind, mut pixels: Vec<Rgb>) -> Vec<Rgb> {
                 }
             }
         }
-        IntegratorKind::Rays(_) | IntegratorKind::RecursionDepth => {
+        IntegratorKind::Rays(_) | IntegratorKind::RecursionDepth | IntegratorKind::BvhCost => {
             let hi = pixels.iter().map(|p| p.r).fold(0.0f32, f32::max).max(1.0);
             for p in &mut pixels {
                 let [r, g, b] = heat(p.r / hi);

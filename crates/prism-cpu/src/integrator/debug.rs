@@ -81,7 +81,7 @@ impl<'a> DebugView<'a> {
             Material::Diffuse { albedo } | Material::PartialSpecular { albedo, .. } => {
                 self.world.albedo(&albedo, &surf)
             }
-            Material::Mirror { tint } => tint,
+            Material::Mirror { tint, .. } => tint,
             Material::Dielectric { .. } => Rgb::WHITE,
         }
     }

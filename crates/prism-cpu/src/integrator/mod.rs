@@ -21,7 +21,9 @@ impl<'a> Integrator<'a> {
     /// The integrator `settings` asks for, over `world`.
     pub fn new(world: &'a World, settings: &RenderSettings) -> Self {
         match settings.integrator {
-            IntegratorKind::Whitted => Integrator::Whitted(whitted::Whitted::new(world, settings)),
+            IntegratorKind::Whitted | IntegratorKind::Cook => {
+                Integrator::Whitted(whitted::Whitted::new(world, settings))
+            }
             kind => Integrator::Debug(debug::DebugView::new(world, settings, kind)),
         }
     }

@@ -16,7 +16,7 @@ use super::TraceStats;
 use super::recorder::{Cut, NoRecorder, Recorder, Term};
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::world::{SurfaceHit, World};
-use prism_core::{Environment, Material, RayKind, RenderSettings};
+use prism_core::{Material, RayKind, RenderSettings};
 use prism_math::{Ray, Rgb, Vec3, offset_ray_origin};
 use std::f32::consts::FRAC_1_PI;
 
@@ -73,7 +73,7 @@ impl<'a> Whitted<'a> {
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
         rec.ray(kind, ray, depth, weight, medium);
         let Some(hit) = self.world.accel.closest_hit(ray) else {
-            let Environment::Constant(l) = self.world.environment;
+            let l = self.world.escaped(ray.dir);
             rec.miss(l);
             rec.end(l);
             return l;
@@ -89,7 +89,7 @@ impl<'a> Whitted<'a> {
                 rec.term(Rgb::WHITE, Term::Direct);
                 l
             }
-            Material::Mirror { tint } => {
+            Material::Mirror { tint, .. } => {
                 let reflected =
                     self.reflected(ray, &surf, depth, weight * tint, medium, stats, rec);
                 rec.term(tint, Term::Secondary);
@@ -98,6 +98,7 @@ impl<'a> Whitted<'a> {
             Material::PartialSpecular {
                 albedo,
                 specularity,
+                ..
             } => {
                 let rho = self.world.albedo(&albedo, &surf);
                 let s = specularity;
@@ -114,7 +115,9 @@ impl<'a> Whitted<'a> {
                 }
                 l
             }
-            Material::Dielectric { ior, absorption } => self.dielectric(
+            Material::Dielectric {
+                ior, absorption, ..
+            } => self.dielectric(
                 ray, &surf, depth, weight, medium, ior, absorption, stats, rec,
             ),
         };
