@@ -74,6 +74,18 @@ impl View {
         }
     }
 
+    /// The height of the sensor the f-number refers to: 24 mm, a full-frame ("35 mm") sensor,
+    /// in scene units of metres (docs/design.md).
+    pub const SENSOR_HEIGHT: f32 = 0.024;
+
+    /// The aperture radius of f-number `n` for this camera's field of view: the focal length
+    /// of a lens that gives `fov_y` on a [`View::SENSOR_HEIGHT`] sensor is
+    /// `f = (h/2) / tan(fov_y/2)`, and the aperture diameter is `f / n`.
+    pub fn aperture_radius_for_f_number(&self, n: f32) -> f32 {
+        let focal_length = 0.5 * Self::SENSOR_HEIGHT / (0.5 * self.fov_y).tan();
+        0.5 * focal_length / n
+    }
+
     /// The camera's position in the world.
     pub fn position(&self) -> Vec3 {
         self.world_from_camera.w_axis.truncate()

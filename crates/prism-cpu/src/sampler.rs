@@ -102,3 +102,52 @@ mod tests {
         assert!((sum / n as f64 - 0.5).abs() < 0.005);
     }
 }
+
+/// The sampler of the `cook` integrator: the sequence [`prism_core::SampleSequence`] names.
+#[derive(Clone, Debug)]
+pub enum SequenceSampler {
+    /// Owen-scrambled Sobol points.
+    Sobol(crate::sobol::SobolSampler),
+    /// Independent PCG numbers.
+    Independent(IndependentSampler),
+}
+
+impl SequenceSampler {
+    /// Sample `sample_index` of pixel `pixel_index` under `seed`, from `sequence`.
+    #[inline]
+    pub fn new(
+        sequence: prism_core::SampleSequence,
+        pixel_index: u64,
+        sample_index: u64,
+        seed: u64,
+    ) -> Self {
+        match sequence {
+            prism_core::SampleSequence::Sobol => Self::Sobol(crate::sobol::SobolSampler::new(
+                pixel_index,
+                sample_index,
+                seed,
+            )),
+            prism_core::SampleSequence::Independent => {
+                Self::Independent(IndependentSampler::new(pixel_index, sample_index, seed))
+            }
+        }
+    }
+}
+
+impl Sampler for SequenceSampler {
+    #[inline]
+    fn next_1d(&mut self) -> f32 {
+        match self {
+            Self::Sobol(s) => s.next_1d(),
+            Self::Independent(s) => s.next_1d(),
+        }
+    }
+
+    #[inline]
+    fn next_2d(&mut self) -> Vec2 {
+        match self {
+            Self::Sobol(s) => s.next_2d(),
+            Self::Independent(s) => s.next_2d(),
+        }
+    }
+}

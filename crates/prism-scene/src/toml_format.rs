@@ -156,6 +156,13 @@ pub(crate) struct CameraToml {
     pub up: Option<Triple>,
     /// Vertical field of view, degrees, in `(0, 180)`.
     pub fov_y: Num,
+    /// Radius of the thin lens, scene units, ≥ 0; default 0 (a pinhole).
+    pub aperture_radius: Option<Num>,
+    /// The aperture as an f-number (> 0) of a full-frame sensor, instead of `aperture_radius`.
+    pub f_number: Option<Num>,
+    /// Distance of the plane in focus along the view direction, > 0; default the distance
+    /// from `position` to `look_at`.
+    pub focus_distance: Option<Num>,
 }
 
 /// `checker = { ... }` of a diffuse or partially specular material.

@@ -397,12 +397,46 @@ impl Builder {
                 format!("{ctx}: fov_y must be in (0, 180) degrees, got {fov}"),
             ));
         }
-        View::look_at(position, target, up, fov.to_radians()).ok_or_else(|| {
+        let view = View::look_at(position, target, up, fov.to_radians()).ok_or_else(|| {
             problem(
                 c.position.span.clone(),
                 format!("{ctx}: these values do not define a camera"),
             )
-        })
+        })?;
+        let aperture = match (&c.aperture_radius, &c.f_number) {
+            (Some(_), Some(n)) => {
+                return Err(problem(
+                    n.span.clone(),
+                    format!("{ctx}: give aperture_radius or f_number, not both"),
+                ));
+            }
+            (Some(a), None) if !(a.value.is_finite() && a.value >= 0.0) => {
+                return Err(problem(
+                    a.span.clone(),
+                    format!("{ctx}: aperture_radius must be ≥ 0, got {}", a.value),
+                ));
+            }
+            (Some(a), None) => a.value,
+            (None, Some(n)) if !(n.value.is_finite() && n.value > 0.0) => {
+                return Err(problem(
+                    n.span.clone(),
+                    format!("{ctx}: f_number must be > 0, got {}", n.value),
+                ));
+            }
+            (None, Some(n)) => view.aperture_radius_for_f_number(n.value),
+            (None, None) => 0.0,
+        };
+        let focus = match &c.focus_distance {
+            Some(f) if !(f.value.is_finite() && f.value > 0.0) => {
+                return Err(problem(
+                    f.span.clone(),
+                    format!("{ctx}: focus_distance must be > 0, got {}", f.value),
+                ));
+            }
+            Some(f) => f.value,
+            None => view.focus_distance,
+        };
+        Ok(view.with_lens(aperture, focus))
     }
 
     /// `[materials.NAME]`, in file order.

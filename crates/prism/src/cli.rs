@@ -176,12 +176,45 @@ pub struct RenderArgs {
     )]
     pub exposure: f32,
 
-    /// What to render: `whitted` (light transport) or a debug view — `normals`, `albedo`,
+    /// What to render: `whitted` or `cook` (light transport: Whitted 1980, or Cook's
+    /// distributed ray tracing with anti-aliasing, depth of field, motion blur, glossy
+    /// reflection and translucency, soft shadows) or a debug view — `normals`, `albedo`,
     /// `depth` (distance to the first hit), `rays` or `rays-primary|shadow|reflection|refraction`
     /// (rays per sample), `recursion-depth`. EXR/PFM keep a view's raw values; PNG maps them to
     /// colours (normals as 0.5 + 0.5·n, counts and depth as a heat ramp over the image's range).
     #[arg(long, value_name = "NAME", default_value = "whitted", value_parser = crate::integrator_arg::parse)]
     pub integrator: prism_core::IntegratorKind,
+
+    /// Pixel reconstruction filter of the `cook` integrator, NAME[:RADIUS] with RADIUS in
+    /// pixels: box (default radius 0.5), tent (1), gaussian (1.5), mitchell (2),
+    /// blackman-harris (2, the default filter). Samples are drawn from the filter and
+    /// weighted by it (filter importance sampling).
+    #[arg(long, value_name = "NAME[:RADIUS]", value_parser = parse_filter)]
+    pub filter: Option<prism_core::PixelFilter>,
+
+    /// Radius of the thin lens in scene units (0 = pinhole: everything sharp), overriding the
+    /// scene's camera. Depth of field is rendered by the `cook` integrator.
+    #[arg(long, value_name = "RADIUS", conflicts_with = "f_number")]
+    pub aperture: Option<f32>,
+
+    /// The aperture as an f-number of a full-frame (24 mm high) sensor, instead of --aperture.
+    #[arg(long, value_name = "N")]
+    pub f_number: Option<f32>,
+
+    /// Distance of the plane in focus along the view direction, scene units, overriding the
+    /// scene's camera.
+    #[arg(long, value_name = "DISTANCE")]
+    pub focus: Option<f32>,
+
+    /// Sample sequence of the `cook` integrator: `sobol` (Owen-scrambled, the default) or
+    /// `independent` (uniform random numbers, for comparison).
+    #[arg(long, value_name = "NAME", default_value = "sobol", value_parser = parse_sequence)]
+    pub sequence: prism_core::SampleSequence,
+
+    /// Stop after the last whole pass (of one sample per pixel) that starts within SECONDS
+    /// of the start of rendering, even if fewer than --spp samples were taken.
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
 
     /// Which of a glTF file's cameras to render through, counted from 0 as `prism info`
     /// lists them. Default: the first perspective camera (or one framing the scene).
@@ -192,6 +225,41 @@ pub struct RenderArgs {
     /// recursion depth, rays cut) as one JSON object to FILE.
     #[arg(long, value_name = "FILE")]
     pub stats_json: Option<PathBuf>,
+}
+
+/// `--filter NAME[:RADIUS]`.
+fn parse_filter(s: &str) -> Result<prism_core::PixelFilter, String> {
+    let (name, radius) = match s.split_once(':') {
+        Some((n, r)) => {
+            let r: f32 = r
+                .parse()
+                .map_err(|_| format!("radius `{r}` is not a number"))?;
+            if !(r.is_finite() && r > 0.0 && r <= 16.0) {
+                return Err(format!("radius {r} is outside (0, 16] pixels"));
+            }
+            (n, Some(r))
+        }
+        None => (s, None),
+    };
+    let known = prism_core::PixelFilter::NAMES;
+    let default = known
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, r)| *r)
+        .ok_or_else(|| {
+            let names: Vec<_> = known.iter().map(|(n, _)| *n).collect();
+            format!("unknown filter `{name}`; one of {}", names.join(", "))
+        })?;
+    Ok(prism_core::PixelFilter::from_name(name, radius.unwrap_or(default)).expect("known name"))
+}
+
+/// `--sequence sobol|independent`.
+fn parse_sequence(s: &str) -> Result<prism_core::SampleSequence, String> {
+    match s {
+        "sobol" => Ok(prism_core::SampleSequence::Sobol),
+        "independent" => Ok(prism_core::SampleSequence::Independent),
+        _ => Err(format!("unknown sequence `{s}`; sobol or independent")),
+    }
 }
 
 impl Default for RenderArgs {

@@ -39,6 +39,33 @@ pub struct RenderPlan {
     pub exposure: f32,
     /// Where the statistics go, if anywhere.
     pub stats_json: Option<PathBuf>,
+    /// The lens to put on the scene's camera.
+    pub lens: LensOverride,
+    /// Stop after the last whole pass started within this many seconds.
+    pub time_limit: Option<f64>,
+}
+
+/// Lens settings from the command line, each overriding the scene camera's.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LensOverride {
+    /// Aperture radius, scene units.
+    pub aperture_radius: Option<f32>,
+    /// Aperture as an f-number.
+    pub f_number: Option<f32>,
+    /// Focus distance, scene units.
+    pub focus_distance: Option<f32>,
+}
+
+impl LensOverride {
+    /// `view` with these overrides applied.
+    pub fn apply(&self, view: prism_core::View) -> prism_core::View {
+        let aperture = match (self.aperture_radius, self.f_number) {
+            (Some(a), _) => a,
+            (None, Some(n)) => view.aperture_radius_for_f_number(n),
+            (None, None) => view.aperture_radius,
+        };
+        view.with_lens(aperture, self.focus_distance.unwrap_or(view.focus_distance))
+    }
 }
 
 impl RenderPlan {
@@ -72,6 +99,26 @@ impl RenderPlan {
                 args.exposure
             );
         }
+        if let Some(a) = args.aperture
+            && !(a.is_finite() && a >= 0.0)
+        {
+            bail!("--aperture {a} must be a finite radius ≥ 0");
+        }
+        if let Some(n) = args.f_number
+            && !(n.is_finite() && n > 0.0)
+        {
+            bail!("--f-number {n} must be finite and > 0");
+        }
+        if let Some(f) = args.focus
+            && !(f.is_finite() && f > 0.0)
+        {
+            bail!("--focus {f} must be a finite distance > 0");
+        }
+        if let Some(t) = args.time_limit
+            && !(t.is_finite() && t > 0.0)
+        {
+            bail!("--time-limit {t} must be a finite number of seconds > 0");
+        }
         let format = image_format_for(&args.output)?;
         check_writable_target(&args.output)?;
         if let Some(stats) = &args.stats_json {
@@ -96,10 +143,18 @@ impl RenderPlan {
                 seed: args.seed,
                 threads: args.threads,
                 integrator: args.integrator,
+                filter: args.filter.unwrap_or_default(),
+                sequence: args.sequence,
                 ..RenderSettings::default()
             },
             exposure: args.exposure,
             stats_json: args.stats_json.clone(),
+            lens: LensOverride {
+                aperture_radius: args.aperture,
+                f_number: args.f_number,
+                focus_distance: args.focus,
+            },
+            time_limit: args.time_limit,
         })
     }
 }
@@ -131,10 +186,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     }
 
-    let input = scene_input::load_with(plan.scene.as_deref(), args.camera)?;
+    let mut input = scene_input::load_with(plan.scene.as_deref(), args.camera)?;
     for warning in &input.report.warnings {
         eprintln!("warning: {warning}");
     }
+    input.scene.camera = plan.lens.apply(input.scene.camera);
 
     let mut frame = FrameBuffer::new(plan.width, plan.height)?;
     let mut system = RenderSystem::new(input.scene, Box::new(CpuCore::new()))
@@ -142,10 +198,19 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 
     let progress = BarProgress::stderr();
     let start = Instant::now();
-    let core_stats = system
-        .render(&plan.settings, &mut frame, &progress)
-        .with_context(|| format!("{}: rendering failed", input.name))?;
+    let core_stats = match plan.time_limit {
+        None => system.render(&plan.settings, &mut frame, &progress),
+        Some(limit) => render_within(&mut system, &plan.settings, &mut frame, &progress, limit),
+    }
+    .with_context(|| format!("{}: rendering failed", input.name))?;
     let render_seconds = start.elapsed().as_secs_f64();
+    let samples = frame.samples_per_pixel();
+    if samples < plan.settings.spp {
+        eprintln!(
+            "time limit: stopped after {samples} of {} samples per pixel",
+            plan.settings.spp
+        );
+    }
     drop(progress);
 
     let pixels =
@@ -164,7 +229,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             output: plan.output.display().to_string(),
             width: plan.width,
             height: plan.height,
-            spp: plan.settings.spp,
+            spp: samples,
             max_depth: plan.settings.max_depth,
             seed: plan.settings.seed,
             core: system.core_name().to_string(),
@@ -184,6 +249,38 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     // The image is written; a closed stdout is no reason to fail now.
     let _ = writeln!(std::io::stdout().lock(), "{report}");
     Ok(())
+}
+
+/// Renders passes of one sample per pixel until `settings.spp` are done or a pass ends
+/// `limit` seconds or more after the start; the statistics are the sums over the passes.
+fn render_within(
+    system: &mut RenderSystem,
+    settings: &RenderSettings,
+    frame: &mut FrameBuffer,
+    progress: &BarProgress,
+    limit: f64,
+) -> Result<prism_core::CoreStats, prism_core::CoreError> {
+    let start = Instant::now();
+    let pass = RenderSettings {
+        spp: 1,
+        ..*settings
+    };
+    let mut total = prism_core::CoreStats::default();
+    for _ in 0..settings.spp {
+        let s = system.render(&pass, frame, progress)?;
+        total = prism_core::CoreStats {
+            rays: total.rays.add(&s.rays),
+            max_depth_reached: total.max_depth_reached.max(s.max_depth_reached),
+            rays_cut_by_weight: total.rays_cut_by_weight + s.rays_cut_by_weight,
+            rays_cut_by_depth: total.rays_cut_by_depth + s.rays_cut_by_depth,
+            render_seconds: total.render_seconds + s.render_seconds,
+            threads: s.threads,
+        };
+        if start.elapsed().as_secs_f64() >= limit {
+            break;
+        }
+    }
+    Ok(total)
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! Light-transport algorithms, and the statistics they keep.
 
+pub mod cook;
 pub mod debug;
 pub mod explain;
 pub mod recorder;
@@ -13,6 +14,8 @@ use prism_math::{Ray, Rgb};
 pub enum Integrator<'a> {
     /// Whitted ray tracing.
     Whitted(whitted::Whitted<'a>),
+    /// Distributed ray tracing; its camera rays come from [`crate::render::CookCamera`].
+    Cook(cook::Cook<'a>),
     /// A debug view.
     Debug(debug::DebugView<'a>),
 }
@@ -21,18 +24,23 @@ impl<'a> Integrator<'a> {
     /// The integrator `settings` asks for, over `world`.
     pub fn new(world: &'a World, settings: &RenderSettings) -> Self {
         match settings.integrator {
-            IntegratorKind::Whitted | IntegratorKind::Cook => {
-                Integrator::Whitted(whitted::Whitted::new(world, settings))
-            }
+            IntegratorKind::Whitted => Integrator::Whitted(whitted::Whitted::new(world, settings)),
+            IntegratorKind::Cook => Integrator::Cook(cook::Cook::new(world, settings)),
             kind => Integrator::Debug(debug::DebugView::new(world, settings, kind)),
         }
     }
 
-    /// The value of one sample along camera ray `ray`.
+    /// The value of one sample along camera ray `ray` for the integrators that draw no random
+    /// numbers; the `cook` integrator is called with its sampler ([`cook::Cook::radiance`]),
+    /// and here traces the ray through the pixel centre's sample 0.
     #[inline]
     pub fn radiance(&self, ray: &Ray, stats: &mut TraceStats) -> Rgb {
         match self {
             Integrator::Whitted(w) => w.radiance(ray, stats),
+            Integrator::Cook(c) => {
+                let mut sampler = crate::sampler::IndependentSampler::new(0, 0, 0);
+                c.radiance(ray, &mut sampler, stats)
+            }
             Integrator::Debug(d) => d.value(ray, stats),
         }
     }

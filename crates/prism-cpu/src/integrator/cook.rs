@@ -1,0 +1,390 @@
+//! Distributed ray tracing (Cook, Porter & Carpenter, "Distributed Ray Tracing", SIGGRAPH
+//! 1984): the Whitted model with every point sample replaced by an integral, each integral
+//! sampled with its own dimensions of the sample's sequence.
+//!
+//! - pixel area (anti-aliasing), lens (depth of field) and shutter (motion blur) are sampled
+//!   by the camera sample in [`crate::render`];
+//! - glossy reflection and translucency: mirrors, the mirrored part of partially specular
+//!   surfaces and dielectrics with roughness > 0 scatter about a microfacet normal drawn
+//!   from the GGX distribution of visible normals ([`crate::microfacet`], Heitz 2018) instead
+//!   of Cook's cone. With VNDF sampling the single-scattering estimator has the weight
+//!   `G2(ωo, ωi) / G1(ωo) ≤ 1` times the tint (conductors) — energy never grows; for a
+//!   dielectric the Fresnel term of the sampled microfacet chooses reflection or refraction
+//!   (probability `Fr`), which leaves the same weight (Walter et al. 2007; Heitz 2018 §2).
+//!   Radiance crossing an interface is not scaled by `η²`, as in the Whitted integrator, so
+//!   that roughness 0 is exactly its glass;
+//! - diffuse surfaces receive direct light only, as in Whitted's and Cook's model (no diffuse
+//!   interreflection): point, spot and directional lights exactly as [`super::whitted`].
+//!
+//! With the pixel centre, aperture 0, a closed shutter, roughness 0 and point lights, every
+//! branch here is the Whitted integrator's, so `cook` reduces to `whitted`.
+
+use super::TraceStats;
+use crate::microfacet::Ggx;
+use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
+use crate::sampler::Sampler;
+use crate::world::{SurfaceHit, World};
+use prism_core::{Material, RayKind, RenderSettings};
+use prism_math::{Frame, Ray, Rgb, Vec3, offset_ray_origin};
+use std::f32::consts::FRAC_1_PI;
+
+/// The medium a ray travels through: vacuum, or the inside of a dielectric (its σa).
+type Medium = Option<Rgb>;
+
+/// The distributed ray tracer over a world, with the recursion limits of the Whitted one.
+pub struct Cook<'a> {
+    world: &'a World,
+    max_depth: u32,
+    min_weight: f32,
+}
+
+impl<'a> Cook<'a> {
+    /// The integrator for `world` under the limits of `settings`.
+    pub fn new(world: &'a World, settings: &RenderSettings) -> Self {
+        Self {
+            world,
+            max_depth: settings.max_depth,
+            min_weight: settings.min_weight,
+        }
+    }
+
+    /// Radiance arriving along the camera ray `ray`, drawing the dimensions of its integrals
+    /// from `sampler` (counted as a primary ray).
+    pub fn radiance<S: Sampler>(&self, ray: &Ray, sampler: &mut S, stats: &mut TraceStats) -> Rgb {
+        stats.rays.primary += 1;
+        self.trace(ray, 0, Rgb::WHITE, None, sampler, stats)
+    }
+
+    /// Radiance along `ray` at recursion `depth`, whose contribution to the pixel is scaled
+    /// by `weight`, travelling through `medium`.
+    fn trace<S: Sampler>(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        weight: Rgb,
+        medium: Medium,
+        sampler: &mut S,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        stats.max_depth_reached = stats.max_depth_reached.max(depth);
+        let Some(hit) = self.world.accel.closest_hit(ray) else {
+            return self.world.escaped(ray.dir);
+        };
+        let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
+        let weight = weight * transmittance;
+        let surf = self.world.surface(ray, &hit);
+        let l = match self.world.materials[surf.material as usize] {
+            Material::Diffuse { albedo } => {
+                let rho = self.world.albedo(&albedo, &surf);
+                self.direct_diffuse(&surf, ray, rho, stats)
+            }
+            Material::Mirror { tint, roughness } => {
+                tint * self.reflected(
+                    ray,
+                    &surf,
+                    roughness,
+                    depth,
+                    weight * tint,
+                    medium,
+                    sampler,
+                    stats,
+                )
+            }
+            Material::PartialSpecular {
+                albedo,
+                specularity: s,
+                roughness,
+            } => {
+                let rho = self.world.albedo(&albedo, &surf);
+                let mirror = s * rho;
+                let mut l = Rgb::BLACK;
+                if s > 0.0 {
+                    l += mirror
+                        * self.reflected(
+                            ray,
+                            &surf,
+                            roughness,
+                            depth,
+                            weight * mirror,
+                            medium,
+                            sampler,
+                            stats,
+                        );
+                }
+                if s < 1.0 {
+                    l += (1.0 - s) * self.direct_diffuse(&surf, ray, rho, stats);
+                }
+                l
+            }
+            Material::Dielectric {
+                ior,
+                absorption,
+                roughness,
+            } => {
+                let interface = Interface {
+                    ior,
+                    absorption,
+                    roughness,
+                };
+                if roughness == 0.0 {
+                    self.smooth_dielectric(
+                        ray, &surf, &interface, depth, weight, medium, sampler, stats,
+                    )
+                } else {
+                    self.rough_dielectric(
+                        ray, &surf, &interface, depth, weight, medium, sampler, stats,
+                    )
+                }
+            }
+        };
+        transmittance * l
+    }
+
+    /// Direct light on a Lambertian surface, `Σ ρ/π · E · cosθ` over the lights that the
+    /// shadow rays find unblocked (two-sided: lit on the side the ray came from).
+    fn direct_diffuse(
+        &self,
+        surf: &SurfaceHit,
+        ray: &Ray,
+        rho: Rgb,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        if rho.is_black() {
+            return Rgb::BLACK;
+        }
+        let facing = if ray.dir.dot(surf.ng) > 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let (ng, ns) = (facing * surf.ng, facing * surf.ns);
+        let origin = offset_ray_origin(surf.p, ng);
+        let mut e = Rgb::BLACK;
+        for light in self.world.lights.iter().filter(|l| !l.is_area()) {
+            let Some(ls) = crate::light::sample_light(light, surf.p) else {
+                continue;
+            };
+            let cos = ns.dot(ls.wi);
+            if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
+                continue;
+            }
+            stats.rays.shadow += 1;
+            let shadow = if ls.distance.is_finite() {
+                let to = surf.p + ls.distance * ls.wi - origin;
+                let d = to.length();
+                Ray::segment(origin, to / d, d)
+            } else {
+                Ray::new(origin, ls.wi)
+            };
+            if !self.world.accel.any_hit(&shadow.at_time(ray.time)) {
+                e += ls.irradiance * cos;
+            }
+        }
+        rho * FRAC_1_PI * e
+    }
+
+    /// Whether a secondary ray of `weight` at `depth + 1` should be traced; counts the ones
+    /// that are not.
+    fn admit(&self, depth: u32, weight: Rgb, stats: &mut TraceStats) -> bool {
+        if depth >= self.max_depth {
+            stats.cut_by_depth += 1;
+            false
+        } else if weight.max_channel() < self.min_weight {
+            stats.cut_by_weight += 1;
+            false
+        } else {
+            true
+        }
+    }
+
+    /// Radiance reflected by a (glossy) mirror at `surf` toward `−ray.dir`, per unit tint:
+    /// the perfect reflection for roughness 0, else the reflection about a GGX visible normal
+    /// times `G2/G1`.
+    #[allow(clippy::too_many_arguments)]
+    fn reflected<S: Sampler>(
+        &self,
+        ray: &Ray,
+        surf: &SurfaceHit,
+        roughness: f32,
+        depth: u32,
+        weight: Rgb,
+        medium: Medium,
+        sampler: &mut S,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        if !self.admit(depth, weight, stats) {
+            return Rgb::BLACK;
+        }
+        let facing = if ray.dir.dot(surf.ng) > 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let (ng, ns) = (facing * surf.ng, facing * surf.ns);
+        let (dir, lobe) = if roughness == 0.0 {
+            (reflect(ray.dir, ns), 1.0)
+        } else {
+            let u = sampler.next_2d();
+            let frame = shading_frame(ns, ng, ray.dir);
+            let ggx = Ggx::from_roughness(roughness);
+            let wo = frame.to_local(-ray.dir);
+            let m = ggx.sample_visible_normal(wo, u);
+            let wi = reflect(-wo, m);
+            let dir = frame.to_world(wi);
+            if wi.z <= 0.0 || dir.dot(ng) <= 0.0 {
+                // Below the macro surface: this single-scattering model absorbs it.
+                return Rgb::BLACK;
+            }
+            (dir, ggx.g2(wo, wi) / ggx.g1(wo))
+        };
+        stats.rays.reflection += 1;
+        let r = spawn(surf, dir, ray.time);
+        lobe * self.trace(&r, depth + 1, weight * lobe, medium, sampler, stats)
+    }
+
+    /// A smooth dielectric interface, exactly the Whitted integrator's: Fresnel splits the
+    /// ray into a reflected and a refracted one, both traced.
+    #[allow(clippy::too_many_arguments)]
+    fn smooth_dielectric<S: Sampler>(
+        &self,
+        ray: &Ray,
+        surf: &SurfaceHit,
+        interface: &Interface,
+        depth: u32,
+        weight: Rgb,
+        medium: Medium,
+        sampler: &mut S,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        let entering = ray.dir.dot(surf.ng) < 0.0;
+        let n = if entering { surf.ns } else { -surf.ns };
+        let eta = if entering {
+            1.0 / interface.ior
+        } else {
+            interface.ior
+        };
+        let cos_i = (-ray.dir.dot(n)).clamp(0.0, 1.0);
+        let fr = fresnel_dielectric(cos_i, eta);
+        let ft = 1.0 - fr;
+        let mut l = Rgb::BLACK;
+        if fr > 0.0 && self.admit(depth, weight * fr, stats) {
+            let r = spawn(surf, reflect(ray.dir, n), ray.time);
+            stats.rays.reflection += 1;
+            l += fr * self.trace(&r, depth + 1, weight * fr, medium, sampler, stats);
+        }
+        if ft > 0.0
+            && self.admit(depth, weight * ft, stats)
+            && let Some(dir) = refract(ray.dir, n, eta)
+        {
+            let t = spawn(surf, dir, ray.time);
+            let inside = entering.then_some(interface.absorption);
+            stats.rays.refraction += 1;
+            l += ft * self.trace(&t, depth + 1, weight * ft, inside, sampler, stats);
+        }
+        l
+    }
+
+    /// A rough dielectric interface (Walter et al. 2007): a GGX visible normal `m` is drawn
+    /// for `ωo`; the Fresnel reflectance of `m` is the probability of reflecting about it,
+    /// else the ray refracts through it; either way the weight is `G2/G1`.
+    #[allow(clippy::too_many_arguments)]
+    fn rough_dielectric<S: Sampler>(
+        &self,
+        ray: &Ray,
+        surf: &SurfaceHit,
+        interface: &Interface,
+        depth: u32,
+        weight: Rgb,
+        medium: Medium,
+        sampler: &mut S,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        let entering = ray.dir.dot(surf.ng) < 0.0;
+        let (ng, ns) = if entering {
+            (surf.ng, surf.ns)
+        } else {
+            (-surf.ng, -surf.ns)
+        };
+        let eta = if entering {
+            1.0 / interface.ior
+        } else {
+            interface.ior
+        };
+        let u = sampler.next_2d();
+        let u_choice = sampler.next_1d();
+        let frame = shading_frame(ns, ng, ray.dir);
+        let ggx = Ggx::from_roughness(interface.roughness);
+        let wo = frame.to_local(-ray.dir);
+        let m = ggx.sample_visible_normal(wo, u);
+        let cos_om = wo.dot(m);
+        if cos_om <= 0.0 {
+            return Rgb::BLACK;
+        }
+        let fr = fresnel_dielectric(cos_om, eta);
+        let (wi, kind) = if u_choice < fr {
+            (reflect(-wo, m), RayKind::Reflection)
+        } else {
+            match refract(-wo, m, eta) {
+                Some(t) => (t, RayKind::Refraction),
+                None => (reflect(-wo, m), RayKind::Reflection),
+            }
+        };
+        let reflection = kind == RayKind::Reflection;
+        // A reflection must leave on the side it came from, a refraction on the other.
+        if (wi.z > 0.0) != reflection || wi.z == 0.0 {
+            return Rgb::BLACK;
+        }
+        let dir = frame.to_world(wi);
+        if (dir.dot(ng) > 0.0) != reflection {
+            return Rgb::BLACK;
+        }
+        let lobe = ggx.g2(wo, wi) / ggx.g1(wo);
+        let weight = weight * lobe;
+        if !self.admit(depth, weight, stats) {
+            return Rgb::BLACK;
+        }
+        let next_medium = if reflection {
+            medium
+        } else {
+            entering.then_some(interface.absorption)
+        };
+        if reflection {
+            stats.rays.reflection += 1;
+        } else {
+            stats.rays.refraction += 1;
+        }
+        let r = spawn(surf, dir, ray.time);
+        lobe * self.trace(&r, depth + 1, weight, next_medium, sampler, stats)
+    }
+}
+
+/// The parameters of a dielectric interface.
+struct Interface {
+    ior: f32,
+    absorption: Rgb,
+    roughness: f32,
+}
+
+/// The local frame around the shading normal `ns` for a ray arriving along `dir` on the side
+/// of `ng` (both turned toward the ray); where interpolated normals make `ns` face away from
+/// the ray, the geometric normal is used instead, so that `ωo` is always above the frame.
+#[inline]
+fn shading_frame(ns: Vec3, ng: Vec3, dir: Vec3) -> Frame {
+    if -dir.dot(ns) > 1e-6 {
+        Frame::from_normal(ns)
+    } else {
+        Frame::from_normal(ng)
+    }
+}
+
+/// A ray leaving `surf` in direction `dir` at instant `time`, its origin offset to the side
+/// `dir` goes (Wächter & Binder, [`offset_ray_origin`]).
+#[inline]
+fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
+    let n = if dir.dot(surf.ng) >= 0.0 {
+        surf.ng
+    } else {
+        -surf.ng
+    };
+    Ray::new(offset_ray_origin(surf.p, n), dir).at_time(time)
+}
