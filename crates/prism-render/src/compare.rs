@@ -14,6 +14,9 @@ pub struct Comparison {
     pub block_error_p95: f64,
     /// Blocks counted: those whose reference luminance is above 1 % of the image mean.
     pub blocks: usize,
+    /// Root mean square of the per-pixel, per-channel differences (linear radiance), the
+    /// error measure of convergence studies.
+    pub rmse: f64,
 }
 
 /// Compares `image` against `reference` (both `width × height`, row-major). Luminance is
@@ -60,7 +63,16 @@ pub fn compare(
     } else {
         errors[((errors.len() as f64 * 0.95).ceil() as usize).clamp(1, errors.len()) - 1]
     };
+    let squared: f64 = image
+        .iter()
+        .zip(reference)
+        .map(|(a, b)| {
+            let d = (*a - *b).to_array();
+            d.iter().map(|c| (*c as f64).powi(2)).sum::<f64>()
+        })
+        .sum();
     Comparison {
+        rmse: (squared / (3 * image.len()) as f64).sqrt(),
         mean_luminance_ratio: mean_img / mean_ref,
         block_error_mean,
         block_error_p95,
@@ -81,6 +93,10 @@ mod tests {
         assert_eq!(c.mean_luminance_ratio, 1.0);
         assert_eq!(c.block_error_mean, 0.0);
         assert_eq!(c.blocks, 16);
+        assert_eq!(c.rmse, 0.0);
+        let offset: Vec<Rgb> = img.iter().map(|&c| c + Rgb::new(0.3, 0.0, 0.0)).collect();
+        // One channel off by 0.3 everywhere: sqrt(0.09 / 3).
+        assert!((compare(&offset, &img, 64, 16, 8).rmse - 0.03f64.sqrt()).abs() < 1e-6);
         let brighter: Vec<Rgb> = img.iter().map(|&c| c * 1.1).collect();
         let c = compare(&brighter, &img, 64, 16, 8);
         assert!((c.mean_luminance_ratio - 1.1).abs() < 1e-5);

@@ -39,6 +39,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             "block_error_mean": c.block_error_mean,
             "block_error_p95": c.block_error_p95,
             "blocks": c.blocks,
+            "rmse": c.rmse,
         });
         println!("{json}");
     } else {
@@ -55,6 +56,7 @@ pub fn run(args: &CompareArgs) -> Result<()> {
             100.0 * c.block_error_p95,
             c.blocks
         );
+        println!("  RMSE                   {:.6}", c.rmse);
     }
     Ok(())
 }
