@@ -4,6 +4,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod emitters;
 pub mod environment;
 pub mod filter;
 pub mod integrator;
