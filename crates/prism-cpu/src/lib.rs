@@ -20,9 +20,10 @@ mod validate;
 pub mod world;
 
 use accel::{MeshAccel, SceneAccel};
+use emitters::{EmitterTriangle, Emitters};
 use prism_core::{
     CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, RenderCore,
-    RenderProgress, RenderSettings, Shape, Texture, View,
+    RenderProgress, RenderSettings, Rgb, Shape, Texture, View,
 };
 use prism_math::Vec3;
 use prism_math::{Mat3, Mat4};
@@ -48,6 +49,8 @@ pub struct CpuCore {
     materials: Vec<Material>,
     textures: Vec<Texture>,
     lights: Vec<Light>,
+    /// Emitted radiance per material (empty: nothing emits).
+    emission: Vec<Rgb>,
     environment: Environment,
     view: Option<View>,
     world: Option<World>,
@@ -71,6 +74,7 @@ impl CpuCore {
             materials: Vec::new(),
             textures: Vec::new(),
             lights: Vec::new(),
+            emission: Vec::new(),
             environment: Environment::default(),
             view: None,
             world: None,
@@ -121,6 +125,13 @@ impl CpuCore {
                     }
                 })
                 .collect();
+            let emitters = Emitters::build(
+                &self.lights,
+                &self.emission,
+                self.emissive_triangles(),
+                &self.environment,
+                &self.textures,
+            );
             self.world = Some(World {
                 accel,
                 instances,
@@ -128,11 +139,40 @@ impl CpuCore {
                 shapes: self.shapes.clone(),
                 materials: self.materials.clone(),
                 lights: self.lights.clone(),
+                emitters,
+                emission: self.emission.clone(),
                 environment: self.environment,
                 textures: self.textures.clone(),
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
+    }
+
+    /// The world-space triangles of every instance whose material emits, in primitive-id
+    /// order (the order [`SceneAccel::build`] numbers them); nothing when no material emits.
+    fn emissive_triangles(&self) -> impl Iterator<Item = EmitterTriangle> + '_ {
+        let emits = |m: u32| self.emission.get(m as usize).is_some_and(|e| !e.is_black());
+        let any = self.emission.iter().any(|e| !e.is_black());
+        let mut first_prim = 0u32;
+        self.instances
+            .iter()
+            .filter(move |_| any)
+            .flat_map(move |inst| {
+                let mesh = &self.meshes[inst.mesh as usize];
+                let start = first_prim;
+                first_prim += mesh.shading.len() as u32;
+                let m = inst.world_from_object;
+                mesh.shading
+                    .iter()
+                    .zip(&mesh.accel.triangles)
+                    .enumerate()
+                    .filter(move |(_, (sh, _))| emits(sh.material))
+                    .map(move |(i, (sh, v))| EmitterTriangle {
+                        prim: start + i as u32,
+                        vertices: v.map(|p| m.transform_point3(p)),
+                        material: sh.material,
+                    })
+            })
     }
 
     fn pool(&mut self, threads: usize) -> Result<usize, CoreError> {
@@ -237,6 +277,22 @@ impl RenderCore for CpuCore {
         Ok(())
     }
 
+    fn set_emission(&mut self, emission: &[Rgb]) -> Result<(), CoreError> {
+        if let Some((m, e)) = emission
+            .iter()
+            .enumerate()
+            .find(|(_, e)| !(e.is_finite() && e.to_array().iter().all(|c| *c >= 0.0)))
+        {
+            return Err(CoreError::InvalidMaterial {
+                material: m,
+                reason: format!("emitted radiance must be finite and ≥ 0, got {e:?}"),
+            });
+        }
+        self.emission = emission.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
     fn set_environment(&mut self, environment: &Environment) -> Result<(), CoreError> {
         let c = match *environment {
             Environment::Constant(c) => c,
@@ -292,5 +348,102 @@ impl RenderCore for CpuCore {
 
     fn stats(&self) -> CoreStats {
         self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_core::Albedo;
+
+    fn tri(material: u32) -> CoreTri {
+        CoreTri {
+            normals: [[0.0, 0.0, 1.0]; 3],
+            uvs: [[0.0; 2]; 3],
+            material,
+        }
+    }
+
+    /// A core with two meshes (a dark triangle; a dark and an emissive one), the second
+    /// placed twice, so that the emitters must number primitives as the BVH does.
+    fn core(emission: &[Rgb]) -> CpuCore {
+        let mut core = CpuCore::new();
+        let quad = |z: f32| {
+            vec![
+                [0.0, 0.0, z, 1.0],
+                [1.0, 0.0, z, 1.0],
+                [0.0, 1.0, z, 1.0],
+                [1.0, 0.0, z, 1.0],
+                [1.0, 1.0, z, 1.0],
+                [0.0, 1.0, z, 1.0],
+            ]
+        };
+        core.set_mesh(0, &quad(0.0)[..3], &[tri(0)]).unwrap();
+        core.set_mesh(1, &quad(0.0), &[tri(0), tri(1)]).unwrap();
+        let at = |x: f32| Mat4::from_translation(Vec3::new(x, 0.0, -2.0));
+        core.set_instances(&[
+            Instance {
+                mesh: 0,
+                world_from_object: at(-5.0),
+            },
+            Instance {
+                mesh: 1,
+                world_from_object: at(0.0),
+            },
+            Instance {
+                mesh: 1,
+                world_from_object: at(3.0),
+            },
+        ])
+        .unwrap();
+        let diffuse = Material::Diffuse {
+            albedo: Albedo::Constant(Rgb::splat(0.5)),
+        };
+        core.set_materials(&[diffuse, diffuse]).unwrap();
+        core.set_emission(emission).unwrap();
+        core
+    }
+
+    #[test]
+    fn emissive_triangles_are_numbered_as_the_bvh_numbers_them() {
+        let l = Rgb::new(2.0, 3.0, 4.0);
+        let mut core = core(&[Rgb::BLACK, l]);
+        let world = core.world().unwrap();
+        assert_eq!(world.emission(1), l);
+        assert_eq!(world.emission(0), Rgb::BLACK);
+        assert_eq!(world.emission(7), Rgb::BLACK);
+        assert_eq!(world.emitters.strategy_count(), 1);
+        let set = world.emitters.emissive_triangles().unwrap();
+        assert_eq!(set.len(), 2, "one per placement of mesh 1");
+        // Rays at the upper-right half of each placed quad hit its emissive triangle.
+        for x in [0.0, 3.0] {
+            let origin = Vec3::new(x + 0.8, 0.8, 0.0);
+            let ray = prism_math::Ray::new(origin, Vec3::NEG_Z);
+            let hit = world.accel.closest_hit(&ray).unwrap();
+            let surf = world.surface(&ray, &hit);
+            assert_eq!(world.emission(surf.material), l);
+            // Seen head-on from distance 2 a triangle of area ½ picked with probability ½:
+            // pdf_ω = ½ · d² / (A · cos θ) = 4.
+            let pdf = set.pdf_hit(hit.prim, origin, surf.p);
+            assert!((pdf - 4.0).abs() < 1e-4, "{x}: {pdf}");
+        }
+        // The dark triangle of the same mesh is no light.
+        let ray = prism_math::Ray::new(Vec3::new(0.2, 0.2, 0.0), Vec3::NEG_Z);
+        let hit = world.accel.closest_hit(&ray).unwrap();
+        assert_eq!(set.pdf_hit(hit.prim, ray.origin, ray.at(hit.t)), 0.0);
+    }
+
+    #[test]
+    fn bad_emission_is_refused_and_black_means_no_emitters() {
+        let mut c = CpuCore::new();
+        for bad in [Rgb::new(f32::NAN, 0.0, 0.0), Rgb::new(0.0, -1.0, 0.0)] {
+            let e = c.set_emission(&[Rgb::WHITE, bad]).unwrap_err().to_string();
+            assert!(
+                e.contains("material 1") && e.contains("finite and ≥ 0"),
+                "{e}"
+            );
+        }
+        let mut core = core(&[Rgb::BLACK, Rgb::BLACK]);
+        assert_eq!(core.world().unwrap().emitters.strategy_count(), 0);
     }
 }

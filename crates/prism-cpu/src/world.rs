@@ -2,6 +2,7 @@
 //! every primitive (hot), the meshes' shading data (cold), materials and lights.
 
 use crate::accel::{Hit, SceneAccel};
+use crate::emitters::Emitters;
 use crate::shape;
 use prism_core::{Albedo, CoreTri, Environment, Light, Material, Shape, Texture};
 use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3};
@@ -59,6 +60,12 @@ pub struct World {
     pub materials: Vec<Material>,
     /// Lights.
     pub lights: Vec<Light>,
+    /// What integrators that sample lights over their extent sample: area lights, emissive
+    /// triangles, the environment.
+    pub emitters: Emitters,
+    /// Emitted radiance per material (empty, or shorter than the material list, where nothing
+    /// emits).
+    pub emission: Vec<Rgb>,
     /// What escaping rays see.
     pub environment: Environment,
     /// Textures by index.
@@ -70,6 +77,16 @@ impl World {
     #[inline]
     pub fn albedo(&self, albedo: &Albedo, surf: &SurfaceHit) -> Rgb {
         crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
+    }
+
+    /// The radiance material `material` emits from both sides of its surfaces (black when
+    /// it does not emit).
+    #[inline]
+    pub fn emission(&self, material: u32) -> Rgb {
+        self.emission
+            .get(material as usize)
+            .copied()
+            .unwrap_or(Rgb::BLACK)
     }
 
     /// Radiance of the environment seen along unit direction `dir` by a ray that escapes.
