@@ -39,6 +39,7 @@ impl RenderSystem {
     /// caller that keeps a core of its own (the viewer and `prism explain` hold a CPU core).
     pub fn upload_scene(scene: &Scene, core: &mut dyn RenderCore) -> Result<(), CoreError> {
         core.set_materials(&scene.materials)?;
+        core.set_emission(&scene.emission)?;
         core.set_textures(&scene.textures)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
@@ -88,4 +89,77 @@ pub fn mesh_to_core(mesh: &Mesh) -> (Vec<[f32; 4]>, Vec<CoreTri>) {
         });
     }
     (vertices, triangles)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_core::{Environment, Instance, Light, Material, Rgb, Shape, Vec3, View};
+
+    /// A core that keeps what it is given and renders nothing.
+    #[derive(Default)]
+    struct Recorder {
+        emission: Vec<Rgb>,
+    }
+
+    impl RenderCore for Recorder {
+        fn name(&self) -> &'static str {
+            "recorder"
+        }
+        fn set_mesh(&mut self, _: u32, _: &[[f32; 4]], _: &[CoreTri]) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_instances(&mut self, _: &[Instance]) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_shapes(&mut self, _: &[Shape]) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_materials(&mut self, _: &[Material]) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_emission(&mut self, emission: &[Rgb]) -> Result<(), CoreError> {
+            self.emission = emission.to_vec();
+            Ok(())
+        }
+        fn set_lights(&mut self, _: &[Light]) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_environment(&mut self, _: &Environment) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn set_view(&mut self, _: &View) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn render(
+            &mut self,
+            _: &RenderSettings,
+            _: &mut FrameBuffer,
+            _: &dyn RenderProgress,
+        ) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn stats(&self) -> CoreStats {
+            CoreStats::default()
+        }
+    }
+
+    #[test]
+    fn upload_passes_the_emission_on() {
+        let scene = Scene {
+            camera: View::look_at(Vec3::Z, Vec3::ZERO, Vec3::Y, 1.0).unwrap(),
+            materials: Vec::new(),
+            material_names: Vec::new(),
+            meshes: Vec::new(),
+            instances: Vec::new(),
+            shapes: Vec::new(),
+            lights: Vec::new(),
+            environment: Environment::default(),
+            textures: Vec::new(),
+            emission: vec![Rgb::BLACK, Rgb::new(1.0, 2.0, 3.0)],
+        };
+        let mut core = Recorder::default();
+        RenderSystem::upload_scene(&scene, &mut core).unwrap();
+        assert_eq!(core.emission, scene.emission);
+    }
 }
