@@ -16,12 +16,9 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
-/// Decodes `bytes` (any format the image crate was built with) into a texture. With `srgb`
-/// the colour channels are sRGB-decoded to linear (alpha never is). Values are clamped to
-/// `[0, 1]` (textures are reflectances and coverage). Fails, saying why, for an unknown
-/// format, a corrupt image, or one whose side exceeds [`MAX_TEXTURE_SIDE`] — the last read
-/// from the header, before decoding.
-pub fn decode(bytes: &[u8], srgb: bool, wrap_s: Wrap, wrap_t: Wrap) -> Result<Texture, String> {
+/// Decodes `bytes` into an image, refusing an unknown format, a corrupt image, or one whose
+/// side exceeds [`MAX_TEXTURE_SIDE`] — the last read from the header, before decoding.
+fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
     let reader = image::ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| format!("cannot read the image: {e}"))?;
@@ -42,11 +39,58 @@ pub fn decode(bytes: &[u8], srgb: bool, wrap_s: Wrap, wrap_t: Wrap) -> Result<Te
     limits.max_image_height = Some(MAX_TEXTURE_SIDE);
     limits.max_alloc = Some(MAX_DECODE_BYTES);
     reader.limits(limits);
-    let img = reader
+    reader
         .decode()
-        .map_err(|e| format!("cannot decode the image: {e}"))?;
+        .map_err(|e| format!("cannot decode the image: {e}"))
+}
+
+/// Whether the image holds floating-point (linear, high dynamic range) channels.
+fn is_float(img: &image::DynamicImage) -> bool {
+    matches!(
+        img,
+        image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_)
+    )
+}
+
+/// Decodes `bytes` as an environment map of radiance: floating-point images (Radiance HDR,
+/// OpenEXR) keep their linear values, which must be finite and ≥ 0; 8- and 16-bit images are
+/// read as sRGB. `u` repeats (the map wraps around the vertical axis), `v` is clamped at the
+/// poles. Fails, saying why and at which texel, like [`decode`].
+pub fn decode_radiance(bytes: &[u8]) -> Result<Texture, String> {
+    let img = decode_image(bytes)?;
+    if !is_float(&img) {
+        return decode(bytes, true, Wrap::Repeat, Wrap::Clamp);
+    }
+    let (w, h) = (img.width(), img.height());
+    let texels: Vec<[f32; 4]> = img
+        .to_rgb32f()
+        .pixels()
+        .map(|p| [p.0[0], p.0[1], p.0[2], 1.0])
+        .collect();
+    if let Some(i) = texels
+        .iter()
+        .position(|t| !t.iter().all(|c| c.is_finite() && *c >= 0.0))
+    {
+        let [r, g, b, _] = texels[i];
+        return Err(format!(
+            "texel ({}, {}) is [{r}, {g}, {b}]; radiance must be finite and ≥ 0",
+            i as u32 % w,
+            i as u32 / w
+        ));
+    }
+    Texture::new(w, h, texels, Wrap::Repeat, Wrap::Clamp).map_err(|e| e.to_string())
+}
+
+/// Decodes `bytes` (any format the image crate was built with) into a texture. With `srgb`
+/// the colour channels are sRGB-decoded to linear (alpha never is). Values are clamped to
+/// `[0, 1]` (textures are reflectances and coverage). Fails, saying why, for an unknown
+/// format, a corrupt image, or one whose side exceeds [`MAX_TEXTURE_SIDE`] — the last read
+/// from the header, before decoding.
+pub fn decode(bytes: &[u8], srgb: bool, wrap_s: Wrap, wrap_t: Wrap) -> Result<Texture, String> {
+    let img = decode_image(bytes)?;
+    let (w, h) = (img.width(), img.height());
     let texels: Vec<[f32; 4]> = match &img {
-        image::DynamicImage::ImageRgb32F(_) | image::DynamicImage::ImageRgba32F(_) => img
+        _ if is_float(&img) => img
             .to_rgba32f()
             .pixels()
             .map(|p| {
@@ -142,6 +186,51 @@ mod tests {
         )
         .unwrap();
         assert!((lin.texel(0, 0)[0] - 188.0 / 255.0).abs() < 1e-6);
+    }
+
+    /// A Radiance HDR file of `w × h` texels from `f(x, y)`.
+    pub(crate) fn hdr(w: u32, h: u32, f: impl Fn(u32, u32) -> [f32; 3]) -> Vec<u8> {
+        let img = image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(f(x, y)));
+        let mut out = Vec::new();
+        image::DynamicImage::ImageRgb32F(img)
+            .write_to(&mut Cursor::new(&mut out), image::ImageFormat::Hdr)
+            .unwrap();
+        out
+    }
+
+    #[test]
+    fn radiance_maps_keep_their_dynamic_range() {
+        let t = decode_radiance(&hdr(4, 2, |x, y| [x as f32 * 10.0, y as f32, 0.5])).unwrap();
+        assert_eq!((t.width(), t.height()), (4, 2));
+        assert_eq!((t.wrap_s, t.wrap_t), (Wrap::Repeat, Wrap::Clamp));
+        let [r, g, b, a] = t.texel(3, 1);
+        assert!((r - 30.0).abs() < 0.2 && (g - 1.0).abs() < 0.01, "{r} {g}");
+        assert!((b - 0.5).abs() < 0.01 && a == 1.0);
+        // An sRGB PNG is read as a (low dynamic range) map.
+        let ldr = decode_radiance(&png(1, 1, [255, 0, 0, 255])).unwrap();
+        assert_eq!(ldr.texel(0, 0)[0], 1.0);
+        assert!(decode_radiance(b"#?RADIANCE\ngarbage").is_err());
+        // OpenEXR can hold what radiance cannot be.
+        for bad in [f32::NAN, -1.0] {
+            let img = image::Rgb32FImage::from_fn(3, 2, |x, y| {
+                image::Rgb(if (x, y) == (2, 1) {
+                    [0.0, bad, 0.0]
+                } else {
+                    [1.0; 3]
+                })
+            });
+            let mut exr = Vec::new();
+            image::DynamicImage::ImageRgb32F(img)
+                .write_to(&mut Cursor::new(&mut exr), image::ImageFormat::OpenExr)
+                .unwrap();
+            let e = decode_radiance(&exr).unwrap_err();
+            assert!(
+                e.contains("texel (2, 1)") && e.contains("finite and ≥ 0"),
+                "{e}"
+            );
+        }
+        let e = decode_radiance(&png(16385, 1, [0; 4])).unwrap_err();
+        assert!(e.contains("16385×1"), "{e}");
     }
 
     #[test]

@@ -184,6 +184,8 @@ pub(crate) struct DiffuseToml {
     pub color: Option<Triple>,
     /// Checkerboard reflectance.
     pub checker: Option<Spanned<CheckerToml>>,
+    /// Emitted radiance, W/(m²·sr); default none.
+    pub emission: Option<Triple>,
 }
 
 /// `type = "mirror"`.
@@ -194,6 +196,8 @@ pub(crate) struct MirrorToml {
     pub tint: Option<Triple>,
     /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
     pub roughness: Option<Num>,
+    /// Emitted radiance, W/(m²·sr); default none.
+    pub emission: Option<Triple>,
 }
 
 /// `type = "partial_specular"`.
@@ -208,6 +212,8 @@ pub(crate) struct PartialSpecularToml {
     pub specularity: Num,
     /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
     pub roughness: Option<Num>,
+    /// Emitted radiance, W/(m²·sr); default none.
+    pub emission: Option<Triple>,
 }
 
 /// `type = "dielectric"`.
@@ -224,6 +230,8 @@ pub(crate) struct DielectricToml {
     pub attenuation_distance: Option<Num>,
     /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
     pub roughness: Option<Num>,
+    /// Emitted radiance, W/(m²·sr); default none.
+    pub emission: Option<Triple>,
 }
 
 /// `type = "point"`.
@@ -266,6 +274,62 @@ pub(crate) struct SpotLightToml {
     pub inner_cone: Option<Num>,
     /// Cut-off half-angle, degrees; default 45.
     pub outer_cone: Option<Num>,
+}
+
+/// A light `type = "sphere"`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct SphereLightToml {
+    /// Centre.
+    pub center: Triple,
+    /// Radius, > 0.
+    pub radius: Num,
+    /// Colour; default white.
+    pub color: Option<Triple>,
+    /// Emitted radiance, W/(m²·sr).
+    pub radiance: Num,
+}
+
+/// A light `type = "rect"`: the parallelogram `corner + s·edge_u + t·edge_v`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RectLightToml {
+    /// One corner.
+    pub corner: Triple,
+    /// First edge from `corner`.
+    pub edge_u: Triple,
+    /// Second edge from `corner`; the light emits toward `edge_u × edge_v`.
+    pub edge_v: Triple,
+    /// Colour; default white.
+    pub color: Option<Triple>,
+    /// Emitted radiance, W/(m²·sr).
+    pub radiance: Num,
+}
+
+/// A light `type = "disk"`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct DiskLightToml {
+    /// Centre.
+    pub center: Triple,
+    /// The side it emits toward, non-zero.
+    pub normal: Triple,
+    /// Radius, > 0.
+    pub radius: Num,
+    /// Colour; default white.
+    pub color: Option<Triple>,
+    /// Emitted radiance, W/(m²·sr).
+    pub radiance: Num,
+}
+
+/// `[environment]`: an equirectangular map seen by rays that escape.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct EnvironmentToml {
+    /// The image (`.hdr`, `.exr`; PNG or JPEG are read as sRGB), relative to the scene file.
+    pub map: Spanned<String>,
+    /// Multiplies every texel: a number or `[r, g, b]`, ≥ 0; default 1.
+    pub scale: Option<Scale>,
 }
 
 /// `type = "sphere"`.

@@ -9,8 +9,9 @@ use crate::error::{LoadReport, SceneError};
 use crate::scene::{Mesh, Scene};
 use crate::source_map::LineIndex;
 use crate::toml_format::{
-    BoxToml, CameraToml, CheckerToml, DielectricToml, DiffuseToml, DirectionalLightToml, DiskToml,
-    IncludeToml, MeshToml, MirrorToml, Num, PartialSpecularToml, PlaneToml, PointLightToml, Scale,
+    BoxToml, CameraToml, CheckerToml, DielectricToml, DiffuseToml, DirectionalLightToml,
+    DiskLightToml, DiskToml, EnvironmentToml, IncludeToml, MeshToml, MirrorToml, Num,
+    PartialSpecularToml, PlaneToml, PointLightToml, RectLightToml, Scale, SphereLightToml,
     SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
 };
 use prism_core::{
@@ -25,9 +26,10 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 /// The keys allowed at the top level of a scene file.
-const TOP_LEVEL_KEYS: [&str; 6] = [
+const TOP_LEVEL_KEYS: [&str; 7] = [
     "background",
     "camera",
+    "environment",
     "materials",
     "lights",
     "shapes",
@@ -36,7 +38,7 @@ const TOP_LEVEL_KEYS: [&str; 6] = [
 /// The values of `type` in `[materials.NAME]`.
 const MATERIAL_TYPES: [&str; 4] = ["diffuse", "mirror", "partial_specular", "dielectric"];
 /// The values of `type` in `[[lights]]`.
-const LIGHT_TYPES: [&str; 3] = ["point", "directional", "spot"];
+const LIGHT_TYPES: [&str; 6] = ["point", "directional", "spot", "sphere", "rect", "disk"];
 /// The values of `type` in `[[shapes]]`.
 const SHAPE_TYPES: [&str; 6] = ["sphere", "plane", "disk", "box", "triangle", "mesh"];
 
@@ -139,7 +141,8 @@ struct Builder {
     loose_triangles: Mesh,
     lights: Vec<Light>,
     textures: Vec<Texture>,
-    /// Emission of included materials (index, radiance); TOML materials emit nothing.
+    /// Emission of the materials that emit (index, radiance): `emission = [..]` of this
+    /// file's materials and the emission of included ones.
     emission: Vec<(u32, Rgb)>,
     warnings: Vec<Problem>,
     /// The folder `[[include]]` paths are relative to.
@@ -171,12 +174,19 @@ impl Builder {
             ));
         }
 
-        let environment = match root.remove("background") {
-            Some(v) => {
+        let environment = match (root.remove("background"), root.remove("environment")) {
+            (Some(_), Some(v)) => {
+                return Err(problem(
+                    v.span(),
+                    "give either `background = [r, g, b]` or an [environment] map, not both",
+                ));
+            }
+            (Some(v), None) => {
                 let t: Triple = deserialize(v, "background")?;
                 Environment::Constant(radiance(&t, "background", "background")?)
             }
-            None => Environment::Constant(Rgb::BLACK),
+            (None, Some(v)) => self.environment(v)?,
+            (None, None) => Environment::Constant(Rgb::BLACK),
         };
         let camera = match root.remove("camera") {
             Some(v) => self.camera(v)?,
@@ -238,10 +248,17 @@ impl Builder {
                 "the scene has no shapes: only the background will show",
             ));
         }
-        if self.lights.is_empty() {
+        let sky = !matches!(environment, Environment::Constant(c) if c.is_black());
+        if self.lights.is_empty() && self.emission.is_empty() && !sky {
             self.warnings.push(problem(
                 None,
                 "the scene has no lights: diffuse surfaces will be black",
+            ));
+        } else if self.lights.is_empty() {
+            self.warnings.push(problem(
+                None,
+                "the scene has no [[lights]]: only the `cook` integrator lights it (by its \
+                 emissive materials and environment); under `whitted` diffuse surfaces are black",
             ));
         }
         let emission = if self.emission.is_empty() {
@@ -354,6 +371,54 @@ impl Builder {
         Ok(())
     }
 
+    /// `[environment]`: an equirectangular map (read now, relative to this file) times
+    /// `scale`.
+    fn environment(&mut self, value: Spanned<DeValue<'_>>) -> Result<Environment> {
+        let ctx = "[environment]";
+        if let Some(table) = value.get_ref().as_table() {
+            misplaced_background(table, ctx)?;
+        }
+        let env: EnvironmentToml = deserialize(value, ctx)?;
+        let scale = match &env.scale {
+            None => Rgb::WHITE,
+            Some(Scale::Uniform(n)) => {
+                if n.value < 0.0 {
+                    return Err(problem(
+                        n.span.clone(),
+                        format!("{ctx}: scale must be ≥ 0, got {}", n.value),
+                    ));
+                }
+                Rgb::splat(n.value)
+            }
+            Some(Scale::PerAxis(t)) => radiance(t, ctx, "scale")?,
+        };
+        let path = self.base_dir.join(env.map.get_ref());
+        let at = |m: String| {
+            problem(
+                env.map.span(),
+                format!(
+                    "{ctx}: map `{}` ({}): {m}",
+                    env.map.get_ref(),
+                    path.display()
+                ),
+            )
+        };
+        let bytes = std::fs::read(&path).map_err(|e| at(format!("cannot read it: {e}")))?;
+        let texture = crate::image_texture::decode_radiance(&bytes).map_err(at)?;
+        if scale.is_black() || texture.texels().iter().all(|t| t[..3] == [0.0; 3]) {
+            self.warnings.push(problem(
+                env.map.span(),
+                format!("{ctx}: the map (times scale) is black: it gives no light"),
+            ));
+        }
+        let index = self.textures.len() as u32;
+        self.textures.push(texture);
+        Ok(Environment::Map {
+            texture: index,
+            scale,
+        })
+    }
+
     /// `[camera]`.
     fn camera(&mut self, value: Spanned<DeValue<'_>>) -> Result<View> {
         let span = value.span();
@@ -421,13 +486,14 @@ impl Builder {
             let what = format!("material `{name}`");
             let (kind, body) = split_type(value, &what, &MATERIAL_TYPES)?;
             let ctx = format!("{what} ({})", kind.get_ref());
-            let material = match kind.get_ref().as_str() {
+            let (material, emission) = match kind.get_ref().as_str() {
                 "diffuse" => {
                     let body_span = body.span();
                     let m: DiffuseToml = deserialize(body, &ctx)?;
-                    Material::Diffuse {
+                    let material = Material::Diffuse {
                         albedo: albedo(m.color, m.checker, body_span, &ctx)?,
-                    }
+                    };
+                    (material, m.emission)
                 }
                 "mirror" => {
                     let m: MirrorToml = deserialize(body, &ctx)?;
@@ -435,10 +501,11 @@ impl Builder {
                         Some(t) => reflectance(t, &ctx, "tint")?,
                         None => Rgb::WHITE,
                     };
-                    Material::Mirror {
+                    let material = Material::Mirror {
                         tint,
                         roughness: roughness(&m.roughness, &ctx)?,
-                    }
+                    };
+                    (material, m.emission)
                 }
                 "partial_specular" => {
                     let body_span = body.span();
@@ -450,20 +517,27 @@ impl Builder {
                             format!("{ctx}: specularity must be in [0, 1], got {}", s.value),
                         ));
                     }
-                    Material::PartialSpecular {
+                    let material = Material::PartialSpecular {
                         albedo: albedo(m.color, m.checker, body_span, &ctx)?,
                         specularity: s.value,
                         roughness: roughness(&m.roughness, &ctx)?,
-                    }
+                    };
+                    (material, m.emission)
                 }
                 _ => {
                     let m: DielectricToml = deserialize(body, &ctx)?;
-                    dielectric(&m, &ctx)?
+                    (dielectric(&m, &ctx)?, m.emission)
                 }
             };
             if self.material_index.contains_key(&name) {
                 // TOML itself refuses duplicate keys; this is only a guard.
                 return Err(problem(key.span(), format!("{what} is defined twice")));
+            }
+            if let Some(t) = &emission {
+                let e = radiance(t, &ctx, "emission")?;
+                if !e.is_black() {
+                    self.emission.push((self.materials.len() as u32, e));
+                }
             }
             self.material_index
                 .insert(name.clone(), self.materials.len() as u32);
@@ -506,14 +580,51 @@ impl Builder {
                 let l: PointLightToml = deserialize(body, &ctx)?;
                 Light::Point {
                     position: vec3(&l.position),
-                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx, "intensity")?,
                 }
             }
             "directional" => {
                 let l: DirectionalLightToml = deserialize(body, &ctx)?;
                 Light::Directional {
                     direction: direction(&l.direction, &ctx, "direction")?,
-                    irradiance: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                    irradiance: self.strength(l.color.as_ref(), &l.intensity, &ctx, "intensity")?,
+                }
+            }
+            "sphere" => {
+                let l: SphereLightToml = deserialize(body, &ctx)?;
+                Light::Sphere {
+                    center: vec3(&l.center),
+                    radius: positive(&l.radius, &ctx, "radius")?,
+                    radiance: self.strength(l.color.as_ref(), &l.radiance, &ctx, "radiance")?,
+                }
+            }
+            "rect" => {
+                let l: RectLightToml = deserialize(body, &ctx)?;
+                let (edge_u, edge_v) = (vec3(&l.edge_u), vec3(&l.edge_v));
+                if is_degenerate(Vec3::ZERO, edge_u, edge_v) {
+                    return Err(problem(
+                        l.edge_v.span.clone(),
+                        format!(
+                            "{ctx}: edge_u {} and edge_v {} must be non-zero and not parallel",
+                            show3(edge_u),
+                            show3(edge_v)
+                        ),
+                    ));
+                }
+                Light::Rect {
+                    corner: vec3(&l.corner),
+                    edge_u,
+                    edge_v,
+                    radiance: self.strength(l.color.as_ref(), &l.radiance, &ctx, "radiance")?,
+                }
+            }
+            "disk" => {
+                let l: DiskLightToml = deserialize(body, &ctx)?;
+                Light::Disk {
+                    center: vec3(&l.center),
+                    normal: direction(&l.normal, &ctx, "normal")?,
+                    radius: positive(&l.radius, &ctx, "radius")?,
+                    radiance: self.strength(l.color.as_ref(), &l.radiance, &ctx, "radiance")?,
                 }
             }
             _ => {
@@ -545,7 +656,7 @@ impl Builder {
                 Light::Spot {
                     position: vec3(&l.position),
                     direction: direction(&l.direction, &ctx, "direction")?,
-                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx)?,
+                    intensity: self.strength(l.color.as_ref(), &l.intensity, &ctx, "intensity")?,
                     inner_cone: inner.to_radians(),
                     outer_cone: outer.to_radians(),
                 }
@@ -555,8 +666,15 @@ impl Builder {
         Ok(())
     }
 
-    /// `color × intensity` of a light, both ≥ 0.
-    fn strength(&mut self, color: Option<&Triple>, intensity: &Num, ctx: &str) -> Result<Rgb> {
+    /// `color × intensity` of a light, both ≥ 0 (`key` names the strength: `intensity` or
+    /// `radiance`).
+    fn strength(
+        &mut self,
+        color: Option<&Triple>,
+        intensity: &Num,
+        ctx: &str,
+        key: &str,
+    ) -> Result<Rgb> {
         let c = match color {
             Some(t) => radiance(t, ctx, "color")?,
             None => Rgb::WHITE,
@@ -565,20 +683,20 @@ impl Builder {
         if i < 0.0 {
             return Err(problem(
                 intensity.span.clone(),
-                format!("{ctx}: intensity must be ≥ 0, got {i}"),
+                format!("{ctx}: {key} must be ≥ 0, got {i}"),
             ));
         }
         let rgb = c * i;
         if !rgb.is_finite() {
             return Err(problem(
                 intensity.span.clone(),
-                format!("{ctx}: color × intensity overflows single precision"),
+                format!("{ctx}: color × {key} overflows single precision"),
             ));
         }
         if rgb.is_black() {
             self.warnings.push(problem(
                 intensity.span.clone(),
-                format!("{ctx}: gives no light (color × intensity is zero)"),
+                format!("{ctx}: gives no light (color × {key} is zero)"),
             ));
         }
         Ok(rgb)
