@@ -13,9 +13,10 @@
 //! Other instances get the ray in object space (`M⁻¹·o`, `M⁻¹·d`, the direction not
 //! renormalised, so `t` is the same parameter in both spaces).
 
+use crate::motion_bounds::{MovingBounds, TimeSegment};
 use crate::shape;
 use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, TriangleBvh8};
-use prism_core::ShapeGeometry;
+use prism_core::{Motion, MotionTarget, ShapeGeometry, TransformKey};
 use prism_math::{Aabb, Mat4, Ray, Vec3};
 use std::sync::Arc;
 
@@ -60,10 +61,35 @@ impl MeshAccel {
 #[derive(Clone, Debug)]
 struct PlacedMesh {
     mesh: Arc<MeshAccel>,
-    /// `None` for the identity.
+    /// `None` for the identity (and for moving instances, whose transform depends on time).
     object_from_world: Option<Mat4>,
+    /// The keyframed `world_from_object` of a moving instance.
+    motion: Option<Motion>,
     /// Primitive id of the instance's first triangle.
     first_prim: u32,
+}
+
+/// What a motion-TLAS entry moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Moving {
+    /// An instance index.
+    Instance(u32),
+    /// A shape index.
+    Shape(u32),
+}
+
+/// How the top level bounds moving items over the shutter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MotionParams {
+    /// The most time segments (TLAS entries) one moving item gets; 1 gives one box swept over
+    /// the whole shutter.
+    pub max_segments: u32,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        Self { max_segments: 64 }
+    }
 }
 
 /// The world's primitives, in the layout the queries walk.
@@ -73,10 +99,18 @@ pub struct SceneAccel {
     /// `first_prim` of every instance, ascending (for [`SceneAccel::locate_triangle`]).
     instance_starts: Vec<u32>,
     shapes: Vec<ShapeGeometry>,
-    /// TLAS items: `0..instances.len()` are instances, then `bounded_shapes` entries.
+    /// Per shape, its keyframed translation; empty when no shape moves.
+    shape_motion: Vec<Option<Motion>>,
+    /// TLAS over what stands still: items `0..tlas_instances.len()` are the instances
+    /// `tlas_instances[item]`, then `bounded_shapes` entries.
     tlas: Option<Bvh>,
+    /// The still instances, in TLAS item order (all of them, in order, when nothing moves).
+    tlas_instances: Vec<u32>,
     bounded_shapes: Vec<u32>,
     unbounded_shapes: Vec<u32>,
+    /// TLAS over the time segments of what moves: item `i` is `segments[i]`.
+    motion_tlas: Option<Bvh>,
+    segments: Vec<(TimeSegment, Moving)>,
     triangle_count: u32,
 }
 
@@ -113,26 +147,120 @@ fn transform_bounds(b: &Aabb, m: &Mat4) -> Aabb {
     }))
 }
 
+/// `g` moved by `d`.
+fn translated(g: ShapeGeometry, d: Vec3) -> ShapeGeometry {
+    match g {
+        ShapeGeometry::Sphere { center, radius } => ShapeGeometry::Sphere {
+            center: center + d,
+            radius,
+        },
+        ShapeGeometry::Plane { point, normal } => ShapeGeometry::Plane {
+            point: point + d,
+            normal,
+        },
+        ShapeGeometry::Disk {
+            center,
+            normal,
+            radius,
+        } => ShapeGeometry::Disk {
+            center: center + d,
+            normal,
+            radius,
+        },
+        ShapeGeometry::Box { min, max } => ShapeGeometry::Box {
+            min: min + d,
+            max: max + d,
+        },
+    }
+}
+
+/// The TLAS build parameters: one item per leaf.
+fn tlas_params() -> BuildParams {
+    BuildParams {
+        max_leaf_size: 1,
+        ..BuildParams::default()
+    }
+}
+
 impl SceneAccel {
     /// Builds the top level over placed meshes (each with its transform) and analytic
-    /// shapes. The meshes' own BVHs are shared, not rebuilt.
+    /// shapes, all standing still. The meshes' own BVHs are shared, not rebuilt.
     pub fn build(
         instances: &[(Arc<MeshAccel>, Mat4)],
         shapes: Vec<ShapeGeometry>,
     ) -> Result<Self, BuildError> {
+        Self::build_moving(instances, shapes, &[], [0.0, 0.0], MotionParams::default())
+    }
+
+    /// Builds the top level with `motion` (valid keys, [`MotionTarget::Camera`] ignored) over
+    /// the shutter `[open, close]`: the still items go into one TLAS exactly as
+    /// [`SceneAccel::build`] would place them, the moving ones into a second TLAS with one
+    /// entry per time segment (see [`crate::motion_bounds`]). Queries at any `ray.time` are
+    /// exact; the shutter only decides where the segments are fine.
+    pub fn build_moving(
+        instances: &[(Arc<MeshAccel>, Mat4)],
+        shapes: Vec<ShapeGeometry>,
+        motion: &[Motion],
+        [open, close]: [f32; 2],
+        params: MotionParams,
+    ) -> Result<Self, BuildError> {
+        let mut instance_motion: Vec<Option<Motion>> = vec![None; instances.len()];
+        let mut shape_motion: Vec<Option<Motion>> = Vec::new();
+        for m in motion {
+            match m.target {
+                MotionTarget::Camera => {}
+                MotionTarget::Instance(i) => {
+                    *instance_motion
+                        .get_mut(i as usize)
+                        .ok_or(BuildError::InvalidParams(
+                            "a motion names a missing instance",
+                        ))? = Some(m.clone());
+                }
+                MotionTarget::Shape(i) => {
+                    shape_motion.resize(shapes.len(), None);
+                    *shape_motion
+                        .get_mut(i as usize)
+                        .ok_or(BuildError::InvalidParams("a motion names a missing shape"))? =
+                        Some(m.clone());
+                }
+            }
+        }
         let mut placed = Vec::with_capacity(instances.len());
         let mut items = Vec::with_capacity(instances.len() + shapes.len());
+        let mut tlas_instances = Vec::with_capacity(instances.len());
+        let mut segments = Vec::new();
         let mut first_prim = 0u32;
-        for (mesh, world_from_object) in instances {
+        for (index, ((mesh, world_from_object), motion)) in
+            instances.iter().zip(instance_motion).enumerate()
+        {
             let identity = *world_from_object == Mat4::IDENTITY;
-            items.push(if identity {
-                mesh.bounds()
+            if let Some(m) = &motion {
+                let local = mesh.bounds();
+                let bounds_at = |k: &TransformKey| transform_bounds(&local, &k.matrix());
+                let mb = MovingBounds {
+                    motion: m,
+                    local,
+                    bounds_at: &bounds_at,
+                };
+                let item = Moving::Instance(index as u32);
+                segments.extend(
+                    mb.segments(open, close, params.max_segments)
+                        .into_iter()
+                        .map(|s| (s, item)),
+                );
             } else {
-                transform_bounds(&mesh.bounds(), world_from_object)
-            });
+                tlas_instances.push(index as u32);
+                items.push(if identity {
+                    mesh.bounds()
+                } else {
+                    transform_bounds(&mesh.bounds(), world_from_object)
+                });
+            }
             placed.push(PlacedMesh {
                 mesh: Arc::clone(mesh),
-                object_from_world: (!identity).then(|| world_from_object.inverse()),
+                object_from_world: (!identity && motion.is_none())
+                    .then(|| world_from_object.inverse()),
+                motion,
                 first_prim,
             });
             let n = u32::try_from(mesh.triangles.len()).ok();
@@ -144,30 +272,55 @@ impl SceneAccel {
         }
         let (mut bounded_shapes, mut unbounded_shapes) = (Vec::new(), Vec::new());
         for (i, s) in shapes.iter().enumerate() {
-            match shape_bounds(s) {
-                Some(b) => {
-                    items.push(b);
+            let Some(local) = shape_bounds(s) else {
+                unbounded_shapes.push(i as u32);
+                continue;
+            };
+            match shape_motion.get(i).and_then(Option::as_ref) {
+                None => {
+                    items.push(local);
                     bounded_shapes.push(i as u32);
                 }
-                None => unbounded_shapes.push(i as u32),
+                Some(m) => {
+                    let bounds_at = |k: &TransformKey| {
+                        shape_bounds(&translated(*s, k.translation)).unwrap_or(local)
+                    };
+                    let mb = MovingBounds {
+                        motion: m,
+                        local,
+                        bounds_at: &bounds_at,
+                    };
+                    let item = Moving::Shape(i as u32);
+                    segments.extend(
+                        mb.segments(open, close, params.max_segments)
+                            .into_iter()
+                            .map(|s| (s, item)),
+                    );
+                }
             }
         }
         let tlas = if items.is_empty() {
             None
         } else {
-            let params = BuildParams {
-                max_leaf_size: 1,
-                ..BuildParams::default()
-            };
-            Some(Bvh::build(&items, &params)?)
+            Some(Bvh::build(&items, &tlas_params())?)
+        };
+        let motion_tlas = if segments.is_empty() {
+            None
+        } else {
+            let boxes: Vec<Aabb> = segments.iter().map(|(s, _)| s.bounds).collect();
+            Some(Bvh::build(&boxes, &tlas_params())?)
         };
         Ok(Self {
             instance_starts: placed.iter().map(|p| p.first_prim).collect(),
             instances: placed,
             shapes,
+            shape_motion,
             tlas,
+            tlas_instances,
             bounded_shapes,
             unbounded_shapes,
+            motion_tlas,
+            segments,
             triangle_count: first_prim,
         })
     }
@@ -188,47 +341,99 @@ impl SceneAccel {
         &self.instances[instance].mesh
     }
 
-    /// `ray` in the object space of instance `instance` (unchanged for identity instances).
+    /// The keyframed `world_from_object` of instance `instance`, when it moves.
+    pub fn instance_motion(&self, instance: usize) -> Option<&Motion> {
+        self.instances[instance].motion.as_ref()
+    }
+
+    /// Shape `shape` where it is at instant `time`.
     #[inline]
-    fn to_object(&self, instance: usize, ray: &Ray) -> Ray {
-        match &self.instances[instance].object_from_world {
-            None => *ray,
-            Some(m) => Ray::segment(
-                m.transform_point3(ray.origin),
-                m.transform_vector3(ray.dir),
-                ray.t_max,
-            ),
+    pub fn shape_at(&self, shape: usize, time: f32) -> ShapeGeometry {
+        let g = self.shapes[shape];
+        match self.shape_motion.get(shape).and_then(Option::as_ref) {
+            None => g,
+            Some(m) => translated(g, m.at(time).translation),
         }
     }
 
-    /// The nearest hit in `(0, ray.t_max)`, if any.
+    /// `ray` in the object space of instance `instance` (unchanged for identity instances); a
+    /// moving instance is placed by its transform at `ray.time`.
+    #[inline]
+    fn to_object(&self, instance: usize, ray: &Ray) -> Ray {
+        let placed = &self.instances[instance];
+        let moved;
+        let m = match (&placed.object_from_world, &placed.motion) {
+            (Some(m), _) => m,
+            (None, None) => return *ray,
+            (None, Some(motion)) => {
+                moved = motion.at(ray.time).matrix().inverse();
+                &moved
+            }
+        };
+        Ray {
+            origin: m.transform_point3(ray.origin),
+            dir: m.transform_vector3(ray.dir),
+            ..*ray
+        }
+    }
+
+    /// Closest hit of `ray` (world space) with instance `instance`, recorded in `best`.
+    #[inline]
+    fn hit_instance(&self, instance: usize, ray: &Ray, best: &mut Option<Hit>) -> Option<f32> {
+        let local = self.to_object(instance, ray);
+        let placed = &self.instances[instance];
+        let h = placed.mesh.bvh.closest_hit(&local)?;
+        *best = Some(Hit {
+            t: h.t,
+            prim: placed.first_prim + h.prim,
+            b1: h.b1,
+            b2: h.b2,
+        });
+        Some(h.t)
+    }
+
+    /// Closest hit of `ray` with shape `shape` as it is at `ray.time`, recorded in `best`.
+    #[inline]
+    fn hit_shape(&self, shape: u32, ray: &Ray, best: &mut Option<Hit>) -> Option<f32> {
+        let t = shape::intersect(&self.shape_at(shape as usize, ray.time), ray)?;
+        *best = Some(Hit {
+            t,
+            prim: self.triangle_count + shape,
+            b1: 0.0,
+            b2: 0.0,
+        });
+        Some(t)
+    }
+
+    /// The nearest hit in `(0, ray.t_max)`, if any, with moving geometry where it is at
+    /// `ray.time`.
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(tlas) = &self.tlas {
-            let n_inst = self.instances.len() as u32;
+            let n_inst = self.tlas_instances.len() as u32;
             tlas.closest_hit(ray, |item, r| {
                 if item < n_inst {
-                    let local = self.to_object(item as usize, r);
-                    let h = self.instances[item as usize].mesh.bvh.closest_hit(&local)?;
-                    let prim = self.instances[item as usize].first_prim + h.prim;
-                    best = Some(Hit {
-                        t: h.t,
-                        prim,
-                        b1: h.b1,
-                        b2: h.b2,
-                    });
-                    Some(h.t)
+                    let instance = self.tlas_instances[item as usize] as usize;
+                    self.hit_instance(instance, r, &mut best)
                 } else {
                     let s = self.bounded_shapes[(item - n_inst) as usize];
-                    let t = shape::intersect(&self.shapes[s as usize], r)?;
-                    best = Some(Hit {
-                        t,
-                        prim: self.triangle_count + s,
-                        b1: 0.0,
-                        b2: 0.0,
-                    });
-                    Some(t)
+                    self.hit_shape(s, r, &mut best)
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        if let Some(tlas) = &self.motion_tlas {
+            tlas.closest_hit(&Ray { t_max, ..*ray }, |entry, r| {
+                let (segment, item) = &self.segments[entry as usize];
+                if !segment.contains(r.time) {
+                    return None;
+                }
+                match *item {
+                    Moving::Instance(i) => self.hit_instance(i as usize, r, &mut best),
+                    Moving::Shape(s) => self.hit_shape(s, r, &mut best),
                 }
             });
             if let Some(h) = &best {
@@ -236,37 +441,172 @@ impl SceneAccel {
             }
         }
         for &s in &self.unbounded_shapes {
-            if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
-                t_max = t;
-                best = Some(Hit {
-                    t,
-                    prim: self.triangle_count + s,
-                    b1: 0.0,
-                    b2: 0.0,
-                });
+            self.hit_shape(s, &Ray { t_max, ..*ray }, &mut best);
+            if let Some(h) = &best {
+                t_max = h.t;
             }
         }
         best
     }
 
-    /// True when anything lies on the ray in `(0, ray.t_max)`.
+    /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`.
     pub fn any_hit(&self, ray: &Ray) -> bool {
-        let n_inst = self.instances.len() as u32;
+        let n_inst = self.tlas_instances.len() as u32;
+        let any_instance = |instance: usize, r: &Ray| {
+            let local = self.to_object(instance, r);
+            self.instances[instance].mesh.bvh.any_hit(&local)
+        };
+        let any_shape =
+            |s: u32, r: &Ray| shape::intersect(&self.shape_at(s as usize, r.time), r).is_some();
         let hit_tlas = self.tlas.as_ref().is_some_and(|tlas| {
             tlas.any_hit(ray, |item, r| {
                 if item < n_inst {
-                    let local = self.to_object(item as usize, r);
-                    self.instances[item as usize].mesh.bvh.any_hit(&local)
+                    any_instance(self.tlas_instances[item as usize] as usize, r)
                 } else {
-                    let s = self.bounded_shapes[(item - n_inst) as usize];
-                    shape::intersect(&self.shapes[s as usize], r).is_some()
+                    any_shape(self.bounded_shapes[(item - n_inst) as usize], r)
                 }
             })
         });
-        hit_tlas
-            || self
-                .unbounded_shapes
-                .iter()
-                .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+        let hit_moving = || {
+            self.motion_tlas.as_ref().is_some_and(|tlas| {
+                tlas.any_hit(ray, |entry, r| {
+                    let (segment, item) = &self.segments[entry as usize];
+                    segment.contains(r.time)
+                        && match *item {
+                            Moving::Instance(i) => any_instance(i as usize, r),
+                            Moving::Shape(s) => any_shape(s, r),
+                        }
+                })
+            })
+        };
+        hit_tlas || hit_moving() || self.unbounded_shapes.iter().any(|&s| any_shape(s, ray))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_math::Quat;
+
+    /// A sphere of radius 0.5 crossing 10 units along x over the shutter `[0, 1]`.
+    fn fast_sphere(max_segments: u32) -> SceneAccel {
+        let motion = Motion {
+            target: MotionTarget::Shape(0),
+            keys: [0.0, 1.0]
+                .map(|t| TransformKey {
+                    time: t,
+                    translation: Vec3::new(10.0 * t, 0.0, 0.0),
+                    rotation: Quat::IDENTITY,
+                    scale: Vec3::ONE,
+                })
+                .to_vec(),
+        };
+        let sphere = ShapeGeometry::Sphere {
+            center: Vec3::ZERO,
+            radius: 0.5,
+        };
+        SceneAccel::build_moving(
+            &[],
+            vec![sphere],
+            &[motion],
+            [0.0, 1.0],
+            MotionParams { max_segments },
+        )
+        .unwrap()
+    }
+
+    /// Rays down −z on a 0.05 grid over `[−2, 12] × [−2, 2]`, at times spread over the
+    /// shutter by the golden ratio (a deterministic, evenly spread sequence).
+    fn grid_rays() -> Vec<Ray> {
+        let mut rays = Vec::new();
+        for j in 0..80 {
+            for i in 0..280 {
+                let n = rays.len() as f32;
+                let o = Vec3::new(
+                    -2.0 + 0.05 * (i as f32 + 0.5),
+                    -2.0 + 0.05 * (j as f32 + 0.5),
+                    5.0,
+                );
+                rays.push(Ray::new(o, Vec3::NEG_Z).at_time((n * 0.618_034).fract()));
+            }
+        }
+        rays
+    }
+
+    /// Per ray: motion-TLAS entries reached (leaf visits) and geometry tests made (entries
+    /// whose time range holds the ray's time), the same walk [`SceneAccel::closest_hit`]
+    /// makes, counted.
+    fn tally(accel: &SceneAccel, rays: &[Ray]) -> (f64, f64, usize) {
+        let (mut reached, mut tested, mut hits) = (0usize, 0usize, 0usize);
+        let tlas = accel.motion_tlas.as_ref().unwrap();
+        for ray in rays {
+            let mut best = None;
+            tlas.closest_hit(ray, |entry, r| {
+                reached += 1;
+                let (segment, item) = &accel.segments[entry as usize];
+                if !segment.contains(r.time) {
+                    return None;
+                }
+                tested += 1;
+                let Moving::Shape(s) = *item else {
+                    unreachable!()
+                };
+                accel.hit_shape(s, r, &mut best)
+            });
+            hits += usize::from(best.is_some());
+            assert_eq!(
+                best,
+                accel.closest_hit(ray),
+                "the tally walks as the query does"
+            );
+        }
+        let n = rays.len() as f64;
+        (reached as f64 / n, tested as f64 / n, hits)
+    }
+
+    /// The figures for docs/design.md ("Motion blur"): run with `--nocapture` to see them.
+    #[test]
+    fn time_segments_test_far_fewer_candidates_than_one_swept_box() {
+        let rays = grid_rays();
+        let swept = fast_sphere(1);
+        let segmented = fast_sphere(MotionParams::default().max_segments);
+        assert_eq!(swept.segments.len(), 1);
+        let (s_reached, s_tested, s_hits) = tally(&swept, &rays);
+        let (m_reached, m_tested, m_hits) = tally(&segmented, &rays);
+        eprintln!(
+            "fast sphere (r 0.5, travel 10), {} rays: swept box: {s_reached:.4} entries reached, \
+             {s_tested:.4} sphere tests per ray; {} segments: {m_reached:.4} entries reached, \
+             {m_tested:.4} sphere tests per ray; hit rate {:.4}",
+            rays.len(),
+            segmented.segments.len(),
+            s_hits as f64 / rays.len() as f64
+        );
+        assert_eq!(s_hits, m_hits, "same hits either way");
+        assert!(m_tested * 5.0 < s_tested, "{m_tested} vs {s_tested}");
+    }
+
+    #[test]
+    fn the_motion_tlas_is_valid_and_queries_match_the_still_scene_at_each_time() {
+        let accel = fast_sphere(64);
+        let boxes: Vec<Aabb> = accel.segments.iter().map(|(s, _)| s.bounds).collect();
+        accel
+            .motion_tlas
+            .as_ref()
+            .unwrap()
+            .validate(&boxes)
+            .unwrap();
+        for ray in grid_rays().iter().step_by(7) {
+            let x = 10.0 * ray.time;
+            let still = SceneAccel::build(
+                &[],
+                vec![ShapeGeometry::Sphere {
+                    center: Vec3::new(x, 0.0, 0.0),
+                    radius: 0.5,
+                }],
+            )
+            .unwrap();
+            assert_eq!(accel.closest_hit(ray), still.closest_hit(ray));
+            assert_eq!(accel.any_hit(ray), still.any_hit(ray));
+        }
     }
 }

@@ -1,12 +1,15 @@
 //! The camera: image positions (and lens positions) to primary rays.
 
-use prism_core::View;
+use prism_core::{Motion, View};
 use prism_math::{Mat4, Ray, Vec2, Vec3, sampling::concentric_disk};
 
-/// A thin-lens camera for a given image size; with aperture 0 a pinhole.
-#[derive(Clone, Copy, Debug)]
+/// A thin-lens camera for a given image size; with aperture 0 a pinhole. It may move over the
+/// shutter ([`Camera::with_motion`]).
+#[derive(Clone, Debug)]
 pub struct Camera {
     world_from_camera: Mat4,
+    /// Keyframed `world_from_camera`, replacing the view's when set.
+    motion: Option<Motion>,
     /// Half-extent of the image plane at distance 1, horizontally and vertically.
     half_extent: Vec2,
     image_size: Vec2,
@@ -22,6 +25,7 @@ impl Camera {
         let aspect = width as f32 / height as f32;
         Self {
             world_from_camera: view.world_from_camera,
+            motion: None,
             half_extent: Vec2::new(tan_half * aspect, tan_half),
             image_size: Vec2::new(width as f32, height as f32),
             aperture_radius: view.aperture_radius,
@@ -60,14 +64,40 @@ impl Camera {
     /// is exactly [`Camera::ray`].
     #[inline]
     pub fn lens_ray(&self, raster: Vec2, lens: Vec2) -> Ray {
+        self.lens_ray_from(&self.world_from_camera, raster, lens)
+    }
+
+    /// [`Camera::lens_ray`] for a camera placed by `m` (camera → world).
+    #[inline]
+    fn lens_ray_from(&self, m: &Mat4, raster: Vec2, lens: Vec2) -> Ray {
         if self.aperture_radius == 0.0 {
-            return self.ray(raster);
+            let dir = m.transform_vector3(self.film_direction(raster)).normalize();
+            return Ray::new(m.w_axis.truncate(), dir);
         }
         let focus_point = self.focus_distance * self.film_direction(raster);
         let on_lens = (self.aperture_radius * concentric_disk(lens)).extend(0.0);
         let dir = (focus_point - on_lens).normalize();
-        let m = &self.world_from_camera;
         Ray::new(m.transform_point3(on_lens), m.transform_vector3(dir))
+    }
+
+    /// This camera moving by `motion` (keys of `world_from_camera`, rigid; as
+    /// [`crate::world::World::camera_motion`] holds it), or standing still at the view's
+    /// placement with `None`.
+    pub fn with_motion(self, motion: Option<Motion>) -> Self {
+        Self { motion, ..self }
+    }
+
+    /// [`Camera::lens_ray`] at instant `time`: the camera is where its motion puts it then
+    /// (the view's placement when it does not move), and the ray carries `time`, so the
+    /// geometry it meets is where it is at that instant too (Cook et al. 1984: each ray
+    /// samples one instant of the shutter).
+    #[inline]
+    pub fn lens_ray_at(&self, raster: Vec2, lens: Vec2, time: f32) -> Ray {
+        match &self.motion {
+            None => self.lens_ray(raster, lens),
+            Some(m) => self.lens_ray_from(&m.at(time).matrix(), raster, lens),
+        }
+        .at_time(time)
     }
 }
 

@@ -9,6 +9,7 @@ pub mod filter;
 pub mod integrator;
 pub mod light;
 pub mod microfacet;
+pub mod motion_bounds;
 pub mod optics;
 pub mod render;
 pub mod sampler;
@@ -18,10 +19,10 @@ pub mod texture;
 mod validate;
 pub mod world;
 
-use accel::{MeshAccel, SceneAccel};
+use accel::{MeshAccel, MotionParams, SceneAccel};
 use prism_core::{
-    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, RenderCore,
-    RenderProgress, RenderSettings, Shape, Texture, View,
+    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
+    MotionTarget, RenderCore, RenderProgress, RenderSettings, Shape, Texture, View,
 };
 use prism_math::Vec3;
 use prism_math::{Mat3, Mat4};
@@ -49,6 +50,7 @@ pub struct CpuCore {
     lights: Vec<Light>,
     environment: Environment,
     view: Option<View>,
+    motion: Vec<Motion>,
     world: Option<World>,
     pools: Vec<(usize, rayon::ThreadPool)>,
     stats: CoreStats,
@@ -72,6 +74,7 @@ impl CpuCore {
             lights: Vec::new(),
             environment: Environment::default(),
             view: None,
+            motion: Vec::new(),
             world: None,
             pools: Vec::new(),
             stats: CoreStats::default(),
@@ -93,6 +96,7 @@ impl CpuCore {
                 self.materials.len(),
             )?;
             texture::references(&self.materials, &self.environment, &self.textures)?;
+            validate::motion_references(&self.motion, self.instances.len(), self.shapes.len())?;
             let placed: Vec<_> = self
                 .instances
                 .iter()
@@ -104,7 +108,17 @@ impl CpuCore {
                 })
                 .collect();
             let geometry = self.shapes.iter().map(|s| s.geometry).collect();
-            let accel = SceneAccel::build(&placed, geometry).map_err(|e| {
+            let shutter = self
+                .view
+                .map_or([0.0, 0.0], |v| [v.shutter_open, v.shutter_close]);
+            let accel = SceneAccel::build_moving(
+                &placed,
+                geometry,
+                &self.motion,
+                shutter,
+                MotionParams::default(),
+            )
+            .map_err(|e| {
                 CoreError::InvalidSettings(format!("cannot build the scene's top-level BVH: {e}"))
             })?;
             let instances = self
@@ -129,6 +143,11 @@ impl CpuCore {
                 lights: self.lights.clone(),
                 environment: self.environment,
                 textures: self.textures.clone(),
+                camera_motion: self
+                    .motion
+                    .iter()
+                    .find(|m| m.target == MotionTarget::Camera)
+                    .cloned(),
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
@@ -251,8 +270,20 @@ impl RenderCore for CpuCore {
         Ok(())
     }
 
+    fn set_motion(&mut self, motion: &[Motion]) -> Result<(), CoreError> {
+        validate::motion(motion)?;
+        self.motion = motion.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
     fn set_view(&mut self, view: &View) -> Result<(), CoreError> {
         validate::view(view)?;
+        // The motion segments of the top level are cut over the shutter.
+        let shutter = |v: &View| (v.shutter_open, v.shutter_close);
+        if !self.motion.is_empty() && self.view.as_ref().map(shutter) != Some(shutter(view)) {
+            self.world = None;
+        }
         self.view = Some(*view);
         Ok(())
     }

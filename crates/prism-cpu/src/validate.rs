@@ -2,10 +2,10 @@
 //! boundary rather than a panic or a NaN image later.
 
 use prism_core::{
-    Albedo, CoreError, CoreTri, Instance, Light, Material, RenderSettings, Shape, ShapeGeometry,
-    View,
+    Albedo, CoreError, CoreTri, Instance, Light, Material, Motion, MotionTarget, RenderSettings,
+    Shape, ShapeGeometry, View,
 };
-use prism_math::{Mat4, Rgb, Vec3};
+use prism_math::{Mat4, Quat, Rgb, Vec3};
 
 fn finite3(v: Vec3) -> bool {
     v.is_finite()
@@ -321,6 +321,107 @@ pub fn references(
             material: s.material,
             count,
         });
+    }
+    Ok(())
+}
+
+/// The error for a bad motion of `target`, reported against what it moves.
+fn motion_error(target: MotionTarget, reason: String) -> CoreError {
+    match target {
+        MotionTarget::Camera => CoreError::InvalidView(format!("camera motion: {reason}")),
+        MotionTarget::Instance(i) => CoreError::InvalidInstance {
+            instance: i as usize,
+            reason: format!("motion: {reason}"),
+        },
+        MotionTarget::Shape(i) => CoreError::InvalidShape {
+            shape: i as usize,
+            reason: format!("motion: {reason}"),
+        },
+    }
+}
+
+/// A set of motions: at most one per target, each with at least one key, keys finite at
+/// strictly increasing times with unit rotations and non-zero scales; shapes only translate
+/// (identity rotation, unit scale) and the camera moves rigidly (unit scale).
+pub fn motion(motions: &[Motion]) -> Result<(), CoreError> {
+    for (n, m) in motions.iter().enumerate() {
+        let bad = |reason: String| Err(motion_error(m.target, reason));
+        if motions[..n].iter().any(|o| o.target == m.target) {
+            return bad("more than one motion for the same target".into());
+        }
+        if m.keys.is_empty() {
+            return bad("needs at least one key".into());
+        }
+        for (k, key) in m.keys.iter().enumerate() {
+            let q = key.rotation;
+            let finite = key.time.is_finite()
+                && key.translation.is_finite()
+                && q.is_finite()
+                && key.scale.is_finite();
+            if !finite {
+                return bad(format!("key {k} has a NaN or infinite value"));
+            }
+            if k > 0 && key.time <= m.keys[k - 1].time {
+                return bad(format!(
+                    "key {k} at time {} does not come after key {} at time {} (times must \
+                     increase)",
+                    key.time,
+                    k - 1,
+                    m.keys[k - 1].time
+                ));
+            }
+            if (q.length() - 1.0).abs() > 1e-3 {
+                return bad(format!(
+                    "key {k} rotation is not a unit quaternion (length {})",
+                    q.length()
+                ));
+            }
+            if key.scale.cmpeq(Vec3::ZERO).any() {
+                return bad(format!("key {k} scale {} has a zero component", key.scale));
+            }
+            match m.target {
+                MotionTarget::Shape(_) => {
+                    if q.angle_between(Quat::IDENTITY) > 1e-4
+                        || (key.scale - Vec3::ONE).abs().max_element() > 1e-6
+                    {
+                        return bad(format!(
+                            "key {k} rotates or scales, but shapes move by translation only"
+                        ));
+                    }
+                }
+                MotionTarget::Camera => {
+                    if (key.scale - Vec3::ONE).abs().max_element() > 1e-3 {
+                        return bad(format!(
+                            "key {k} scales by {}, but the camera moves rigidly (scale 1)",
+                            key.scale
+                        ));
+                    }
+                }
+                MotionTarget::Instance(_) => {}
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Motions name instances and shapes that exist.
+pub fn motion_references(
+    motions: &[Motion],
+    instance_count: usize,
+    shape_count: usize,
+) -> Result<(), CoreError> {
+    for m in motions {
+        let (index, count, what) = match m.target {
+            MotionTarget::Camera => continue,
+            MotionTarget::Instance(i) => (i, instance_count, "instances"),
+            MotionTarget::Shape(i) => (i, shape_count, "shapes"),
+        };
+        if index as usize >= count {
+            return Err(motion_error(
+                m.target,
+                format!("it does not exist ({count} {what} set)"),
+            ));
+        }
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 
 use crate::accel::{Hit, SceneAccel};
 use crate::shape;
-use prism_core::{Albedo, CoreTri, Environment, Light, Material, Shape, Texture};
+use prism_core::{Albedo, CoreTri, Environment, Light, Material, Motion, Shape, Texture};
 use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3};
 use std::sync::Arc;
 
@@ -63,6 +63,9 @@ pub struct World {
     pub environment: Environment,
     /// Textures by index.
     pub textures: Vec<Texture>,
+    /// The camera's keyframed `world_from_camera`, when it moves (see
+    /// [`crate::camera::Camera::with_motion`]).
+    pub camera_motion: Option<Motion>,
 }
 
 impl World {
@@ -78,7 +81,7 @@ impl World {
         crate::environment::radiance(&self.environment, &self.textures, dir)
     }
 
-    /// The surface of the hit `hit` of `ray`.
+    /// The surface of the hit `hit` of `ray`, with moving geometry where it is at `ray.time`.
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         if hit.prim < self.accel.triangle_count() {
             let (instance, local) = self.accel.locate_triangle(hit.prim);
@@ -91,9 +94,22 @@ impl World {
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
             let ng = (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
-            let (p, ng, ns) = match &inst.world_from_object {
-                None => (p, ng, ns),
-                Some(m) => (
+            let (p, ng, ns) = match (
+                self.accel.instance_motion(instance),
+                &inst.world_from_object,
+            ) {
+                // A moving instance is where its keys put it at the ray's instant.
+                (Some(motion), _) => {
+                    let m = motion.at(ray.time).matrix();
+                    let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
+                    (
+                        m.transform_point3(p),
+                        normal_from_object * ng,
+                        normal_from_object * ns,
+                    )
+                }
+                (None, None) => (p, ng, ns),
+                (None, Some(m)) => (
                     m.transform_point3(p),
                     inst.normal_from_object * ng,
                     inst.normal_from_object * ns,
@@ -111,8 +127,9 @@ impl World {
                 material: sh.material,
             }
         } else {
-            let s = &self.shapes[(hit.prim - self.accel.triangle_count()) as usize];
-            let surf = shape::surface(&s.geometry, ray, hit.t);
+            let index = (hit.prim - self.accel.triangle_count()) as usize;
+            let s = &self.shapes[index];
+            let surf = shape::surface(&self.accel.shape_at(index, ray.time), ray, hit.t);
             SurfaceHit {
                 p: surf.p,
                 ng: surf.n,
