@@ -46,6 +46,7 @@ impl RenderSystem {
         }
         core.set_instances(&scene.instances)?;
         core.set_shapes(&scene.shapes)?;
+        core.set_motion(&scene.motion)?;
         core.set_lights(&scene.lights)?;
         core.set_environment(&scene.environment)?;
         core.set_view(&scene.camera)

@@ -382,6 +382,7 @@ impl<'p> Loader<'p> {
             environment: Environment::default(),
             textures: std::mem::take(&mut self.textures),
             emission: Vec::new(),
+            motion: Vec::new(),
         };
         if mapped.iter().any(|m| !m.emission.is_black()) {
             scene.emission = mapped.iter().map(|m| m.emission).collect();

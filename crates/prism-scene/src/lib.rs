@@ -11,6 +11,7 @@ mod gltf_loader;
 pub mod image_texture;
 mod load;
 pub mod mesh_scene;
+pub mod motion_keys;
 mod obj_loader;
 mod ply_loader;
 pub mod scene;

@@ -156,7 +156,44 @@ pub(crate) struct CameraToml {
     pub up: Option<Triple>,
     /// Vertical field of view, degrees, in `(0, 180)`.
     pub fov_y: Num,
+    /// `[open, close]`, seconds, open ≤ close; default `[0, 0]` (no motion blur).
+    pub shutter: Option<Fixed<Num, 2>>,
+    /// Keyframes of the camera's placement over time.
+    pub motion: Option<Spanned<Vec<CameraKeyToml>>>,
 }
+
+/// One key of `[camera] motion = [...]`: the camera at `time`, each missing key taken from
+/// `[camera]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct CameraKeyToml {
+    /// The instant, seconds.
+    pub time: Num,
+    /// Eye point.
+    pub position: Option<Triple>,
+    /// The point looked at.
+    pub look_at: Option<Triple>,
+    /// Approximate up direction.
+    pub up: Option<Triple>,
+}
+
+/// One key of `motion = [...]` on a shape, mesh or include: the placement at `time`, like
+/// `transform` (shapes take `translate` only, an offset from where the shape is defined).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct MotionKeyToml {
+    /// The instant, seconds.
+    pub time: Num,
+    /// Translation; default zero.
+    pub translate: Option<Triple>,
+    /// Rotation angles about x, y, z in degrees, applied in that order; default zero.
+    pub rotate_degrees: Option<Triple>,
+    /// Scale, one number or one per axis; default 1.
+    pub scale: Option<Scale>,
+}
+
+/// The `motion` key of a shape, mesh or include.
+pub(crate) type MotionToml = Option<Spanned<Vec<MotionKeyToml>>>;
 
 /// `checker = { ... }` of a diffuse or partially specular material.
 #[derive(Debug, Deserialize)]
@@ -278,6 +315,8 @@ pub(crate) struct SphereToml {
     pub radius: Num,
     /// Material name.
     pub material: Spanned<String>,
+    /// Keyframed translation over time.
+    pub motion: MotionToml,
 }
 
 /// `type = "plane"`.
@@ -290,6 +329,8 @@ pub(crate) struct PlaneToml {
     pub normal: Triple,
     /// Material name.
     pub material: Spanned<String>,
+    /// Keyframed translation over time.
+    pub motion: MotionToml,
 }
 
 /// `type = "disk"`.
@@ -304,6 +345,8 @@ pub(crate) struct DiskToml {
     pub radius: Num,
     /// Material name.
     pub material: Spanned<String>,
+    /// Keyframed translation over time.
+    pub motion: MotionToml,
 }
 
 /// `type = "box"`.
@@ -316,6 +359,8 @@ pub(crate) struct BoxToml {
     pub max: Triple,
     /// Material name.
     pub material: Spanned<String>,
+    /// Keyframed translation over time.
+    pub motion: MotionToml,
 }
 
 /// `type = "triangle"`.
@@ -346,6 +391,8 @@ pub(crate) struct MeshToml {
     pub material: Spanned<String>,
     /// Object → world placement; default identity.
     pub transform: Option<TransformToml>,
+    /// Keyframed placement over time, instead of `transform`.
+    pub motion: MotionToml,
 }
 
 /// `transform = { ... }` of a mesh: `world_from_object = T · Rz · Ry · Rx · S`.
@@ -361,7 +408,7 @@ pub(crate) struct TransformToml {
 }
 
 /// `scale = s` or `scale = [sx, sy, sz]`.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub(crate) enum Scale {
     /// The same on every axis.
     Uniform(Num),
@@ -425,4 +472,6 @@ pub(crate) struct IncludeToml {
     pub material: Option<Spanned<String>>,
     /// Whether the included file's own lights come along; default true.
     pub lights: Option<bool>,
+    /// Keyframed placement over time, instead of `transform`.
+    pub motion: MotionToml,
 }

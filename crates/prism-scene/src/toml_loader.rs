@@ -6,15 +6,18 @@
 //! byte spans into `FILE:LINE:COLUMN` in every error and warning.
 
 use crate::error::{LoadReport, SceneError};
+use crate::motion_keys;
 use crate::scene::{Mesh, Scene};
 use crate::source_map::LineIndex;
 use crate::toml_format::{
     BoxToml, CameraToml, CheckerToml, DielectricToml, DiffuseToml, DirectionalLightToml, DiskToml,
-    IncludeToml, MeshToml, MirrorToml, Num, PartialSpecularToml, PlaneToml, PointLightToml, Scale,
-    SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
+    IncludeToml, MeshToml, MirrorToml, MotionKeyToml, MotionToml, Num, PartialSpecularToml,
+    PlaneToml, PointLightToml, Scale, SphereToml, SpotLightToml, TransformToml, TriangleToml,
+    Triple,
 };
 use prism_core::{
-    Albedo, Environment, Instance, Light, Material, Shape, ShapeGeometry, Texture, View,
+    Albedo, Environment, Instance, Light, Material, Motion, MotionTarget, Shape, ShapeGeometry,
+    Texture, TransformKey, View,
 };
 use prism_math::{Mat4, Rgb, Vec2, Vec3};
 use serde::Deserialize;
@@ -141,6 +144,8 @@ struct Builder {
     textures: Vec<Texture>,
     /// Emission of included materials (index, radiance); TOML materials emit nothing.
     emission: Vec<(u32, Rgb)>,
+    /// Keyframed motion of the camera, instances and shapes.
+    motion: Vec<Motion>,
     warnings: Vec<Problem>,
     /// The folder `[[include]]` paths are relative to.
     base_dir: PathBuf,
@@ -264,6 +269,7 @@ impl Builder {
             environment,
             textures: std::mem::take(&mut self.textures),
             emission,
+            motion: std::mem::take(&mut self.motion),
         }
     }
 
@@ -289,7 +295,8 @@ impl Builder {
             Some(t) => transform(t, ctx)?,
             None => Mat4::IDENTITY,
         };
-        let identity = place == Mat4::IDENTITY;
+        let include_motion = placement_motion(&inc.motion, inc.transform.is_some(), ctx)?;
+        let identity = place == Mat4::IDENTITY && include_motion.is_none();
         let override_material = match &inc.material {
             Some(name) => Some(self.material_ref(name, ctx)?),
             None => None,
@@ -321,25 +328,55 @@ impl Builder {
         let remap = |m: u32| override_material.unwrap_or(material_base + m);
         // Meshes and their placements.
         let mesh_base = self.meshes.len() as u32;
+        let instance_base = self.instances.len() as u32;
         for mut mesh in scene.meshes {
             mesh.materials.iter_mut().for_each(|m| *m = remap(*m));
             self.meshes.push(mesh);
         }
-        for inst in scene.instances {
+        let inner_motion = |target: MotionTarget| scene.motion.iter().find(|m| m.target == target);
+        for (i, inst) in scene.instances.iter().enumerate() {
+            let index = instance_base + i as u32;
+            let inner = inner_motion(MotionTarget::Instance(i as u32));
+            let world_from_object = place * inst.world_from_object;
             self.instances.push(Instance {
                 mesh: mesh_base + inst.mesh,
-                world_from_object: place * inst.world_from_object,
+                world_from_object,
+            });
+            // A moving include or a moving included instance: the product of the two
+            // placements, sampled over the union of their keys.
+            if include_motion.is_none() && inner.is_none() {
+                continue;
+            }
+            let outer_at = |t: f32| include_motion.as_ref().map_or(place, |m| m.at(t).matrix());
+            let inner_at = |t: f32| inner.map_or(inst.world_from_object, |m| m.at(t).matrix());
+            let moving: Vec<&Motion> = include_motion.iter().chain(inner).collect();
+            let times = motion_keys::sample_times(&moving, PRODUCT_SAMPLES);
+            let keys = motion_keys::sample(&times, |t| outer_at(t) * inner_at(t)).map_err(|t| {
+                at(format!(
+                    "instance {i} of the file cannot move with this motion: at time {t} its                      placement shears (a rotated non-uniform scale), which keys cannot express"
+                ))
+            })?;
+            self.motion.push(Motion {
+                target: MotionTarget::Instance(index),
+                keys,
             });
         }
         if !scene.shapes.is_empty() && !identity {
             return Err(at(
-                "has analytic shapes, which cannot be transformed: include it without `transform`"
+                "has analytic shapes, which cannot be transformed: include it without `transform` or `motion`"
                     .into(),
             ));
         }
-        for mut shape in scene.shapes {
+        let shape_base = self.shapes.len() as u32;
+        for (i, mut shape) in scene.shapes.into_iter().enumerate() {
             shape.material = remap(shape.material);
             self.shapes.push(shape);
+            if let Some(m) = inner_motion(MotionTarget::Shape(i as u32)) {
+                self.motion.push(Motion {
+                    target: MotionTarget::Shape(shape_base + i as u32),
+                    keys: m.keys.clone(),
+                });
+            }
         }
         // Lights, unless the loader made them up or the include says no.
         if inc.lights.unwrap_or(true) && !report.default_light {
@@ -397,12 +434,69 @@ impl Builder {
                 format!("{ctx}: fov_y must be in (0, 180) degrees, got {fov}"),
             ));
         }
-        View::look_at(position, target, up, fov.to_radians()).ok_or_else(|| {
+        let view = View::look_at(position, target, up, fov.to_radians()).ok_or_else(|| {
             problem(
                 c.position.span.clone(),
                 format!("{ctx}: these values do not define a camera"),
             )
-        })
+        })?;
+        let (open, close) = match &c.shutter {
+            None => (0.0, 0.0),
+            Some(s) => {
+                let [open, close] = [s.items[0].value, s.items[1].value];
+                if open > close {
+                    return Err(problem(
+                        s.span.clone(),
+                        format!(
+                            "{ctx}: shutter must be [open, close] with open ≤ close, got \
+                             [{open}, {close}]"
+                        ),
+                    ));
+                }
+                (open, close)
+            }
+        };
+        if let Some(keys) = &c.motion {
+            check_key_times(keys.get_ref().iter().map(|k| &k.time), keys.span(), ctx)?;
+            let mut out: Vec<TransformKey> = Vec::with_capacity(keys.get_ref().len());
+            for (i, k) in keys.get_ref().iter().enumerate() {
+                let kctx = format!("{ctx}: motion key {i}");
+                let p = k.position.as_ref().map_or(position, vec3);
+                let l = k.look_at.as_ref().map_or(target, vec3);
+                let u = match &k.up {
+                    Some(t) => direction(t, &kctx, "up")?,
+                    None => up,
+                };
+                let v = View::look_at(p, l, u, fov.to_radians());
+                let key = v
+                    .and_then(|v| motion_keys::key_from_matrix(k.time.value, &v.world_from_camera));
+                let Some(mut key) = key else {
+                    return Err(problem(
+                        k.time.span.clone(),
+                        format!(
+                            "{kctx}: position {}, look_at {} and up {} do not define a camera \
+                             (look_at at the position, or up along the view)",
+                            show3(p),
+                            show3(l),
+                            show3(u)
+                        ),
+                    ));
+                };
+                // A rigid transform: the scale is 1 up to rounding.
+                key.scale = Vec3::ONE;
+                if let Some(prev) = out.last()
+                    && prev.rotation.dot(key.rotation) < 0.0
+                {
+                    key.rotation = -key.rotation;
+                }
+                out.push(key);
+            }
+            self.motion.push(Motion {
+                target: MotionTarget::Camera,
+                keys: out,
+            });
+        }
+        Ok(view.with_shutter(open, close))
     }
 
     /// `[materials.NAME]`, in file order.
@@ -589,14 +683,14 @@ impl Builder {
         let what = format!("shape {index}");
         let (kind, body) = split_type(value, &what, &SHAPE_TYPES)?;
         let ctx = format!("{what} ({})", kind.get_ref());
-        let (geometry, material) = match kind.get_ref().as_str() {
+        let (geometry, material, motion) = match kind.get_ref().as_str() {
             "sphere" => {
                 let s: SphereToml = deserialize(body, &ctx)?;
                 let g = ShapeGeometry::Sphere {
                     center: vec3(&s.center),
                     radius: positive(&s.radius, &ctx, "radius")?,
                 };
-                (g, self.material_ref(&s.material, &ctx)?)
+                (g, self.material_ref(&s.material, &ctx)?, s.motion)
             }
             "plane" => {
                 let s: PlaneToml = deserialize(body, &ctx)?;
@@ -604,7 +698,7 @@ impl Builder {
                     point: vec3(&s.point),
                     normal: direction(&s.normal, &ctx, "normal")?,
                 };
-                (g, self.material_ref(&s.material, &ctx)?)
+                (g, self.material_ref(&s.material, &ctx)?, s.motion)
             }
             "disk" => {
                 let s: DiskToml = deserialize(body, &ctx)?;
@@ -613,7 +707,7 @@ impl Builder {
                     normal: direction(&s.normal, &ctx, "normal")?,
                     radius: positive(&s.radius, &ctx, "radius")?,
                 };
-                (g, self.material_ref(&s.material, &ctx)?)
+                (g, self.material_ref(&s.material, &ctx)?, s.motion)
             }
             "box" => {
                 let s: BoxToml = deserialize(body, &ctx)?;
@@ -633,6 +727,7 @@ impl Builder {
                 (
                     ShapeGeometry::Box { min, max },
                     self.material_ref(&s.material, &ctx)?,
+                    s.motion,
                 )
             }
             "triangle" => {
@@ -644,6 +739,13 @@ impl Builder {
                 return self.mesh(m, index, &ctx);
             }
         };
+        if let Some(keys) = &motion {
+            let keys = motion_keys_toml(keys, &ctx, true)?;
+            self.motion.push(Motion {
+                target: MotionTarget::Shape(self.shapes.len() as u32),
+                keys,
+            });
+        }
         self.shapes.push(Shape { geometry, material });
         Ok(())
     }
@@ -764,6 +866,12 @@ impl Builder {
             Some(t) => transform(t, ctx)?,
             None => Mat4::IDENTITY,
         };
+        if let Some(motion) = placement_motion(&m.motion, m.transform.is_some(), ctx)? {
+            self.motion.push(Motion {
+                target: MotionTarget::Instance(self.instances.len() as u32),
+                ..motion
+            });
+        }
         let mesh_index = self.meshes.len() as u32;
         let triangle_count = triangles.len();
         self.meshes.push(Mesh {
@@ -1183,4 +1291,118 @@ fn reindex_textures(m: &mut Material, base: u32) {
     if let Albedo::Texture { texture, .. } = albedo {
         *texture += base;
     }
+}
+
+/// Samples per key interval where a moving placement is a product of transforms (moving
+/// includes, moving included instances), so that the product's path is followed.
+const PRODUCT_SAMPLES: u32 = 8;
+
+/// The times of `motion = [...]` keys: at least one, strictly increasing.
+fn check_key_times<'a>(
+    times: impl Iterator<Item = &'a Num>,
+    span: Range<usize>,
+    ctx: &str,
+) -> Result<()> {
+    let mut prev: Option<f32> = None;
+    let mut count = 0;
+    for t in times {
+        if let Some(p) = prev
+            && t.value <= p
+        {
+            return Err(problem(
+                t.span.clone(),
+                format!(
+                    "{ctx}: motion key times must increase, but {} follows {p}",
+                    t.value
+                ),
+            ));
+        }
+        prev = Some(t.value);
+        count += 1;
+    }
+    if count == 0 {
+        return Err(problem(
+            span,
+            format!("{ctx}: motion needs at least one key {{ time = ..., ... }}"),
+        ));
+    }
+    Ok(())
+}
+
+/// `motion = [{ time, translate, rotate_degrees, scale }, ...]` → keys; with
+/// `translation_only` (shapes), `rotate_degrees` and `scale` are refused.
+fn motion_keys_toml(
+    keys: &Spanned<Vec<MotionKeyToml>>,
+    ctx: &str,
+    translation_only: bool,
+) -> Result<Vec<TransformKey>> {
+    check_key_times(keys.get_ref().iter().map(|k| &k.time), keys.span(), ctx)?;
+    let mut out = Vec::with_capacity(keys.get_ref().len());
+    for (i, k) in keys.get_ref().iter().enumerate() {
+        let kctx = format!("{ctx}: motion key {i}");
+        if translation_only {
+            let span = match (&k.rotate_degrees, &k.scale) {
+                (Some(r), _) => Some(r.span.clone()),
+                (None, Some(Scale::Uniform(n))) => Some(n.span.clone()),
+                (None, Some(Scale::PerAxis(t))) => Some(t.span.clone()),
+                (None, None) => None,
+            };
+            if let Some(span) = span {
+                return Err(problem(
+                    span,
+                    format!(
+                        "{kctx}: analytic shapes move by translation only (no rotate_degrees \
+                         or scale); use a mesh to rotate or scale"
+                    ),
+                ));
+            }
+        }
+        let t = TransformToml {
+            translate: k.translate.clone(),
+            rotate_degrees: k.rotate_degrees.clone(),
+            scale: k.scale.clone(),
+        };
+        // The same checks (and the same meaning) as `transform`.
+        transform(&t, &kctx)?;
+        let r = k.rotate_degrees.as_ref().map_or(Vec3::ZERO, vec3);
+        let scale = match &k.scale {
+            None => Vec3::ONE,
+            Some(Scale::Uniform(n)) => Vec3::splat(n.value),
+            Some(Scale::PerAxis(s)) => vec3(s),
+        };
+        let mut key = TransformKey {
+            time: k.time.value,
+            translation: k.translate.as_ref().map_or(Vec3::ZERO, vec3),
+            rotation: motion_keys::euler_degrees(r.x, r.y, r.z),
+            scale,
+        };
+        if let Some(prev) = out.last().map(|p: &TransformKey| p.rotation)
+            && prev.dot(key.rotation) < 0.0
+        {
+            key.rotation = -key.rotation;
+        }
+        out.push(key);
+    }
+    Ok(out)
+}
+
+/// The `motion` of a mesh or include (its placement over time, instead of `transform`), with
+/// target [`MotionTarget::Instance`]`(0)` for the caller to replace.
+fn placement_motion(motion: &MotionToml, has_transform: bool, ctx: &str) -> Result<Option<Motion>> {
+    let Some(keys) = motion else {
+        return Ok(None);
+    };
+    if has_transform {
+        return Err(problem(
+            keys.span(),
+            format!(
+                "{ctx}: give either transform or motion, not both (motion keys are the whole \
+                 placement at each time)"
+            ),
+        ));
+    }
+    Ok(Some(Motion {
+        target: MotionTarget::Instance(0),
+        keys: motion_keys_toml(keys, ctx, false)?,
+    }))
 }
