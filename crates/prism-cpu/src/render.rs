@@ -47,7 +47,14 @@ pub fn render_pass(
     progress.begin(tiles.len() as u64);
     let integrator = Integrator::new(world, settings);
     let cook = match &integrator {
-        Integrator::Cook(c) => Some((c, CookCamera::new(camera, view, settings))),
+        Integrator::Cook(c) => Some((
+            c,
+            CookCamera::new(
+                camera.clone().with_motion(world.camera_motion.clone()),
+                view,
+                settings,
+            ),
+        )),
         _ => None,
     };
     let results: Vec<(Tile, Vec<[f64; 3]>, TraceStats)> = tiles
@@ -159,7 +166,7 @@ impl CookCamera {
         } else {
             open
         };
-        (self.camera.lens_ray(raster, u_lens).at_time(time), weight)
+        (self.camera.lens_ray_at(raster, u_lens, time), weight)
     }
 }
 

@@ -22,7 +22,8 @@ fn render_with(core: &mut CpuCore, w: u32, h: u32, s: &RenderSettings) -> FrameB
     fb
 }
 
-/// Mirrors, glass and diffuse balls on a checker floor under two point lights.
+/// Mirrors, glass and diffuse balls on a checker floor under two point lights, on black (an
+/// environment that shines would light diffuse surfaces in `cook`, as a sky, not in `whitted`).
 fn whitted_like_scene() -> CpuCore {
     let materials = [
         Material::Diffuse {
@@ -79,7 +80,7 @@ fn whitted_like_scene() -> CpuCore {
         0.8,
     )
     .unwrap();
-    core_with(&materials, &shapes, &lights, Rgb::new(0.1, 0.2, 0.3), view)
+    core_with(&materials, &shapes, &lights, Rgb::BLACK, view)
 }
 
 #[test]

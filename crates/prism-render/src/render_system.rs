@@ -47,6 +47,7 @@ impl RenderSystem {
         }
         core.set_instances(&scene.instances)?;
         core.set_shapes(&scene.shapes)?;
+        core.set_motion(&scene.motion)?;
         core.set_lights(&scene.lights)?;
         core.set_environment(&scene.environment)?;
         core.set_view(&scene.camera)
@@ -157,6 +158,7 @@ mod tests {
             environment: Environment::default(),
             textures: Vec::new(),
             emission: vec![Rgb::BLACK, Rgb::new(1.0, 2.0, 3.0)],
+            motion: Vec::new(),
         };
         let mut core = Recorder::default();
         RenderSystem::upload_scene(&scene, &mut core).unwrap();

@@ -14,7 +14,13 @@
 //!   Radiance crossing an interface is not scaled by `η²`, as in the Whitted integrator, so
 //!   that roughness 0 is exactly its glass;
 //! - diffuse surfaces receive direct light only, as in Whitted's and Cook's model (no diffuse
-//!   interreflection): point, spot and directional lights exactly as [`super::whitted`].
+//!   interreflection): point, spot and directional lights exactly as [`super::whitted`], and
+//!   one sample of every emitter strategy ([`crate::emitters`]: each area light over its
+//!   area or subtended cone, the emissive triangles by power, the environment by importance)
+//!   with its shadow ray — penumbras and soft sky shadows;
+//! - what emits is seen by camera, mirror and glossy rays: area lights (which are not in the
+//!   BVH, [`crate::emitters::Emitters::hit`]), emissive surfaces and the environment. Diffuse
+//!   surfaces spawn no rays, so no light is counted twice and no MIS is needed.
 //!
 //! With the pixel centre, aperture 0, a closed shutter, roughness 0 and point lights, every
 //! branch here is the Whitted integrator's, so `cook` reduces to `whitted`.
@@ -27,6 +33,10 @@ use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind, RenderSettings};
 use prism_math::{Frame, Ray, Rgb, Vec3, offset_ray_origin};
 use std::f32::consts::FRAC_1_PI;
+
+/// How far short of a sampled light point a shadow ray stops, relative to its length, so that
+/// the emissive triangle it was sampled on does not block it.
+const SHADOW_EPSILON: f32 = 1e-4;
 
 /// The medium a ray travels through: vacuum, or the inside of a dielectric (its σa).
 type Medium = Option<Rgb>;
@@ -67,16 +77,25 @@ impl<'a> Cook<'a> {
         stats: &mut TraceStats,
     ) -> Rgb {
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
-        let Some(hit) = self.world.accel.closest_hit(ray) else {
+        let hit = self.world.accel.closest_hit(ray);
+        let before = Ray {
+            t_max: hit.map_or(ray.t_max, |h| h.t),
+            ..*ray
+        };
+        if let Some((t, le)) = self.world.emitters.hit(&before) {
+            return medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, t)) * le;
+        }
+        let Some(hit) = hit else {
             return self.world.escaped(ray.dir);
         };
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
         let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
+        let emitted = self.world.emission(surf.material);
         let l = match self.world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = self.world.albedo(&albedo, &surf);
-                self.direct_diffuse(&surf, ray, rho, stats)
+                self.direct_diffuse(&surf, ray, rho, sampler, stats)
             }
             Material::Mirror { tint, roughness } => {
                 tint * self.reflected(
@@ -112,7 +131,7 @@ impl<'a> Cook<'a> {
                         );
                 }
                 if s < 1.0 {
-                    l += (1.0 - s) * self.direct_diffuse(&surf, ray, rho, stats);
+                    l += (1.0 - s) * self.direct_diffuse(&surf, ray, rho, sampler, stats);
                 }
                 l
             }
@@ -137,16 +156,19 @@ impl<'a> Cook<'a> {
                 }
             }
         };
-        transmittance * l
+        transmittance * (emitted + l)
     }
 
-    /// Direct light on a Lambertian surface, `Σ ρ/π · E · cosθ` over the lights that the
-    /// shadow rays find unblocked (two-sided: lit on the side the ray came from).
-    fn direct_diffuse(
+    /// Direct light on a Lambertian surface (two-sided: lit on the side the ray came from):
+    /// `Σ ρ/π · E · cosθ` over the point, spot and directional lights that the shadow rays find
+    /// unblocked, plus for each emitter strategy one sample `ρ/π · L_e/pdf_ω · cosθ` with its
+    /// shadow ray.
+    fn direct_diffuse<S: Sampler>(
         &self,
         surf: &SurfaceHit,
         ray: &Ray,
         rho: Rgb,
+        sampler: &mut S,
         stats: &mut TraceStats,
     ) -> Rgb {
         if rho.is_black() {
@@ -178,6 +200,30 @@ impl<'a> Cook<'a> {
             };
             if !self.world.accel.any_hit(&shadow.at_time(ray.time)) {
                 e += ls.irradiance * cos;
+            }
+        }
+        let emitters = &self.world.emitters;
+        for strategy in 0..emitters.strategy_count() {
+            let u = sampler.next_2d();
+            let u_pick = sampler.next_1d();
+            let Some(ls) = emitters.sample(strategy, surf.p, ns, u, u_pick) else {
+                continue;
+            };
+            let cos = ns.dot(ls.wi);
+            if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
+                continue;
+            }
+            stats.rays.shadow += 1;
+            let shadow = if ls.distance.is_finite() {
+                let to = surf.p + ls.distance * ls.wi - origin;
+                let d = to.length();
+                // Stop just short of the sampled point: an emissive triangle is in the BVH.
+                Ray::segment(origin, to / d, d * (1.0 - SHADOW_EPSILON))
+            } else {
+                Ray::new(origin, ls.wi)
+            };
+            if !self.world.accel.any_hit(&shadow.at_time(ray.time)) {
+                e += ls.radiance_over_pdf * cos;
             }
         }
         rho * FRAC_1_PI * e
