@@ -18,6 +18,7 @@ use prism_math::{Aabb, Ray, Vec3};
 
 use crate::build::{self, BuildError, BuildParams};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
+use crate::tally::Tally;
 use crate::validate::{self, ValidateError};
 
 /// A BVH2 node; see the [module docs](self) for the layout.
@@ -229,13 +230,25 @@ impl Bvh {
         ray: &Ray,
         mut intersect: impl FnMut(u32, &Ray) -> Option<f32>,
     ) -> Option<(u32, f32)> {
+        self.closest_hit_tallied(ray, &mut (), |p, r, _| intersect(p, r))
+    }
+
+    /// [`Bvh::closest_hit`] counting the nodes it visits into `tally` (see [`crate::tally`]);
+    /// `intersect` receives the tally too, to count what it tests (primitives, or the nodes
+    /// of a BLAS below).
+    pub fn closest_hit_tallied<T: Tally>(
+        &self,
+        ray: &Ray,
+        tally: &mut T,
+        mut intersect: impl FnMut(u32, &Ray, &mut T) -> Option<f32>,
+    ) -> Option<(u32, f32)> {
         let mut r = *ray;
         let mut best = None;
-        self.traverse::<false>(ray, ray.t_max, |first, count, t_max| {
+        self.traverse_tallied::<false, T>(ray, ray.t_max, tally, |first, count, t_max, tally| {
             let mut hit = false;
             for &p in &self.prim_indices[first as usize..(first + count) as usize] {
                 r.t_max = *t_max;
-                if let Some(t) = intersect(p, &r)
+                if let Some(t) = intersect(p, &r, tally)
                     && t < *t_max
                 {
                     *t_max = t;
@@ -266,35 +279,54 @@ impl Bvh {
         &self,
         ray: &Ray,
         t_max: f32,
-        leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+        mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    ) -> bool {
+        self.traverse_tallied::<ANY, ()>(ray, t_max, &mut (), |first, count, t_max, _| {
+            leaf(first, count, t_max)
+        })
+    }
+
+    /// [`Bvh::traverse`] reporting each node visit to `tally` (see [`crate::tally`]), which
+    /// the leaf callback also receives.
+    #[inline]
+    pub(crate) fn traverse_tallied<const ANY: bool, T: Tally>(
+        &self,
+        ray: &Ray,
+        t_max: f32,
+        tally: &mut T,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
     ) -> bool {
         let rb = RayBox::new(ray);
         if self.depth as usize <= INLINE_STACK {
-            self.traverse_with::<ANY, _>(&rb, t_max, leaf, &mut InlineStack::<INLINE_STACK>::new())
+            let stack = &mut InlineStack::<INLINE_STACK>::new();
+            self.traverse_with::<ANY, _, T>(&rb, t_max, leaf, stack, tally)
         } else {
-            self.traverse_with::<ANY, _>(&rb, t_max, leaf, &mut VecStack(Vec::new()))
+            self.traverse_with::<ANY, _, T>(&rb, t_max, leaf, &mut VecStack(Vec::new()), tally)
         }
     }
 
     #[inline]
-    fn traverse_with<const ANY: bool, S: Stack>(
+    fn traverse_with<const ANY: bool, S: Stack, T: Tally>(
         &self,
         rb: &RayBox,
         mut t_max: f32,
-        mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+        mut leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
         stack: &mut S,
+        tally: &mut T,
     ) -> bool {
         let nodes = &self.nodes[..];
         let root = &nodes[0];
         if rb.hit_box(&root.min, &root.max, t_max).is_none() {
+            tally.node();
             return false;
         }
         let mut found = false;
         let mut cur = 0u32;
         loop {
             let node = &nodes[cur as usize];
+            tally.node();
             if node.is_leaf() {
-                if node.count > 0 && leaf(node.left_or_first, node.count, &mut t_max) {
+                if node.count > 0 && leaf(node.left_or_first, node.count, &mut t_max, tally) {
                     found = true;
                     if ANY {
                         return true;

@@ -25,6 +25,7 @@ use std::mem::MaybeUninit;
 use prism_math::Ray;
 
 use crate::raybox::{INLINE_STACK, ROBUST_FAR};
+use crate::tally::GroupTally;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane};
 use crate::triangle::WatertightRay;
@@ -207,29 +208,37 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
 }
 
 /// The closest hit among `groups`, as `(group, lane, t)`; the caller computes the
-/// barycentrics of the winner. `stack_need` of the tree must be below [`STACK`].
+/// barycentrics of the winner. `stack_need` of the tree must be below [`STACK`]. The work
+/// goes to `tally` (`()` for the plain query: no cost).
 #[inline]
 #[target_feature(enable = "avx2")]
-pub(crate) fn closest(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> Option<GroupHit> {
+pub(crate) fn closest<T: GroupTally>(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    ray: &Ray,
+    tally: &mut T,
+) -> Option<GroupHit> {
     // The root test alone, so that a ray that misses it (most primary rays of a typical
     // frame) costs one division and one node test.
     let br = BoxRay::new(ray);
+    tally.node();
     let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
     if mask == 0 {
         return None;
     }
-    closest_from_root(nodes, groups, ray, &br, mask, tn)
+    closest_from_root(nodes, groups, ray, &br, mask, tn, tally)
 }
 
 #[inline(never)]
 #[target_feature(enable = "avx2")]
-fn closest_from_root(
+fn closest_from_root<T: GroupTally>(
     nodes: &[Node8],
     groups: &[Tri4],
     ray: &Ray,
     br: &BoxRay,
     mask: u32,
     tn: [f32; 8],
+    tally: &mut T,
 ) -> Option<GroupHit> {
     let br = &BoxRay { ..*br };
     let mut t_max = ray.t_max;
@@ -240,6 +249,7 @@ fn closest_from_root(
     loop {
         while cur & LEAF_BIT == 0 {
             let node = &nodes[cur as usize];
+            tally.node();
             let (mask, tn) = node_test!(br, node, t_max);
             if mask == 0 {
                 match stack.pop_within(t_max) {
@@ -258,6 +268,7 @@ fn closest_from_root(
         let r4 = std::hint::black_box(r4);
         let (first, count) = decode_leaf(cur);
         for gi in first..first + count {
+            tally.group(gi);
             if let Some((lane, t)) = closest_lane(&groups[gi as usize], r4, t_max) {
                 t_max = t;
                 best = Some((gi, lane, t));

@@ -10,6 +10,9 @@
 //! - [`intersect_triangle`]: the watertight ray/triangle test every accelerator uses, so all of
 //!   them return exactly the distance a brute-force loop would.
 //!
+//! Closest-hit queries also come counting their work ([`Tally`], [`TraversalCounts`]): nodes
+//! visited and primitives tested, for the `bvh-cost` heat map, at no cost to the plain queries.
+//!
 //! Every layout has a `validate()` that checks its invariants ([`ValidateError`]).
 //! Node layouts are documented to the byte in [`bvh`], [`wide`] and [`tri4`], and together in
 //! the crate's `README.md`, which also lists the algorithms, their papers and the tests.
@@ -22,6 +25,7 @@ pub mod bvh;
 #[cfg(target_arch = "x86_64")]
 mod kernel8;
 mod raybox;
+pub mod tally;
 pub mod tri4;
 pub mod triangle;
 pub mod triangle_bvh;
@@ -31,6 +35,7 @@ pub mod wide;
 
 pub use build::{BuildError, BuildParams, MAX_PRIMITIVES};
 pub use bvh::{Bvh, BvhNode};
+pub use tally::{Tally, TraversalCounts};
 pub use tri4::Tri4;
 pub use triangle::{TriangleHit, WatertightRay, intersect_triangle};
 pub use triangle_bvh::{

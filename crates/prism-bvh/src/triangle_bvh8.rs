@@ -10,6 +10,9 @@ use prism_math::{Aabb, Ray, Vec3};
 
 use crate::build::{BuildError, BuildParams};
 use crate::bvh::Bvh;
+#[cfg(target_arch = "x86_64")]
+use crate::tally::Lanes;
+use crate::tally::Tally;
 use crate::tri4::{self, Tri4};
 use crate::triangle::{WatertightRay, intersect_triangle};
 use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bounds};
@@ -223,7 +226,7 @@ impl TriangleBvh8 {
 }
 
 /// Lanes of a group that hold distinct triangles (the rest repeat the last one).
-fn real_lanes(ids: &[u32; 4]) -> usize {
+pub(crate) fn real_lanes(ids: &[u32; 4]) -> usize {
     (1..4).find(|&l| ids[l] == ids[l - 1]).unwrap_or(4)
 }
 
@@ -235,7 +238,8 @@ impl TriangleBvh8 {
     #[target_feature(enable = "avx2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
         if self.nodes.stack_need < crate::kernel8::STACK {
-            let (g, lane, t) = crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray)?;
+            let (g, lane, t) =
+                crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, &mut ())?;
             return Some(self.finish_hit(ray, g as usize, lane as usize, t));
         }
         self.closest_avx2_generic(ray)
@@ -290,6 +294,18 @@ impl TriangleBvh8 {
             })
     }
 
+    /// [`Self::closest_hit_tallied`] with the flat-stack AVX2 kernel.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn closest_avx2_tallied<T: Tally>(&self, ray: &Ray, tally: &mut T) -> Option<Hit> {
+        let lanes = &mut Lanes {
+            tally,
+            lanes: &self.group_prims,
+        };
+        let (g, lane, t) = crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, lanes)?;
+        Some(self.finish_hit(ray, g as usize, lane as usize, t))
+    }
+
     /// The hit record of the winner `(group, lane)` at `t`: its barycentrics from the scalar
     /// kernel, which computes bit for bit what the SIMD kernel did (so `t` is unchanged).
     #[cold]
@@ -300,6 +316,99 @@ impl TriangleBvh8 {
             .expect("the scalar kernel hits the triangle the SIMD kernel hit");
         debug_assert_eq!(h.t.to_bits(), t.to_bits());
         self.hit_from(group, lane, h.t, h.b1, h.b2)
+    }
+}
+
+impl TriangleBvh8 {
+    /// [`RayQuery::closest_hit`] reporting its work to `tally`: each node visited, and the
+    /// real triangles of each group tested (see [`crate::tally`]). The same hit as the plain
+    /// query; the same counts with every kernel (they visit the same nodes in the same order).
+    pub fn closest_hit_tallied<T: Tally>(&self, ray: &Ray, tally: &mut T) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 && self.nodes.stack_need < crate::kernel8::STACK {
+            // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2.
+            return unsafe { self.closest_avx2_tallied(ray, tally) };
+        }
+        let wray = WatertightRay::new(ray);
+        let mut best: Option<(usize, usize, f32, f32, f32)> = None;
+        self.nodes.traverse_tallied::<false, T>(
+            ray,
+            Kernel::Scalar,
+            tally,
+            |first, count, t_max, tally| {
+                let mut found = false;
+                for gi in first as usize..(first + count) as usize {
+                    tally.prims(real_lanes(&self.group_prims[gi]) as u32);
+                    if let Some((lane, t, b1, b2)) =
+                        tri4::closest_scalar(&self.groups[gi], &wray, *t_max)
+                    {
+                        *t_max = t;
+                        best = Some((gi, lane, t, b1, b2));
+                        found = true;
+                    }
+                }
+                found
+            },
+        );
+        best.map(|(g, lane, t, b1, b2)| self.hit_from(g, lane, t, b1, b2))
+    }
+}
+
+/// Candidate-hit filters (alpha tests): a mesh whose triangles all exist takes the plain
+/// queries and pays nothing; a mesh with cut-outs takes these, which test each triangle of a
+/// leaf with the scalar kernel (bit-identical to the SIMD one) so that a rejected candidate
+/// never hides the next one behind it, in the same group or elsewhere.
+impl TriangleBvh8 {
+    /// The closest hit whose `accept(prim, b1, b2)` is true (`prim` in the caller's order,
+    /// `b1`, `b2` the barycentrics of the candidate). `accept` is called for every candidate
+    /// closer than the closest accepted so far, in no particular order.
+    pub fn closest_hit_filtered(
+        &self,
+        ray: &Ray,
+        mut accept: impl FnMut(u32, f32, f32) -> bool,
+    ) -> Option<Hit> {
+        let wray = WatertightRay::new(ray);
+        let mut best: Option<Hit> = None;
+        self.nodes
+            .traverse::<false>(ray, self.kernel, |first, count, t_max| {
+                let mut found = false;
+                for gi in first as usize..(first + count) as usize {
+                    let (g, ids) = (&self.groups[gi], &self.group_prims[gi]);
+                    for lane in 0..real_lanes(ids) {
+                        let [v0, v1, v2] = g.triangle(lane);
+                        if let Some(h) = intersect_triangle(&wray, *t_max, v0, v1, v2)
+                            && accept(ids[lane], h.b1, h.b2)
+                        {
+                            *t_max = h.t;
+                            best = Some(self.hit_from(gi, lane, h.t, h.b1, h.b2));
+                            found = true;
+                        }
+                    }
+                }
+                found
+            });
+        best
+    }
+
+    /// Whether some hit has `accept(prim, b1, b2)` true (see [`Self::closest_hit_filtered`]);
+    /// stops at the first one.
+    pub fn any_hit_filtered(
+        &self,
+        ray: &Ray,
+        mut accept: impl FnMut(u32, f32, f32) -> bool,
+    ) -> bool {
+        let wray = WatertightRay::new(ray);
+        self.nodes
+            .traverse::<true>(ray, self.kernel, |first, count, t_max| {
+                (first as usize..(first + count) as usize).any(|gi| {
+                    let (g, ids) = (&self.groups[gi], &self.group_prims[gi]);
+                    (0..real_lanes(ids)).any(|lane| {
+                        let [v0, v1, v2] = g.triangle(lane);
+                        intersect_triangle(&wray, *t_max, v0, v1, v2)
+                            .is_some_and(|h| accept(ids[lane], h.b1, h.b2))
+                    })
+                })
+            })
     }
 }
 

@@ -33,6 +33,7 @@ use prism_math::{Aabb, Ray, Vec3};
 use crate::build::{BuildError, BuildParams};
 use crate::bvh::{Bvh, BvhNode};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
+use crate::tally::Tally;
 use crate::validate::{self, ValidateError};
 
 /// A child reference meaning "no child".
@@ -290,7 +291,22 @@ impl Nodes8 {
         &self,
         ray: &Ray,
         kernel: Kernel,
-        leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+        mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    ) -> bool {
+        self.traverse_tallied::<ANY, ()>(ray, kernel, &mut (), |first, count, t_max, _| {
+            leaf(first, count, t_max)
+        })
+    }
+
+    /// [`Nodes8::traverse`] reporting each node visit to `tally`, which the leaf callback
+    /// also receives (to count the primitives it tests).
+    #[inline]
+    pub fn traverse_tallied<const ANY: bool, T: Tally>(
+        &self,
+        ray: &Ray,
+        kernel: Kernel,
+        tally: &mut T,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
     ) -> bool {
         let rb = RayBox::new(ray);
         let inline = self.stack_need < INLINE_STACK;
@@ -301,40 +317,44 @@ impl Nodes8 {
                 // of the accelerators stores `Kernel::or_supported()`.
                 unsafe {
                     if inline {
-                        avx2::traverse::<ANY, _>(
+                        avx2::traverse::<ANY, _, T>(
                             &self.nodes,
                             &rb,
                             ray.t_max,
                             leaf,
                             &mut InlineStack::<INLINE_STACK>::new(),
+                            tally,
                         )
                     } else {
-                        avx2::traverse::<ANY, _>(
+                        avx2::traverse::<ANY, _, T>(
                             &self.nodes,
                             &rb,
                             ray.t_max,
                             leaf,
                             &mut VecStack(Vec::new()),
+                            tally,
                         )
                     }
                 }
             }
             _ => {
                 if inline {
-                    traverse_scalar::<ANY, _>(
+                    traverse_scalar::<ANY, _, T>(
                         &self.nodes,
                         &rb,
                         ray.t_max,
                         leaf,
                         &mut InlineStack::<INLINE_STACK>::new(),
+                        tally,
                     )
                 } else {
-                    traverse_scalar::<ANY, _>(
+                    traverse_scalar::<ANY, _, T>(
                         &self.nodes,
                         &rb,
                         ray.t_max,
                         leaf,
                         &mut VecStack(Vec::new()),
+                        tally,
                     )
                 }
             }
@@ -351,19 +371,28 @@ impl Nodes8 {
     pub(crate) fn traverse_avx2<const ANY: bool>(
         &self,
         ray: &Ray,
-        leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+        mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
     ) -> bool {
         let rb = RayBox::new(ray);
+        let leaf = |first, count, t_max: &mut f32, _: &mut ()| leaf(first, count, t_max);
         if self.stack_need < INLINE_STACK {
-            avx2::traverse::<ANY, _>(
+            avx2::traverse::<ANY, _, ()>(
                 &self.nodes,
                 &rb,
                 ray.t_max,
                 leaf,
                 &mut InlineStack::<INLINE_STACK>::new(),
+                &mut (),
             )
         } else {
-            avx2::traverse::<ANY, _>(&self.nodes, &rb, ray.t_max, leaf, &mut VecStack(Vec::new()))
+            avx2::traverse::<ANY, _, ()>(
+                &self.nodes,
+                &rb,
+                ray.t_max,
+                leaf,
+                &mut VecStack(Vec::new()),
+                &mut (),
+            )
         }
     }
 }
@@ -426,13 +455,14 @@ fn order_children<const ANY: bool, S: Stack>(
 }
 
 /// The shared traversal loop: `test(node, t_max)` gives the mask of hit lanes and their entry
-/// distances.
+/// distances; each test is a node visit for `tally`.
 #[inline(always)]
-fn traverse_loop<const ANY: bool, S: Stack>(
+fn traverse_loop<const ANY: bool, S: Stack, T: Tally>(
     nodes: &[Node8],
     mut t_max: f32,
-    mut leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    mut leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
     stack: &mut S,
+    tally: &mut T,
     mut test: impl FnMut(&Node8, f32, &mut [f32; 8]) -> u32,
 ) -> bool {
     let mut found = false;
@@ -441,7 +471,7 @@ fn traverse_loop<const ANY: bool, S: Stack>(
     loop {
         if cur & LEAF_BIT != 0 {
             let (first, count) = decode_leaf(cur);
-            if leaf(first, count, &mut t_max) {
+            if leaf(first, count, &mut t_max, tally) {
                 found = true;
                 if ANY {
                     return true;
@@ -449,6 +479,7 @@ fn traverse_loop<const ANY: bool, S: Stack>(
             }
         } else {
             let node = &nodes[cur as usize];
+            tally.node();
             let mask = test(node, t_max, &mut tn);
             if mask != 0 {
                 cur = if mask & (mask - 1) == 0 {
@@ -472,16 +503,17 @@ fn traverse_loop<const ANY: bool, S: Stack>(
 }
 
 /// Portable traversal.
-fn traverse_scalar<const ANY: bool, S: Stack>(
+fn traverse_scalar<const ANY: bool, S: Stack, T: Tally>(
     nodes: &[Node8],
     rb: &RayBox,
     t_max: f32,
-    leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+    leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
     stack: &mut S,
+    tally: &mut T,
 ) -> bool {
     let near = [rb.neg[0], 2 + rb.neg[1], 4 + rb.neg[2]];
     let far = [1 - rb.neg[0], 3 - rb.neg[1], 5 - rb.neg[2]];
-    traverse_loop::<ANY, S>(nodes, t_max, leaf, stack, |node, t_max, tn| {
+    traverse_loop::<ANY, S, T>(nodes, t_max, leaf, stack, tally, |node, t_max, tn| {
         let mut mask = 0;
         for (lane, tn) in tn.iter_mut().enumerate() {
             let mut t0 = 0.0f32;
@@ -504,6 +536,7 @@ pub(crate) mod avx2 {
 
     use super::{Node8, traverse_loop};
     use crate::raybox::{ROBUST_FAR, RayBox, Stack};
+    use crate::tally::Tally;
 
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -516,19 +549,20 @@ pub(crate) mod avx2 {
     /// The traversal with the eight box tests of a node in one AVX2 step.
     #[inline]
     #[target_feature(enable = "avx2")]
-    pub(crate) fn traverse<const ANY: bool, S: Stack>(
+    pub(crate) fn traverse<const ANY: bool, S: Stack, T: Tally>(
         nodes: &[Node8],
         rb: &RayBox,
         t_max: f32,
-        leaf: impl FnMut(u32, u32, &mut f32) -> bool,
+        leaf: impl FnMut(u32, u32, &mut f32, &mut T) -> bool,
         stack: &mut S,
+        tally: &mut T,
     ) -> bool {
         let o = rb.origin.map(|x| _mm256_set1_ps(x));
         let inv = rb.inv_dir.map(|x| _mm256_set1_ps(x));
         let near = [rb.neg[0], 2 + rb.neg[1], 4 + rb.neg[2]];
         let far = [1 - rb.neg[0], 3 - rb.neg[1], 5 - rb.neg[2]];
         let robust = _mm256_set1_ps(ROBUST_FAR);
-        traverse_loop::<ANY, S>(nodes, t_max, leaf, stack, |node, t_max, tn| {
+        traverse_loop::<ANY, S, T>(nodes, t_max, leaf, stack, tally, |node, t_max, tn| {
             let b = &node.bounds;
             let slab =
                 |row: usize, k: usize| _mm256_mul_ps(_mm256_sub_ps(load(&b[row]), o[k]), inv[k]);

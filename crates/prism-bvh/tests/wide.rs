@@ -3,7 +3,10 @@
 mod common;
 
 use common::*;
-use prism_bvh::{BuildParams, Bvh8, Kernel, RayQuery, Triangle, TriangleBvh, TriangleBvh8};
+use prism_bvh::{
+    BuildParams, Bvh, Bvh8, Kernel, RayQuery, TraversalCounts, Triangle, TriangleBvh, TriangleBvh8,
+    WatertightRay, intersect_triangle,
+};
 use prism_math::{Aabb, Ray, Vec3};
 use proptest::prelude::*;
 
@@ -73,6 +76,60 @@ proptest! {
         }
     }
 
+    /// The counting query finds exactly the plain query's hit, and counts the same work with
+    /// both kernels; a ray tests at least one node, and a hit at least one triangle.
+    #[test]
+    fn tallied_query_equals_the_plain_one(seed in any::<u64>(), n in 1usize..400, p in 0usize..4) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let rays = rays(&mut rng, &tris, 48);
+        let [fast, scalar] = both_kernels(&tris, &params_variants()[p]);
+        for ray in &rays {
+            let (mut a, mut b) = (TraversalCounts::default(), TraversalCounts::default());
+            let (ha, hb) = (fast.closest_hit_tallied(ray, &mut a), scalar.closest_hit_tallied(ray, &mut b));
+            prop_assert_eq!(ha, fast.closest_hit(ray));
+            prop_assert_eq!(hb, scalar.closest_hit(ray));
+            prop_assert_eq!(a, b);
+            prop_assert!(a.nodes >= 1 && a.prims <= n as u32 * a.nodes);
+            if ha.is_some() {
+                prop_assert!(a.prims >= 1);
+            }
+        }
+    }
+
+    /// The filtered queries (alpha tests) equal brute force over the accepted candidates: a
+    /// filter on the primitive and on the barycentrics (a cut-out across each triangle), with
+    /// both kernels; an accept-all filter gives exactly the plain query's hit.
+    #[test]
+    fn filtered_queries_equal_brute_force(seed in any::<u64>(), n in 1usize..300, p in 0usize..4) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let rays = rays(&mut rng, &tris, 48);
+        let accept = |prim: u32, b1: f32, b2: f32| prim % 3 != 1 && (b1 < 0.5 || b2 > 0.2);
+        for bvh in both_kernels(&tris, &params_variants()[p]) {
+            for ray in &rays {
+                let wray = WatertightRay::new(ray);
+                let mut want: Option<prism_bvh::Hit> = None;
+                for (i, &[v0, v1, v2]) in tris.iter().enumerate() {
+                    let t_max = want.map_or(ray.t_max, |h| h.t);
+                    if let Some(h) = intersect_triangle(&wray, t_max, v0, v1, v2)
+                        && accept(i as u32, h.b1, h.b2)
+                    {
+                        want = Some(prism_bvh::Hit { t: h.t, prim: i as u32, b1: h.b1, b2: h.b2 });
+                    }
+                }
+                let got = bvh.closest_hit_filtered(ray, accept);
+                prop_assert_eq!(got.map(|h| h.t.to_bits()), want.map(|h| h.t.to_bits()));
+                if let (Some(g), Some(w)) = (got, want) && g.prim == w.prim {
+                    prop_assert_eq!(g, w);
+                }
+                prop_assert_eq!(bvh.any_hit_filtered(ray, accept), want.is_some());
+                prop_assert_eq!(bvh.closest_hit_filtered(ray, |_, _, _| true), bvh.closest_hit(ray));
+                prop_assert_eq!(bvh.any_hit_filtered(ray, |_, _, _| true), bvh.any_hit(ray));
+            }
+        }
+    }
+
     /// Refit after moving every vertex: validates, and answers like brute force.
     #[test]
     fn wide_refit(seed in any::<u64>(), n in 1usize..300, scale in 0.0f32..5.0) {
@@ -125,6 +182,79 @@ proptest! {
         bvh.refit(&moved).unwrap();
         bvh.validate(&moved).unwrap();
     }
+}
+
+/// The counts on hand-built meshes, worked out by hand: one triangle is one root node and one
+/// group of one real triangle; a ray missing the root's boxes costs the root test alone; a
+/// ray through a large grid costs more than through a small one.
+#[test]
+fn tallied_counts_on_tiny_meshes() {
+    let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+    let count = |tris: &[Triangle], ray: &Ray| {
+        let mut all = Vec::new();
+        for bvh in both_kernels(tris, &TriangleBvh8::params()) {
+            let mut c = TraversalCounts::default();
+            bvh.closest_hit_tallied(ray, &mut c);
+            all.push(c);
+        }
+        assert_eq!(all[0], all[1], "both kernels count alike");
+        all[0]
+    };
+    let down = |x: f32, y: f32| Ray::new(Vec3::new(x, y, 1.0), -Vec3::Z);
+    let one = TraversalCounts { nodes: 1, prims: 1 };
+    assert_eq!(count(&[tri], &down(0.25, 0.25)), one, "hit");
+    // Inside the triangle's box but beside the triangle: still tested.
+    assert_eq!(
+        count(&[tri], &down(0.9, 0.9)),
+        one,
+        "box hit, triangle missed"
+    );
+    let miss = TraversalCounts { nodes: 1, prims: 0 };
+    assert_eq!(count(&[tri], &down(5.0, 5.0)), miss, "root missed");
+    // Three triangles in one leaf: one group of three real lanes (not four).
+    let three = [
+        tri,
+        tri.map(|v| v + Vec3::Z * 0.1),
+        tri.map(|v| v + Vec3::Z * 0.2),
+    ];
+    let c = count(&three, &down(0.25, 0.25));
+    assert_eq!(c, TraversalCounts { nodes: 1, prims: 3 });
+    assert_eq!(c.total(), 4);
+    // The same hit on a 64×64 grid goes through more levels than on a 2×2 one.
+    let (small, big) = (
+        count(&flat_grid(2, 2), &down(1.3, 0.6)),
+        count(&flat_grid(64, 64), &down(31.3, 30.6)),
+    );
+    assert!(
+        big.nodes > small.nodes && big.total() > small.total(),
+        "{small:?} {big:?}"
+    );
+
+    // The TLAS (BVH2) counts each node it enters; its closure counts the items.
+    let boxes = [
+        Aabb::new(Vec3::ZERO, Vec3::ONE),
+        Aabb::new(Vec3::new(0.0, 0.0, -3.0), Vec3::new(1.0, 1.0, -2.0)),
+    ];
+    let tlas = Bvh::build(
+        &boxes,
+        &BuildParams {
+            max_leaf_size: 1,
+            ..BuildParams::default()
+        },
+    )
+    .unwrap();
+    let mut c = TraversalCounts::default();
+    let hit = tlas.closest_hit_tallied(&down(0.5, 0.5), &mut c, |p, _, c| {
+        c.prims += 1;
+        Some([0.5, 3.5][p as usize])
+    });
+    assert_eq!(hit, Some((0, 0.5)));
+    // Root, then the near leaf (item 0, hit at 0.5); the far leaf is entered at t = 3 > 0.5:
+    // culled when popped.
+    assert_eq!(c, TraversalCounts { nodes: 2, prims: 1 });
+    let mut c = TraversalCounts::default();
+    tlas.closest_hit_tallied(&down(5.0, 5.0), &mut c, |_, _, _| None);
+    assert_eq!(c, TraversalCounts { nodes: 1, prims: 0 }, "root missed");
 }
 
 #[test]

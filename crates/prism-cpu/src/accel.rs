@@ -14,7 +14,7 @@
 //! renormalised, so `t` is the same parameter in both spaces).
 
 use crate::shape;
-use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, TriangleBvh8};
+use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
 use prism_core::ShapeGeometry;
 use prism_math::{Aabb, Mat4, Ray, Vec3};
 use std::sync::Arc;
@@ -268,5 +268,68 @@ impl SceneAccel {
                 .unbounded_shapes
                 .iter()
                 .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+
+    /// [`SceneAccel::closest_hit`] reporting its work to `tally` (the `bvh-cost` view): the
+    /// TLAS nodes it enters, the BLAS nodes and triangles of the instances it descends into
+    /// ([`prism_bvh::tally`]), and one primitive per analytic shape tested (the unbounded ones
+    /// always are). Finds the same hit as the plain query.
+    pub fn closest_hit_tallied<T: Tally>(&self, ray: &Ray, tally: &mut T) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        if let Some(tlas) = &self.tlas {
+            let n_inst = self.instances.len() as u32;
+            tlas.closest_hit_tallied(ray, tally, |item, r, tally| {
+                if item < n_inst {
+                    let inst = &self.instances[item as usize];
+                    let local = self.to_object(item as usize, r);
+                    let h = inst.mesh.bvh.closest_hit_tallied(&local, tally)?;
+                    best = Some(Hit {
+                        prim: inst.first_prim + h.prim,
+                        ..Hit::from(h)
+                    });
+                    Some(h.t)
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    tally.prims(1);
+                    let t = shape::intersect(&self.shapes[s as usize], r)?;
+                    best = Some(self.shape_hit(s, t));
+                    Some(t)
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        for &s in &self.unbounded_shapes {
+            tally.prims(1);
+            if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
+                t_max = t;
+                best = Some(self.shape_hit(s, t));
+            }
+        }
+        best
+    }
+
+    /// The hit record of shape `s` at `t`.
+    fn shape_hit(&self, s: u32, t: f32) -> Hit {
+        Hit {
+            t,
+            prim: self.triangle_count + s,
+            b1: 0.0,
+            b2: 0.0,
+        }
+    }
+}
+
+impl From<prism_bvh::Hit> for Hit {
+    /// A BLAS hit, with the mesh's own primitive id.
+    fn from(h: prism_bvh::Hit) -> Self {
+        Hit {
+            t: h.t,
+            prim: h.prim,
+            b1: h.b1,
+            b2: h.b2,
+        }
     }
 }

@@ -111,3 +111,58 @@ fn debug_views_leave_the_whitted_image_alone_and_count_rays() {
     let again = render(&mut core, 41, 41, 1, 0);
     assert_eq!(w, again);
 }
+
+/// The bvh-cost view, counted by hand: the scene's TLAS is a root over two leaves (one ball
+/// each, leaves of one item). The centre ray enters the root (1), misses the mirror ball's box,
+/// enters the diffuse ball's leaf (1) and tests the ball (1): 3. A corner ray misses the
+/// root's box: 1.
+#[test]
+fn bvh_cost_of_shapes_by_hand() {
+    let cost = render_view(IntegratorKind::BvhCost);
+    assert_eq!(cost.pixel(20, 20), Rgb::splat(3.0));
+    assert_eq!(cost.pixel(0, 0), Rgb::splat(1.0));
+}
+
+/// The bvh-cost view over meshes: one instance of a one-triangle mesh costs the TLAS root
+/// (a leaf, 1), the BLAS root node (1) and the triangle (1); the centre ray through a finely
+/// subdivided ball costs more than through a coarse one.
+#[test]
+fn bvh_cost_of_meshes() {
+    let view = View::look_at(Vec3::new(0.0, 0.0, 4.0), Vec3::ZERO, Vec3::Y, 1.2).unwrap();
+    let cost_of = |verts: &[[f32; 4]], tris: &[CoreTri]| {
+        let mut core = core_with(&[diffuse(Rgb::WHITE)], &[], &[], Rgb::BLACK, view);
+        core.set_mesh(0, verts, tris).unwrap();
+        core.set_instances(&[Instance {
+            mesh: 0,
+            world_from_object: Mat4::IDENTITY,
+        }])
+        .unwrap();
+        let mut fb = FrameBuffer::new(41, 41).unwrap();
+        let settings = RenderSettings {
+            integrator: IntegratorKind::BvhCost,
+            ..RenderSettings::default()
+        };
+        core.render(&settings, &mut fb, &NoProgress).unwrap();
+        fb
+    };
+    let tri = CoreTri {
+        normals: [[0.0, 0.0, 1.0]; 3],
+        uvs: [[0.0; 2]; 3],
+        material: 0,
+    };
+    let verts = [
+        [-1.0, -1.0, 0.0, 1.0],
+        [1.0, -1.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0, 1.0],
+    ];
+    let one = cost_of(&verts, &[tri]);
+    assert_eq!(one.pixel(20, 20), Rgb::splat(3.0));
+    assert_eq!(one.pixel(0, 0), Rgb::splat(1.0), "misses the TLAS root");
+    let (cv, ct) = icosphere(1, 1.0, Vec3::ZERO);
+    let (fv, ft) = icosphere(5, 1.0, Vec3::ZERO);
+    let (coarse, fine) = (
+        cost_of(&cv, &ct).pixel(20, 20),
+        cost_of(&fv, &ft).pixel(20, 20),
+    );
+    assert!(fine.r > coarse.r && coarse.r > 3.0, "{coarse:?} {fine:?}");
+}

@@ -6,7 +6,7 @@
 //! - albedo: unchanged (linear reflectance, sRGB-encoded like any image);
 //! - depth: grey from white (nearest hit) to 0.1 (farthest), misses black;
 //! - ray counts and recursion depth: a heat ramp (dark blue → cyan → green → yellow → red)
-//!   from 0 to the largest value in the image.
+//!   from 0 to the largest value in the image, printed by `prism render` ([`scale_note`]).
 
 use prism_core::{IntegratorKind, Rgb};
 use prism_render::ImageFormat;
@@ -100,6 +100,22 @@ pub fn display(kind: IntegratorKind, mut pixels: Vec<Rgb>) -> Vec<Rgb> {
     pixels
 }
 
+/// The scale of a heat-ramp view, for the user: what red stands for (the largest pixel value,
+/// as [`display`] maps it); `None` for the other views.
+pub fn scale_note(kind: IntegratorKind, pixels: &[Rgb]) -> Option<String> {
+    let unit = match kind {
+        IntegratorKind::BvhCost => "nodes visited + primitives tested by the primary ray",
+        IntegratorKind::Rays(_) => "rays per camera sample",
+        IntegratorKind::RecursionDepth => "recursion levels",
+        _ => return None,
+    };
+    let hi = pixels.iter().map(|p| p.r).fold(0.0f32, f32::max).max(1.0);
+    Some(format!(
+        "{}: heat ramp, dark blue = 0, red = {hi} {unit} (pixel averages)",
+        kind.name()
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,5 +148,23 @@ mod tests {
             "low is blue, high is red"
         );
         assert_eq!(heat(2.0), heat(1.0));
+    }
+
+    #[test]
+    fn heat_views_print_their_scale() {
+        let px = [Rgb::splat(3.0), Rgb::splat(41.5), Rgb::BLACK];
+        assert_eq!(
+            scale_note(IntegratorKind::BvhCost, &px).as_deref(),
+            Some(
+                "bvh-cost: heat ramp, dark blue = 0, red = 41.5 nodes visited + primitives \
+                 tested by the primary ray (pixel averages)"
+            )
+        );
+        assert!(
+            scale_note(IntegratorKind::RecursionDepth, &[])
+                .unwrap()
+                .contains("red = 1 ")
+        );
+        assert_eq!(scale_note(IntegratorKind::Depth, &px), None);
     }
 }

@@ -148,6 +148,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let render_seconds = start.elapsed().as_secs_f64();
     drop(progress);
 
+    if let Some(scale) =
+        crate::integrator_arg::scale_note(plan.settings.integrator, &frame.to_rgb())
+    {
+        eprintln!("{scale}");
+    }
     let pixels =
         crate::integrator_arg::for_format(plan.settings.integrator, plan.format, frame.to_rgb());
     prism_render::write_image(

@@ -9,12 +9,15 @@
 //! | depth | the distance to the first hit (scene units) |
 //! | rays, rays-KIND | rays of the Whitted tree (all, or one kind) |
 //! | recursion-depth | the deepest recursion level of the Whitted tree (0 = primary only) |
+//! | bvh-cost | nodes visited plus primitives tested by the primary ray, both BVH levels ([`prism_bvh::tally`]) |
 //!
-//! A miss is black (0) in every view. The frame buffer averages samples as usual.
+//! A miss is black (0) in every view but bvh-cost, where a ray that misses everything still
+//! tested the top-level root (cost ≥ 1 whenever the scene has a bounded primitive). The frame buffer averages samples as usual.
 
 use super::TraceStats;
 use super::whitted::Whitted;
 use crate::world::World;
+use prism_bvh::TraversalCounts;
 use prism_core::{IntegratorKind, Material, RenderSettings};
 use prism_math::{Ray, Rgb};
 
@@ -45,6 +48,12 @@ impl<'a> DebugView<'a> {
             }
             IntegratorKind::RecursionDepth => {
                 Rgb::splat(self.tree(ray, stats).max_depth_reached as f32)
+            }
+            IntegratorKind::BvhCost => {
+                stats.rays.primary += 1;
+                let mut counts = TraversalCounts::default();
+                self.world.accel.closest_hit_tallied(ray, &mut counts);
+                Rgb::splat(counts.total() as f32)
             }
             kind => self.first_hit(ray, kind, stats),
         }
