@@ -365,16 +365,32 @@ impl TriangleBvh8 {
     pub fn closest_hit_filtered(
         &self,
         ray: &Ray,
+        accept: impl FnMut(u32, f32, f32) -> bool,
+    ) -> Option<Hit> {
+        self.closest_hit_filtered_tallied(ray, &mut (), accept)
+    }
+
+    /// [`Self::closest_hit_filtered`] reporting its work to `tally`, as
+    /// [`Self::closest_hit_tallied`] does.
+    pub fn closest_hit_filtered_tallied<T: Tally>(
+        &self,
+        ray: &Ray,
+        tally: &mut T,
         mut accept: impl FnMut(u32, f32, f32) -> bool,
     ) -> Option<Hit> {
         let wray = WatertightRay::new(ray);
         let mut best: Option<Hit> = None;
-        self.nodes
-            .traverse::<false>(ray, self.kernel, |first, count, t_max| {
+        self.nodes.traverse_tallied::<false, T>(
+            ray,
+            self.kernel,
+            tally,
+            |first, count, t_max, tally| {
                 let mut found = false;
                 for gi in first as usize..(first + count) as usize {
                     let (g, ids) = (&self.groups[gi], &self.group_prims[gi]);
-                    for lane in 0..real_lanes(ids) {
+                    let lanes = real_lanes(ids);
+                    tally.prims(lanes as u32);
+                    for lane in 0..lanes {
                         let [v0, v1, v2] = g.triangle(lane);
                         if let Some(h) = intersect_triangle(&wray, *t_max, v0, v1, v2)
                             && accept(ids[lane], h.b1, h.b2)
@@ -386,7 +402,8 @@ impl TriangleBvh8 {
                     }
                 }
                 found
-            });
+            },
+        );
         best
     }
 

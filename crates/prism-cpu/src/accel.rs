@@ -8,11 +8,16 @@
 //!   transform can change without touching its mesh's BVH. Unbounded shapes (infinite planes)
 //!   are tested after the TLAS, in a short linear list.
 //!
+//! Meshes with alpha-masked materials (glTF `MASK`) carry a [`Cutout`] and take the BLAS's
+//! filtered queries, which reject candidates in the holes during traversal; solid meshes take
+//! the unfiltered kernels.
+//!
 //! Instances whose transform is the identity are queried with the world ray itself, so meshes
 //! given in world space are intersected exactly as a flat loop would (same `t`, bit for bit).
 //! Other instances get the ray in object space (`M⁻¹·o`, `M⁻¹·d`, the direction not
 //! renormalised, so `t` is the same parameter in both spaces).
 
+use crate::cutout::Cutout;
 use crate::shape;
 use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
 use prism_core::ShapeGeometry;
@@ -64,6 +69,46 @@ struct PlacedMesh {
     object_from_world: Option<Mat4>,
     /// Primitive id of the instance's first triangle.
     first_prim: u32,
+    /// The alpha test of a mesh with cut-outs; `None`: every triangle is solid, the BLAS
+    /// queries run unfiltered.
+    cutout: Option<Cutout>,
+}
+
+impl PlacedMesh {
+    /// The BLAS's closest hit of `local` (object space), through the cut-outs.
+    #[inline]
+    fn closest(&self, local: &Ray) -> Option<prism_bvh::Hit> {
+        match &self.cutout {
+            None => self.mesh.bvh.closest_hit(local),
+            Some(c) => self
+                .mesh
+                .bvh
+                .closest_hit_filtered(local, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
+
+    /// Whether the BLAS occludes `local`, through the cut-outs.
+    #[inline]
+    fn occluded(&self, local: &Ray) -> bool {
+        match &self.cutout {
+            None => self.mesh.bvh.any_hit(local),
+            Some(c) => self
+                .mesh
+                .bvh
+                .any_hit_filtered(local, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
+
+    /// [`PlacedMesh::closest`] reporting its work to `tally`.
+    fn closest_tallied<T: Tally>(&self, local: &Ray, tally: &mut T) -> Option<prism_bvh::Hit> {
+        match &self.cutout {
+            None => self.mesh.bvh.closest_hit_tallied(local, tally),
+            Some(c) => self
+                .mesh
+                .bvh
+                .closest_hit_filtered_tallied(local, tally, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
 }
 
 /// The world's primitives, in the layout the queries walk.
@@ -134,6 +179,7 @@ impl SceneAccel {
                 mesh: Arc::clone(mesh),
                 object_from_world: (!identity).then(|| world_from_object.inverse()),
                 first_prim,
+                cutout: None,
             });
             let n = u32::try_from(mesh.triangles.len()).ok();
             first_prim =
@@ -170,6 +216,11 @@ impl SceneAccel {
             unbounded_shapes,
             triangle_count: first_prim,
         })
+    }
+
+    /// Gives instance `instance` the alpha test `cutout` (`None`: solid, the default).
+    pub fn set_cutout(&mut self, instance: usize, cutout: Option<Cutout>) {
+        self.instances[instance].cutout = cutout;
     }
 
     /// Number of triangles over all instances (the first primitive id of the shapes).
@@ -210,7 +261,7 @@ impl SceneAccel {
             tlas.closest_hit(ray, |item, r| {
                 if item < n_inst {
                     let local = self.to_object(item as usize, r);
-                    let h = self.instances[item as usize].mesh.bvh.closest_hit(&local)?;
+                    let h = self.instances[item as usize].closest(&local)?;
                     let prim = self.instances[item as usize].first_prim + h.prim;
                     best = Some(Hit {
                         t: h.t,
@@ -256,7 +307,7 @@ impl SceneAccel {
             tlas.any_hit(ray, |item, r| {
                 if item < n_inst {
                     let local = self.to_object(item as usize, r);
-                    self.instances[item as usize].mesh.bvh.any_hit(&local)
+                    self.instances[item as usize].occluded(&local)
                 } else {
                     let s = self.bounded_shapes[(item - n_inst) as usize];
                     shape::intersect(&self.shapes[s as usize], r).is_some()
@@ -283,7 +334,7 @@ impl SceneAccel {
                 if item < n_inst {
                     let inst = &self.instances[item as usize];
                     let local = self.to_object(item as usize, r);
-                    let h = inst.mesh.bvh.closest_hit_tallied(&local, tally)?;
+                    let h = inst.closest_tallied(&local, tally)?;
                     best = Some(Hit {
                         prim: inst.first_prim + h.prim,
                         ..Hit::from(h)

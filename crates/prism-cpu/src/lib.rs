@@ -4,6 +4,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod cutout;
 pub mod environment;
 pub mod filter;
 pub mod integrator;
@@ -104,9 +105,10 @@ impl CpuCore {
                 })
                 .collect();
             let geometry = self.shapes.iter().map(|s| s.geometry).collect();
-            let accel = SceneAccel::build(&placed, geometry).map_err(|e| {
+            let mut accel = SceneAccel::build(&placed, geometry).map_err(|e| {
                 CoreError::InvalidSettings(format!("cannot build the scene's top-level BVH: {e}"))
             })?;
+            self.attach_cutouts(&mut accel);
             let instances = self
                 .instances
                 .iter()
@@ -132,6 +134,26 @@ impl CpuCore {
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
+    }
+
+    /// Gives the instances of meshes with alpha-masked materials their alpha test (the
+    /// others stay on the unfiltered kernels).
+    fn attach_cutouts(&self, accel: &mut SceneAccel) {
+        if !self.materials.iter().any(cutout::has_mask) {
+            return;
+        }
+        let shared = Arc::new(cutout::CutoutMaterials {
+            materials: self.materials.clone(),
+            textures: self.textures.clone(),
+        });
+        let per_mesh: Vec<Option<cutout::Cutout>> = self
+            .meshes
+            .iter()
+            .map(|m| cutout::Cutout::of_mesh(&m.shading, &shared))
+            .collect();
+        for (i, inst) in self.instances.iter().enumerate() {
+            accel.set_cutout(i, per_mesh[inst.mesh as usize].clone());
+        }
     }
 
     fn pool(&mut self, threads: usize) -> Result<usize, CoreError> {

@@ -64,3 +64,68 @@ fn every_shared_scene_loads_and_renders() {
         }
     }
 }
+
+/// glTF `alphaMode: MASK` cuts holes during traversal: Khronos' AlphaBlendModeTest, seen
+/// from its framing camera, is nowhere nearer with its masks than with the same materials
+/// made opaque, and farther (the bed or the background seen through the bars' holes) on a
+/// good share of the pixels the masked bars cover.
+#[test]
+fn alpha_blend_mode_test_sees_through_its_masks() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/scenes/AlphaBlendModeTest/glTF/AlphaBlendModeTest.gltf");
+    let (scene, _) = prism_scene::load(&path).expect("loads");
+    let masked = scene
+        .materials
+        .iter()
+        .filter(|m| {
+            matches!(
+                m,
+                prism_core::Material::Diffuse {
+                    albedo: prism_core::Albedo::Texture { alpha: Some(_), .. }
+                } | prism_core::Material::PartialSpecular {
+                    albedo: prism_core::Albedo::Texture { alpha: Some(_), .. },
+                    ..
+                }
+            )
+        })
+        .count();
+    assert_eq!(masked, 3, "the three MASK materials keep their masks");
+    let mut opaque = scene.clone();
+    for m in &mut opaque.materials {
+        if let prism_core::Material::Diffuse {
+            albedo: prism_core::Albedo::Texture { alpha, .. },
+        }
+        | prism_core::Material::PartialSpecular {
+            albedo: prism_core::Albedo::Texture { alpha, .. },
+            ..
+        } = m
+        {
+            *alpha = None;
+        }
+    }
+    let depth = |scene| {
+        let mut system = RenderSystem::new(scene, Box::new(CpuCore::new())).expect("upload");
+        let mut fb = FrameBuffer::new(160, 100).unwrap();
+        let settings = RenderSettings {
+            integrator: prism_core::IntegratorKind::Depth,
+            ..RenderSettings::default()
+        };
+        system
+            .render(&settings, &mut fb, &NoProgress)
+            .expect("render");
+        fb.to_rgb()
+    };
+    let (cut, solid) = (depth(scene), depth(opaque));
+    // A miss is depth 0: count it as infinitely far.
+    let far = |d: f32| if d == 0.0 { f32::INFINITY } else { d };
+    let mut farther = 0;
+    for (c, s) in cut.iter().zip(&solid) {
+        assert!(
+            far(c.r) >= far(s.r),
+            "a mask brought a hit nearer: {c:?} {s:?}"
+        );
+        farther += usize::from(far(c.r) > far(s.r) * 1.001);
+    }
+    eprintln!("AlphaBlendModeTest: {farther} of {} pixels see through the masks", cut.len());
+    assert!(farther > 200, "only {farther} pixels see through the masks");
+}
