@@ -390,10 +390,10 @@ impl TriangleBvh8 {
                     let (g, ids) = (&self.groups[gi], &self.group_prims[gi]);
                     let lanes = real_lanes(ids);
                     tally.prims(lanes as u32);
-                    for lane in 0..lanes {
+                    for (lane, &prim) in ids.iter().enumerate().take(lanes) {
                         let [v0, v1, v2] = g.triangle(lane);
                         if let Some(h) = intersect_triangle(&wray, *t_max, v0, v1, v2)
-                            && accept(ids[lane], h.b1, h.b2)
+                            && accept(prim, h.b1, h.b2)
                         {
                             *t_max = h.t;
                             best = Some(self.hit_from(gi, lane, h.t, h.b1, h.b2));

@@ -126,6 +126,9 @@ fn alpha_blend_mode_test_sees_through_its_masks() {
         );
         farther += usize::from(far(c.r) > far(s.r) * 1.001);
     }
-    eprintln!("AlphaBlendModeTest: {farther} of {} pixels see through the masks", cut.len());
+    eprintln!(
+        "AlphaBlendModeTest: {farther} of {} pixels see through the masks",
+        cut.len()
+    );
     assert!(farther > 200, "only {farther} pixels see through the masks");
 }
