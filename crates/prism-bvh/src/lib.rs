@@ -6,7 +6,8 @@
 //! - [`TriangleBvh`]: a [`Bvh`] over a triangle mesh with the positions stored in BVH order;
 //!   the reference triangle accelerator.
 //! - [`TriangleBvh8`]: the fast one: the BVH2 collapsed into 8-wide nodes tested with AVX2
-//!   (runtime detection, scalar fallback), triangles in 4-wide SIMD groups.
+//!   (runtime detection, scalar fallback), triangles in 4-wide SIMD groups; one-ray queries
+//!   and 16-ray packets for coherent rays.
 //! - [`intersect_triangle`]: the watertight ray/triangle test every accelerator uses, so all of
 //!   them return exactly the distance a brute-force loop would.
 //!
@@ -24,6 +25,8 @@ pub mod build;
 pub mod bvh;
 #[cfg(target_arch = "x86_64")]
 mod kernel8;
+#[cfg(target_arch = "x86_64")]
+mod packet8;
 mod raybox;
 pub mod tally;
 pub mod tri4;
@@ -41,6 +44,6 @@ pub use triangle::{TriangleHit, WatertightRay, intersect_triangle};
 pub use triangle_bvh::{
     Hit, RayQuery, Triangle, TriangleBvh, brute_force_closest, gather_triangles,
 };
-pub use triangle_bvh8::TriangleBvh8;
+pub use triangle_bvh8::{PACKET, TriangleBvh8};
 pub use validate::ValidateError;
 pub use wide::{Bvh8, Kernel, Node8};

@@ -429,6 +429,56 @@ impl TriangleBvh8 {
     }
 }
 
+/// Rays per packet of [`TriangleBvh8::closest_hit_packet`] and [`TriangleBvh8::any_hit_packet`].
+pub const PACKET: usize = 16;
+
+/// 16-ray packets (`packet8.rs`): for coherent rays (neighbouring primary rays, shadow
+/// rays toward one light). Hits are those of the one-ray queries, `t` bit for bit (the same
+/// triangle too, unless two are hit at exactly the same `t`). Packets that interval bounds do
+/// not suit (rays going different ways along an axis, a zero direction component), and CPUs
+/// without AVX2, are traced one ray at a time.
+impl TriangleBvh8 {
+    /// The closest hit of each of `rays` (at most [`PACKET`]) into `hits` (as many).
+    pub fn closest_hit_packet(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert!(rays.len() <= PACKET && hits.len() == rays.len());
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 && !rays.is_empty() {
+            let full: [Ray; PACKET] = std::array::from_fn(|i| rays[i.min(rays.len() - 1)]);
+            // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2.
+            if let Some(found) =
+                unsafe { crate::packet8::closest(&self.nodes.nodes, &self.groups, &full) }
+            {
+                for ((h, f), ray) in hits.iter_mut().zip(found).zip(rays) {
+                    *h = f.map(|(g, lane, t)| self.finish_hit(ray, g as usize, lane as usize, t));
+                }
+                return;
+            }
+        }
+        for (h, r) in hits.iter_mut().zip(rays) {
+            *h = self.closest_hit(r);
+        }
+    }
+
+    /// Whether each of `rays` (at most [`PACKET`]) hits anything: bit `i` for ray `i`.
+    pub fn any_hit_packet(&self, rays: &[Ray]) -> u32 {
+        assert!(rays.len() <= PACKET);
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 && !rays.is_empty() {
+            let full: [Ray; PACKET] = std::array::from_fn(|i| rays[i.min(rays.len() - 1)]);
+            // SAFETY: as above.
+            if let Some(mask) =
+                unsafe { crate::packet8::any(&self.nodes.nodes, &self.groups, &full) }
+            {
+                return mask & ((1u64 << rays.len()) - 1) as u32;
+            }
+        }
+        rays.iter()
+            .enumerate()
+            .map(|(i, r)| u32::from(self.any_hit(r)) << i)
+            .sum()
+    }
+}
+
 impl RayQuery for TriangleBvh8 {
     #[inline]
     fn closest_hit(&self, ray: &Ray) -> Option<Hit> {

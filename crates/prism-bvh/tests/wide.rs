@@ -130,6 +130,62 @@ proptest! {
         }
     }
 
+    /// 16-ray packets answer as the one-ray queries: closest `t` bit for bit (the same
+    /// triangle and barycentrics unless another is hit at exactly that `t`) and occlusion, for
+    /// coherent camera tiles, shadow-like packets (scattered origins, one target), random
+    /// packets (mostly traced one ray at a time) and partial packets, with finite segments.
+    #[test]
+    fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..4) {
+        let mut rng = Rng(seed);
+        let tris = soup(&mut rng, n);
+        let bvh = TriangleBvh8::new(&tris, &params_variants()[p]).unwrap();
+        let mut packets: Vec<Vec<Ray>> = Vec::new();
+        for k in 0..12 {
+            let eye = rng.vec(-12.0, 12.0);
+            let target = tris[rng.below(n as u64) as usize][0];
+            let fwd = (target - eye).normalize();
+            let right = fwd.cross(Vec3::Y).normalize();
+            let up = right.cross(fwd);
+            let spread = [0.002, 0.05, 0.3][k % 3];
+            let light = rng.vec(-12.0, 12.0);
+            let tile: Vec<Ray> = (0..16).map(|i| {
+                let (x, y) = ((i % 4) as f32 - 1.5, (i / 4) as f32 - 1.5);
+                let d = (fwd + spread * (x * right + y * up)).normalize();
+                match k % 4 {
+                    // Shadow-like: scattered origins toward one point, tmax = its distance.
+                    3 => {
+                        let o = target + rng.vec(-1.0, 1.0);
+                        Ray::segment(o, (light - o).normalize(), (light - o).length())
+                    }
+                    2 => Ray::segment(eye, d, rng.range(0.0, 30.0)),
+                    _ => Ray::new(eye, d),
+                }
+            }).collect();
+            packets.push(tile);
+        }
+        let random = rays(&mut rng, &tris, 64);
+        packets.extend(random.chunks(16).map(|c| c.to_vec()));
+        packets.push(random[..5].to_vec());
+        for packet in &packets {
+            let mut hits = vec![None; packet.len()];
+            bvh.closest_hit_packet(packet, &mut hits);
+            let occluded = bvh.any_hit_packet(packet);
+            for (i, (ray, got)) in packet.iter().zip(&hits).enumerate() {
+                let want = bvh.closest_hit(ray);
+                prop_assert_eq!(got.map(|h| h.t.to_bits()), want.map(|h| h.t.to_bits()));
+                if let (Some(g), Some(w)) = (got, want) && g.prim != w.prim {
+                    let [v0, v1, v2] = tris[g.prim as usize];
+                    let own = intersect_triangle(&WatertightRay::new(ray), ray.t_max, v0, v1, v2);
+                    prop_assert_eq!(own.map(|h| (h.t, h.b1, h.b2)), Some((g.t, g.b1, g.b2)));
+                } else {
+                    prop_assert_eq!(*got, want);
+                }
+                prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+            }
+            prop_assert_eq!(occluded >> packet.len(), 0);
+        }
+    }
+
     /// Refit after moving every vertex: validates, and answers like brute force.
     #[test]
     fn wide_refit(seed in any::<u64>(), n in 1usize..300, scale in 0.0f32..5.0) {

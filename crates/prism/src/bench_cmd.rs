@@ -103,9 +103,23 @@ pub struct BenchRaysArgs {
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub reps: u32,
 
+    /// Trace in packets of this many consecutive rays of the file (1: one ray per query;
+    /// 16: `TriangleBvh8`'s 16-ray packets, for coherent rays; the same grouping as Embree's
+    /// `rtcIntersect16` in `bench/embree/trace.c`).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = parse_packet)]
+    pub packet: usize,
+
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--packet`: 1 or [`prism_bvh::PACKET`].
+fn parse_packet(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n == 1 || n == prism_bvh::PACKET => Ok(n),
+        _ => Err(format!("must be 1 or {}", prism_bvh::PACKET)),
+    }
 }
 
 /// Parses `x,y,z` into a finite point.
@@ -219,6 +233,24 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
                 .zip(rays.par_chunks(1024))
                 .map(|(chunk, file)| {
                     let (mut h, mut s) = (0u64, 0.0f64);
+                    if args.packet > 1 {
+                        let mut found = [None; prism_bvh::PACKET];
+                        for (rs, fs) in chunk.chunks(args.packet).zip(file.chunks(args.packet)) {
+                            if any {
+                                h += u64::from(bvh.any_hit_packet(rs).count_ones());
+                                continue;
+                            }
+                            let found = &mut found[..rs.len()];
+                            bvh.closest_hit_packet(rs, found);
+                            for (hit, f) in found.iter().zip(fs) {
+                                if let Some(hit) = hit {
+                                    h += 1;
+                                    s += (hit.t + f.t_min) as f64;
+                                }
+                            }
+                        }
+                        return (h, s);
+                    }
                     for (r, f) in chunk.iter().zip(file) {
                         if any {
                             h += u64::from(bvh.any_hit(r));
@@ -252,15 +284,17 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
             "sum_t": sum_t,
             "bytes_per_triangle": bytes_per_triangle,
             "accelerator": "TriangleBvh8",
+            "packet": args.packet,
             "reps": args.reps,
         });
         println!("{json}");
     } else {
         println!(
-            "{} ({} triangles), {} rays, {query} hit, {threads} thread(s)",
+            "{} ({} triangles), {} rays, {query} hit, {threads} thread(s), packets of {}",
             args.mesh.display(),
             triangles.len(),
-            rays.len()
+            rays.len(),
+            args.packet
         );
         println!(
             "  build        {:.1} ms (best of {})",

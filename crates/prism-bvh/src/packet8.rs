@@ -1,0 +1,407 @@
+//! 16-ray packets through [`crate::TriangleBvh8`] (AVX2): one traversal for a packet of
+//! coherent rays (neighbouring primary rays, shadow rays toward one light), with hits bit for
+//! bit those of the one-ray kernels.
+//!
+//! **Node test: interval arithmetic** (Wald et al., "Ray tracing deformable scenes using
+//! dynamic bounding volume hierarchies", TOG 2007; Boulos et al. 2007): the packet's
+//! origins and inverse directions are bounded per axis by intervals, and one 8-wide test of
+//! a node's boxes bounds the entry and exit distances of *every* ray of the packet, so a node
+//! costs one test whatever the number of rays. The bounds are conservative in floating point,
+//! not only in exact arithmetic: each ray's slab distance is `fl(fl(b − o)·inv)`, rounding is
+//! monotone, so `fl(fl(b − o_max)·inv_min)` (with the sign cases below) is never above it; a
+//! box any ray of the packet enters under the one-ray test is entered by the packet. For this
+//! the packet needs, per axis, one sign of direction for all its rays (then the axis is
+//! mirrored so that all directions are positive; negation is exact, so the mirrored slab
+//! distances are the same numbers) and finite nonzero components; other packets (most
+//! diffuse ones) are traced one ray at a time.
+//!
+//! **Leaves: per ray.** A leaf the packet enters is tested against each ray with the one-ray
+//! box test (eight rays per AVX2 step, the same arithmetic as [`crate::kernel8`], with that
+//! ray's closest hit so far), and the rays that enter it test its triangle groups with the
+//! one-ray SIMD triangle kernel. Every ray therefore tests, among others, every triangle its
+//! one-ray traversal tests, with the same kernel: it finds the same closest `t`, bit for bit,
+//! and the same triangle unless two are hit at exactly that `t`.
+
+use std::arch::x86_64::*;
+
+use prism_math::Ray;
+
+use crate::raybox::ROBUST_FAR;
+use crate::tri4::Tri4;
+use crate::tri4::sse::{self, Ray4, closest_lane};
+use crate::triangle::WatertightRay;
+use crate::triangle_bvh8::PACKET;
+use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
+
+/// The closest triangle of one ray: `(group, lane, t)`.
+pub(crate) type GroupHit = (u32, u32, f32);
+
+/// A packet prepared for the box tests: per axis (mirrored so that every direction is
+/// positive), the rays' origins and inverse directions in two halves of eight, their
+/// intervals broadcast, and the bounds rows of the near and far planes.
+struct Packet {
+    o: [[__m256; 2]; 3],
+    inv: [[__m256; 2]; 3],
+    o_lo: [__m256; 3],
+    o_hi: [__m256; 3],
+    inv_lo: [__m256; 3],
+    inv_hi: [__m256; 3],
+    /// `-0.0` on a mirrored axis (XOR flips the bounds), `0.0` otherwise.
+    flip: [__m256; 3],
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl Packet {
+    /// The packet of `rays`, or `None` when interval bounds do not apply to it: a direction
+    /// component is zero or not finite, or two rays go different ways along an axis, or an
+    /// origin is not finite.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn new(rays: &[Ray; PACKET]) -> Option<Self> {
+        let mut o = [[0.0f32; PACKET]; 3];
+        let mut inv = [[0.0f32; PACKET]; 3];
+        let mut neg = [false; 3];
+        for k in 0..3 {
+            neg[k] = rays[0].dir[k].is_sign_negative();
+            for (i, r) in rays.iter().enumerate() {
+                let d = r.dir[k];
+                let i_d = 1.0 / d;
+                if d == 0.0 || !i_d.is_finite() || d.is_sign_negative() != neg[k] {
+                    return None;
+                }
+                if !r.origin[k].is_finite() {
+                    return None;
+                }
+                // Mirrored: −o and −1/d (exact negations).
+                o[k][i] = if neg[k] { -r.origin[k] } else { r.origin[k] };
+                inv[k][i] = i_d.abs();
+            }
+        }
+        let load = |v: &[f32; PACKET], h: usize| {
+            // SAFETY: `v[8h..8h + 8]` is in bounds of the 16 floats (h < 2): the 32 bytes
+            // `loadu` reads (no alignment requirement).
+            unsafe { _mm256_loadu_ps(v[8 * h..].as_ptr()) }
+        };
+        let lo =
+            |v: &[f32; PACKET]| _mm256_set1_ps(v.iter().copied().fold(f32::INFINITY, f32::min));
+        let hi =
+            |v: &[f32; PACKET]| _mm256_set1_ps(v.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+        let neg_i = neg.map(usize::from);
+        Some(Self {
+            o: [0, 1, 2].map(|k| [load(&o[k], 0), load(&o[k], 1)]),
+            inv: [0, 1, 2].map(|k| [load(&inv[k], 0), load(&inv[k], 1)]),
+            o_lo: [0, 1, 2].map(|k| lo(&o[k])),
+            o_hi: [0, 1, 2].map(|k| hi(&o[k])),
+            inv_lo: [0, 1, 2].map(|k| lo(&inv[k])),
+            inv_hi: [0, 1, 2].map(|k| hi(&inv[k])),
+            flip: neg.map(|n| _mm256_set1_ps(if n { -0.0 } else { 0.0 })),
+            near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
+            far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
+        })
+    }
+
+    /// Row `row` of `node`'s bounds, mirrored along axis `k` when the packet is.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn row(&self, node: &Node8, row: usize, k: usize) -> __m256 {
+        // SAFETY: `bounds[row]` is a readable `[f32; 8]`: the 32 bytes `loadu` reads.
+        let v = unsafe { _mm256_loadu_ps(node.bounds[row].as_ptr()) };
+        _mm256_xor_ps(v, self.flip[k])
+    }
+
+    /// The mask of `node`'s lanes that some ray of the packet may enter before `t_max` (the
+    /// largest closest-hit distance of the packet), and lower bounds of their entry
+    /// distances: interval arithmetic (see the module docs).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn node_test(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8]) {
+        let zero = _mm256_setzero_ps();
+        let mut t0 = zero;
+        let mut t1 = _mm256_set1_ps(t_max);
+        for k in 0..3 {
+            // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
+            // largest when negative.
+            let n = _mm256_sub_ps(self.row(node, self.near[k], k), self.o_hi[k]);
+            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
+            let lower = _mm256_blendv_ps(
+                _mm256_mul_ps(n, self.inv_hi[k]),
+                _mm256_mul_ps(n, self.inv_lo[k]),
+                ge,
+            );
+            // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
+            let f = _mm256_sub_ps(self.row(node, self.far[k], k), self.o_lo[k]);
+            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
+            let upper = _mm256_blendv_ps(
+                _mm256_mul_ps(f, self.inv_lo[k]),
+                _mm256_mul_ps(f, self.inv_hi[k]),
+                ge,
+            );
+            t0 = _mm256_max_ps(lower, t0);
+            t1 = _mm256_min_ps(upper, t1);
+        }
+        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
+        let mut tn = [0.0f32; 8];
+        // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
+        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
+        (_mm256_movemask_ps(hit) as u32, tn)
+    }
+
+    /// The rays (bit `i` for ray `i`) that enter lane `lane` of `node` before their own
+    /// `t_max[i]`: the one-ray box test of [`crate::kernel8`], eight rays per step (same
+    /// operations in the same order: the same answer).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn rays_entering(&self, node: &Node8, lane: usize, t_max: &[f32; PACKET]) -> u32 {
+        let mut mask = 0;
+        for h in 0..2 {
+            let plane = |row: usize, k: usize| {
+                let b = node.bounds[row][lane];
+                let b = if self.flip_axis(k) { -b } else { b };
+                _mm256_mul_ps(
+                    _mm256_sub_ps(_mm256_set1_ps(b), self.o[k][h]),
+                    self.inv[k][h],
+                )
+            };
+            // SAFETY: `t_max[8h..8h + 8]` is in bounds (h < 2): the 32 bytes `loadu` reads.
+            let tm = unsafe { _mm256_loadu_ps(t_max[8 * h..].as_ptr()) };
+            let t0 = _mm256_max_ps(
+                plane(self.near[2], 2),
+                _mm256_max_ps(
+                    plane(self.near[1], 1),
+                    _mm256_max_ps(plane(self.near[0], 0), _mm256_setzero_ps()),
+                ),
+            );
+            let t1 = _mm256_min_ps(
+                plane(self.far[2], 2),
+                _mm256_min_ps(
+                    plane(self.far[1], 1),
+                    _mm256_min_ps(plane(self.far[0], 0), tm),
+                ),
+            );
+            let hit =
+                _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
+            mask |= (_mm256_movemask_ps(hit) as u32) << (8 * h);
+        }
+        mask
+    }
+
+    /// Whether axis `k` is mirrored.
+    #[inline]
+    fn flip_axis(&self, k: usize) -> bool {
+        self.near[k] % 2 == 1
+    }
+}
+
+/// The traversal stack: `(lower entry distance bits << 32) | (node << 3 | lane)`.
+struct Stack {
+    items: Vec<u64>,
+}
+
+impl Stack {
+    #[inline]
+    fn push(&mut self, node: u32, lane: u32, dist: f32) {
+        self.items
+            .push(u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane));
+    }
+
+    /// Pops entries until one is entered (by some ray) no later than `t_max` (widened).
+    #[inline]
+    fn pop_within(&mut self, t_max: f32) -> Option<(u32, usize)> {
+        let limit = t_max * ROBUST_FAR;
+        while let Some(e) = self.items.pop() {
+            if f32::from_bits((e >> 32) as u32) <= limit {
+                let r = e as u32;
+                return Some((r >> 3, (r & 7) as usize));
+            }
+        }
+        None
+    }
+
+    /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next.
+    #[inline]
+    fn push_sorted(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
+        let mut keys = [0u32; 8];
+        let mut n = 0;
+        while mask != 0 {
+            let lane = mask.trailing_zeros();
+            // Non-negative floats order like their bits; rounding the distance down keeps
+            // the pop-time cull conservative.
+            keys[n] = (tn[lane as usize].max(0.0).to_bits() & !7) | lane;
+            n += 1;
+            mask &= mask - 1;
+        }
+        sort_keys(&mut keys[..n]);
+        for &k in keys[..n].iter().rev() {
+            self.push(node, k & 7, f32::from_bits(k & !7));
+        }
+    }
+}
+
+/// The largest of `t`.
+#[inline]
+fn max_of(t: &[f32; PACKET]) -> f32 {
+    t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+}
+
+/// The closest hit of each ray of the packet, or `None` when the packet does not suit
+/// interval bounds (see [`Packet::new`]). The tree's `stack_need` plays no role (the stack
+/// grows as needed).
+#[inline]
+#[target_feature(enable = "avx2")]
+pub(crate) fn closest(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    rays: &[Ray; PACKET],
+) -> Option<[Option<GroupHit>; PACKET]> {
+    let packet = Packet::new(rays)?;
+    let mut t_max = rays.map(|r| r.t_max);
+    let mut best: [Option<GroupHit>; PACKET] = [None; PACKET];
+    let mut packet_t = max_of(&t_max);
+    let (mask, tn) = packet.node_test(&nodes[0], packet_t);
+    if mask == 0 {
+        return Some(best);
+    }
+    let r4: [Ray4; PACKET] = std::array::from_fn(|i| Ray4::new(&WatertightRay::new(&rays[i])));
+    let mut stack = Stack {
+        items: Vec::with_capacity(64),
+    };
+    stack.push_sorted(0, mask, &tn);
+    while let Some((parent, lane)) = stack.pop_within(packet_t) {
+        let node = &nodes[parent as usize];
+        let child = node.children[lane];
+        if child & LEAF_BIT == 0 {
+            let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
+            if mask != 0 {
+                stack.push_sorted(child, mask, &tn);
+            }
+            continue;
+        }
+        let mut active = packet.rays_entering(node, lane, &t_max);
+        if active == 0 {
+            continue;
+        }
+        let (first, count) = decode_leaf(child);
+        let mut improved = false;
+        while active != 0 {
+            let i = active.trailing_zeros() as usize;
+            active &= active - 1;
+            for gi in first..first + count {
+                if let Some((l, t)) = closest_lane(&groups[gi as usize], &r4[i], t_max[i]) {
+                    t_max[i] = t;
+                    best[i] = Some((gi, l, t));
+                    improved = true;
+                }
+            }
+        }
+        if improved {
+            packet_t = max_of(&t_max);
+        }
+    }
+    Some(best)
+}
+
+/// Whether each ray of the packet hits anything (bit `i` for ray `i`), or `None` when the
+/// packet does not suit interval bounds.
+#[inline]
+#[target_feature(enable = "avx2")]
+pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Option<u32> {
+    let packet = Packet::new(rays)?;
+    let mut t_max = rays.map(|r| r.t_max);
+    let all = (1u32 << PACKET) - 1;
+    let mut occluded = 0u32;
+    let mut packet_t = max_of(&t_max);
+    let (mask, tn) = packet.node_test(&nodes[0], packet_t);
+    if mask == 0 {
+        return Some(0);
+    }
+    let r4: [Ray4; PACKET] = std::array::from_fn(|i| Ray4::new(&WatertightRay::new(&rays[i])));
+    let mut stack = Stack {
+        items: Vec::with_capacity(64),
+    };
+    stack.push_sorted(0, mask, &tn);
+    while let Some((parent, lane)) = stack.pop_within(packet_t) {
+        let node = &nodes[parent as usize];
+        let child = node.children[lane];
+        if child & LEAF_BIT == 0 {
+            let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
+            if mask != 0 {
+                stack.push_sorted(child, mask, &tn);
+            }
+            continue;
+        }
+        let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
+        let (first, count) = decode_leaf(child);
+        let before = occluded;
+        while active != 0 {
+            let i = active.trailing_zeros() as usize;
+            active &= active - 1;
+            if (first..first + count).any(|gi| sse::any(&groups[gi as usize], &r4[i], t_max[i])) {
+                occluded |= 1 << i;
+            }
+        }
+        if occluded == all {
+            return Some(all);
+        }
+        if occluded != before {
+            // Occluded rays are done: they no longer widen the packet's reach.
+            for (i, t) in t_max.iter_mut().enumerate() {
+                if occluded >> i & 1 == 1 {
+                    *t = f32::NEG_INFINITY;
+                }
+            }
+            packet_t = max_of(&t_max);
+        }
+    }
+    Some(occluded)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{RayQuery, TriangleBvh8};
+    use prism_math::Vec3;
+
+    /// A coherent camera tile takes the packet path (and a mixed one does not); the hits are
+    /// the one-ray kernel's.
+    #[test]
+    fn coherent_tiles_take_the_packet_path() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let grid: Vec<[Vec3; 3]> = (0..64)
+            .flat_map(|i| {
+                let (x, y) = ((i % 8) as f32, (i / 8) as f32);
+                let p = |dx: f32, dy: f32| Vec3::new(x + dx, y + dy, -(x * 0.1));
+                [
+                    [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)],
+                    [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)],
+                ]
+            })
+            .collect();
+        let bvh = TriangleBvh8::new(&grid, &TriangleBvh8::params()).unwrap();
+        let eye = Vec3::new(4.0, 4.0, 10.0);
+        let tile: [Ray; PACKET] = std::array::from_fn(|i| {
+            let (x, y) = ((i % 4) as f32, (i / 4) as f32);
+            Ray::new(
+                eye,
+                Vec3::new(0.1 + 0.05 * x, 0.1 + 0.05 * y, -1.0).normalize(),
+            )
+        });
+        // SAFETY: AVX2 was detected above.
+        let got = unsafe { closest(bvh.nodes(), bvh.groups(), &tile) }.expect("a packet");
+        for (ray, g) in tile.iter().zip(got) {
+            let want = bvh.closest_hit(ray).expect("the grid is hit");
+            assert_eq!(g.map(|g| g.2.to_bits()), Some(want.t.to_bits()));
+        }
+        // SAFETY: as above.
+        assert_eq!(
+            unsafe { any(bvh.nodes(), bvh.groups(), &tile) },
+            Some(0xFFFF)
+        );
+        let mut mixed = tile;
+        mixed[3].dir.x = -mixed[3].dir.x;
+        // SAFETY: as above.
+        assert!(unsafe { closest(bvh.nodes(), bvh.groups(), &mixed) }.is_none());
+    }
+}
