@@ -32,6 +32,8 @@ for spec in "${meshes[@]}"; do
       "$prism" bench rays --mesh "$out/$name.tri" --rays "$out/$name.$set" --query $q --threads $t --json \
         | sed "s/^{/{\"engine\":\"prism\",\"set\":\"$set\",\"name\":\"$name\",/"
     done
+    "$prism" bench rays --mesh "$out/$name.tri" --rays "$out/$name.$set" --query $q --packet 16 --json \
+      | sed "s/^{/{\"engine\":\"prism\",\"set\":\"$set\",\"name\":\"$name\",/"
     "$out/trace" "$out/$name.tri" "$out/$name.$set" $q | sed "s/^{/{\"set\":\"$set\",\"name\":\"$name\",/"
   done
 done

@@ -23,6 +23,7 @@
 //! and the same triangle unless two are hit at exactly that `t`.
 
 use std::arch::x86_64::*;
+use std::mem::MaybeUninit;
 
 use prism_math::Ray;
 
@@ -54,28 +55,17 @@ struct Packet {
 
 impl Packet {
     /// The packet of `rays`, or `None` when interval bounds do not apply to it: a direction
-    /// component is zero or not finite, or two rays go different ways along an axis, or an
-    /// origin is not finite.
+    /// component is zero or its inverse not finite, or two rays go different ways along an
+    /// axis, or an origin is not finite.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn new(rays: &[Ray; PACKET]) -> Option<Self> {
         let mut o = [[0.0f32; PACKET]; 3];
-        let mut inv = [[0.0f32; PACKET]; 3];
-        let mut neg = [false; 3];
-        for k in 0..3 {
-            neg[k] = rays[0].dir[k].is_sign_negative();
-            for (i, r) in rays.iter().enumerate() {
-                let d = r.dir[k];
-                let i_d = 1.0 / d;
-                if d == 0.0 || !i_d.is_finite() || d.is_sign_negative() != neg[k] {
-                    return None;
-                }
-                if !r.origin[k].is_finite() {
-                    return None;
-                }
-                // Mirrored: −o and −1/d (exact negations).
-                o[k][i] = if neg[k] { -r.origin[k] } else { r.origin[k] };
-                inv[k][i] = i_d.abs();
+        let mut d = [[0.0f32; PACKET]; 3];
+        for (i, r) in rays.iter().enumerate() {
+            for k in 0..3 {
+                o[k][i] = r.origin[k];
+                d[k][i] = r.dir[k];
             }
         }
         let load = |v: &[f32; PACKET], h: usize| {
@@ -83,19 +73,59 @@ impl Packet {
             // `loadu` reads (no alignment requirement).
             unsafe { _mm256_loadu_ps(v[8 * h..].as_ptr()) }
         };
-        let lo =
-            |v: &[f32; PACKET]| _mm256_set1_ps(v.iter().copied().fold(f32::INFINITY, f32::min));
-        let hi =
-            |v: &[f32; PACKET]| _mm256_set1_ps(v.iter().copied().fold(f32::NEG_INFINITY, f32::max));
+        let sign = _mm256_set1_ps(-0.0);
+        let inf = _mm256_set1_ps(f32::INFINITY);
+        let mut neg = [false; 3];
+        let mut ov = [[_mm256_setzero_ps(); 2]; 3];
+        let mut iv = [[_mm256_setzero_ps(); 2]; 3];
+        for k in 0..3 {
+            let signs = [0, 1].map(|h| _mm256_movemask_ps(load(&d[k], h)));
+            neg[k] = signs[0] & 1 == 1;
+            let want = if neg[k] { 0xFF } else { 0 };
+            if signs != [want, want] {
+                return None;
+            }
+            let flip = if neg[k] { sign } else { _mm256_setzero_ps() };
+            for h in 0..2 {
+                // IEEE division, as the one-ray kernels' `1 / d`; mirrored: −o and |1/d|
+                // (exact negations).
+                let inv = _mm256_div_ps(_mm256_set1_ps(1.0), load(&d[k], h));
+                let inv = _mm256_andnot_ps(sign, inv);
+                let o = _mm256_xor_ps(load(&o[k], h), flip);
+                // Finite |o| and |1/d| (a zero or tiny d gives an infinite inverse).
+                let bad = _mm256_or_ps(
+                    _mm256_cmp_ps::<_CMP_NLT_UQ>(inv, inf),
+                    _mm256_cmp_ps::<_CMP_NLT_UQ>(_mm256_andnot_ps(sign, o), inf),
+                );
+                if _mm256_movemask_ps(bad) != 0 {
+                    return None;
+                }
+                ov[k][h] = o;
+                iv[k][h] = inv;
+            }
+        }
+        // Horizontal minimum and maximum of the 16 lanes, broadcast.
+        let hmin = |v: [__m256; 2]| {
+            let m = _mm256_min_ps(v[0], v[1]);
+            let m = _mm256_min_ps(m, _mm256_permute2f128_ps::<1>(m, m));
+            let m = _mm256_min_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+            _mm256_min_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
+        };
+        let hmax = |v: [__m256; 2]| {
+            let m = _mm256_max_ps(v[0], v[1]);
+            let m = _mm256_max_ps(m, _mm256_permute2f128_ps::<1>(m, m));
+            let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+            _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
+        };
         let neg_i = neg.map(usize::from);
         Some(Self {
-            o: [0, 1, 2].map(|k| [load(&o[k], 0), load(&o[k], 1)]),
-            inv: [0, 1, 2].map(|k| [load(&inv[k], 0), load(&inv[k], 1)]),
-            o_lo: [0, 1, 2].map(|k| lo(&o[k])),
-            o_hi: [0, 1, 2].map(|k| hi(&o[k])),
-            inv_lo: [0, 1, 2].map(|k| lo(&inv[k])),
-            inv_hi: [0, 1, 2].map(|k| hi(&inv[k])),
-            flip: neg.map(|n| _mm256_set1_ps(if n { -0.0 } else { 0.0 })),
+            o: ov,
+            inv: iv,
+            o_lo: ov.map(hmin),
+            o_hi: ov.map(hmax),
+            inv_lo: iv.map(hmin),
+            inv_hi: iv.map(hmax),
+            flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
             near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
             far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
         })
@@ -193,23 +223,40 @@ impl Packet {
     }
 }
 
+/// Capacity of the packet stack: a node pushes its hit lanes and the next pop takes one, so
+/// the stack holds at most one entry more than the one-ray kernels' (`stack_need`), which the
+/// callers check is below [`crate::kernel8::STACK`].
+const STACK: usize = crate::kernel8::STACK + 8;
+
 /// The traversal stack: `(lower entry distance bits << 32) | (node << 3 | lane)`.
 struct Stack {
-    items: Vec<u64>,
+    len: usize,
+    items: [u64; STACK],
 }
 
 impl Stack {
-    #[inline]
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            len: 0,
+            items: [0; STACK],
+        }
+    }
+
+    #[inline(always)]
     fn push(&mut self, node: u32, lane: u32, dist: f32) {
-        self.items
-            .push(u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane));
+        // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
+        self.items[self.len] = u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane);
+        self.len += 1;
     }
 
     /// Pops entries until one is entered (by some ray) no later than `t_max` (widened).
-    #[inline]
+    #[inline(always)]
     fn pop_within(&mut self, t_max: f32) -> Option<(u32, usize)> {
         let limit = t_max * ROBUST_FAR;
-        while let Some(e) = self.items.pop() {
+        while self.len != 0 {
+            self.len -= 1;
+            let e = self.items[self.len];
             if f32::from_bits((e >> 32) as u32) <= limit {
                 let r = e as u32;
                 return Some((r >> 3, (r & 7) as usize));
@@ -219,7 +266,7 @@ impl Stack {
     }
 
     /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next.
-    #[inline]
+    #[inline(always)]
     fn push_sorted(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
         let mut keys = [0u32; 8];
         let mut n = 0;
@@ -227,7 +274,7 @@ impl Stack {
             let lane = mask.trailing_zeros();
             // Non-negative floats order like their bits; rounding the distance down keeps
             // the pop-time cull conservative.
-            keys[n] = (tn[lane as usize].max(0.0).to_bits() & !7) | lane;
+            keys[n] = (tn[lane as usize].to_bits() & !7) | lane;
             n += 1;
             mask &= mask - 1;
         }
@@ -238,34 +285,63 @@ impl Stack {
     }
 }
 
+/// The rays prepared for the triangle kernel, each on its first leaf.
+struct Prepared {
+    ready: u32,
+    r4: [MaybeUninit<Ray4>; PACKET],
+}
+
+impl Prepared {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            ready: 0,
+            r4: [const { MaybeUninit::uninit() }; PACKET],
+        }
+    }
+
+    /// Ray `i` prepared for the triangle kernel.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn get(&mut self, rays: &[Ray; PACKET], i: usize) -> &Ray4 {
+        if self.ready >> i & 1 == 0 {
+            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
+            self.ready |= 1 << i;
+        }
+        // SAFETY: bit `i` of `ready` is set only just after `r4[i]` was written (above), and
+        // `Ray4` is plain `Copy` data with no drop.
+        unsafe { self.r4[i].assume_init_ref() }
+    }
+}
+
 /// The largest of `t`.
-#[inline]
+#[inline(always)]
 fn max_of(t: &[f32; PACKET]) -> f32 {
     t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
 }
 
-/// The closest hit of each ray of the packet, or `None` when the packet does not suit
-/// interval bounds (see [`Packet::new`]). The tree's `stack_need` plays no role (the stack
-/// grows as needed).
+/// The closest hit of each ray of the packet into `best` (all `None` on entry); false when
+/// the packet does not suit interval bounds (see [`Packet::new`]; `best` is then untouched).
+/// The tree's `stack_need` must be below [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn closest(
     nodes: &[Node8],
     groups: &[Tri4],
     rays: &[Ray; PACKET],
-) -> Option<[Option<GroupHit>; PACKET]> {
-    let packet = Packet::new(rays)?;
-    let mut t_max = rays.map(|r| r.t_max);
-    let mut best: [Option<GroupHit>; PACKET] = [None; PACKET];
+    best: &mut [Option<GroupHit>; PACKET],
+) -> bool {
+    let Some(packet) = Packet::new(rays) else {
+        return false;
+    };
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return Some(best);
+        return true;
     }
-    let r4: [Ray4; PACKET] = std::array::from_fn(|i| Ray4::new(&WatertightRay::new(&rays[i])));
-    let mut stack = Stack {
-        items: Vec::with_capacity(64),
-    };
+    let mut prepared = Prepared::new();
+    let mut stack = Stack::new();
     stack.push_sorted(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
@@ -286,8 +362,9 @@ pub(crate) fn closest(
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
+            let r4 = prepared.get(rays, i);
             for gi in first..first + count {
-                if let Some((l, t)) = closest_lane(&groups[gi as usize], &r4[i], t_max[i]) {
+                if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
                     best[i] = Some((gi, l, t));
                     improved = true;
@@ -298,16 +375,17 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    Some(best)
+    true
 }
 
 /// Whether each ray of the packet hits anything (bit `i` for ray `i`), or `None` when the
-/// packet does not suit interval bounds.
+/// packet does not suit interval bounds. The tree's `stack_need` must be below
+/// [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Option<u32> {
     let packet = Packet::new(rays)?;
-    let mut t_max = rays.map(|r| r.t_max);
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
     let all = (1u32 << PACKET) - 1;
     let mut occluded = 0u32;
     let mut packet_t = max_of(&t_max);
@@ -315,10 +393,8 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Opt
     if mask == 0 {
         return Some(0);
     }
-    let r4: [Ray4; PACKET] = std::array::from_fn(|i| Ray4::new(&WatertightRay::new(&rays[i])));
-    let mut stack = Stack {
-        items: Vec::with_capacity(64),
-    };
+    let mut prepared = Prepared::new();
+    let mut stack = Stack::new();
     stack.push_sorted(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
@@ -336,7 +412,8 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Opt
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
-            if (first..first + count).any(|gi| sse::any(&groups[gi as usize], &r4[i], t_max[i])) {
+            let r4 = prepared.get(rays, i);
+            if (first..first + count).any(|gi| sse::any(&groups[gi as usize], r4, t_max[i])) {
                 occluded |= 1 << i;
             }
         }
@@ -389,7 +466,11 @@ mod tests {
             )
         });
         // SAFETY: AVX2 was detected above.
-        let got = unsafe { closest(bvh.nodes(), bvh.groups(), &tile) }.expect("a packet");
+        let mut got = [None; PACKET];
+        assert!(
+            unsafe { closest(bvh.nodes(), bvh.groups(), &tile, &mut got) },
+            "a packet"
+        );
         for (ray, g) in tile.iter().zip(got) {
             let want = bvh.closest_hit(ray).expect("the grid is hit");
             assert_eq!(g.map(|g| g.2.to_bits()), Some(want.t.to_bits()));
@@ -402,6 +483,6 @@ mod tests {
         let mut mixed = tile;
         mixed[3].dir.x = -mixed[3].dir.x;
         // SAFETY: as above.
-        assert!(unsafe { closest(bvh.nodes(), bvh.groups(), &mixed) }.is_none());
+        assert!(!unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) });
     }
 }

@@ -435,18 +435,20 @@ pub const PACKET: usize = 16;
 /// 16-ray packets (`packet8.rs`): for coherent rays (neighbouring primary rays, shadow
 /// rays toward one light). Hits are those of the one-ray queries, `t` bit for bit (the same
 /// triangle too, unless two are hit at exactly the same `t`). Packets that interval bounds do
-/// not suit (rays going different ways along an axis, a zero direction component), and CPUs
-/// without AVX2, are traced one ray at a time.
+/// not suit (rays going different ways along an axis, a zero direction component), partial
+/// packets and CPUs without AVX2 are traced one ray at a time.
 impl TriangleBvh8 {
     /// The closest hit of each of `rays` (at most [`PACKET`]) into `hits` (as many).
     pub fn closest_hit_packet(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert!(rays.len() <= PACKET && hits.len() == rays.len());
         #[cfg(target_arch = "x86_64")]
-        if self.kernel == Kernel::Avx2 && !rays.is_empty() {
-            let full: [Ray; PACKET] = std::array::from_fn(|i| rays[i.min(rays.len() - 1)]);
+        if let Ok(full) = <&[Ray; PACKET]>::try_from(rays)
+            && self.kernel == Kernel::Avx2
+            && self.nodes.stack_need < crate::kernel8::STACK
+        {
+            let mut found = [None; PACKET];
             // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2.
-            if let Some(found) =
-                unsafe { crate::packet8::closest(&self.nodes.nodes, &self.groups, &full) }
+            if unsafe { crate::packet8::closest(&self.nodes.nodes, &self.groups, full, &mut found) }
             {
                 for ((h, f), ray) in hits.iter_mut().zip(found).zip(rays) {
                     *h = f.map(|(g, lane, t)| self.finish_hit(ray, g as usize, lane as usize, t));
@@ -463,13 +465,15 @@ impl TriangleBvh8 {
     pub fn any_hit_packet(&self, rays: &[Ray]) -> u32 {
         assert!(rays.len() <= PACKET);
         #[cfg(target_arch = "x86_64")]
-        if self.kernel == Kernel::Avx2 && !rays.is_empty() {
-            let full: [Ray; PACKET] = std::array::from_fn(|i| rays[i.min(rays.len() - 1)]);
+        if let Ok(full) = <&[Ray; PACKET]>::try_from(rays)
+            && self.kernel == Kernel::Avx2
+            && self.nodes.stack_need < crate::kernel8::STACK
+        {
             // SAFETY: as above.
             if let Some(mask) =
-                unsafe { crate::packet8::any(&self.nodes.nodes, &self.groups, &full) }
+                unsafe { crate::packet8::any(&self.nodes.nodes, &self.groups, full) }
             {
-                return mask & ((1u64 << rays.len()) - 1) as u32;
+                return mask;
             }
         }
         rays.iter()
