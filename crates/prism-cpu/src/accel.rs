@@ -8,14 +8,19 @@
 //!   transform can change without touching its mesh's BVH. Unbounded shapes (infinite planes)
 //!   are tested after the TLAS, in a short linear list.
 //!
+//! Meshes with alpha-masked materials (glTF `MASK`) carry a [`Cutout`] and take the BLAS's
+//! filtered queries, which reject candidates in the holes during traversal; solid meshes take
+//! the unfiltered kernels.
+//!
 //! Instances whose transform is the identity are queried with the world ray itself, so meshes
 //! given in world space are intersected exactly as a flat loop would (same `t`, bit for bit).
 //! Other instances get the ray in object space (`M⁻¹·o`, `M⁻¹·d`, the direction not
 //! renormalised, so `t` is the same parameter in both spaces).
 
+use crate::cutout::Cutout;
 use crate::motion_bounds::{MovingBounds, TimeSegment};
 use crate::shape;
-use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, TriangleBvh8};
+use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
 use prism_core::{Motion, MotionTarget, ShapeGeometry, TransformKey};
 use prism_math::{Aabb, Mat4, Ray, Vec3};
 use std::sync::Arc;
@@ -67,6 +72,46 @@ struct PlacedMesh {
     motion: Option<Motion>,
     /// Primitive id of the instance's first triangle.
     first_prim: u32,
+    /// The alpha test of a mesh with cut-outs; `None`: every triangle is solid, the BLAS
+    /// queries run unfiltered.
+    cutout: Option<Cutout>,
+}
+
+impl PlacedMesh {
+    /// The BLAS's closest hit of `local` (object space), through the cut-outs.
+    #[inline]
+    fn closest(&self, local: &Ray) -> Option<prism_bvh::Hit> {
+        match &self.cutout {
+            None => self.mesh.bvh.closest_hit(local),
+            Some(c) => self
+                .mesh
+                .bvh
+                .closest_hit_filtered(local, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
+
+    /// Whether the BLAS occludes `local`, through the cut-outs.
+    #[inline]
+    fn occluded(&self, local: &Ray) -> bool {
+        match &self.cutout {
+            None => self.mesh.bvh.any_hit(local),
+            Some(c) => self
+                .mesh
+                .bvh
+                .any_hit_filtered(local, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
+
+    /// [`PlacedMesh::closest`] reporting its work to `tally`.
+    fn closest_tallied<T: Tally>(&self, local: &Ray, tally: &mut T) -> Option<prism_bvh::Hit> {
+        match &self.cutout {
+            None => self.mesh.bvh.closest_hit_tallied(local, tally),
+            Some(c) => self
+                .mesh
+                .bvh
+                .closest_hit_filtered_tallied(local, tally, |p, b1, b2| c.covered(p, b1, b2)),
+        }
+    }
 }
 
 /// What a motion-TLAS entry moves.
@@ -262,6 +307,7 @@ impl SceneAccel {
                     .then(|| world_from_object.inverse()),
                 motion,
                 first_prim,
+                cutout: None,
             });
             let n = u32::try_from(mesh.triangles.len()).ok();
             first_prim =
@@ -325,6 +371,11 @@ impl SceneAccel {
         })
     }
 
+    /// Gives instance `instance` the alpha test `cutout` (`None`: solid, the default).
+    pub fn set_cutout(&mut self, instance: usize, cutout: Option<Cutout>) {
+        self.instances[instance].cutout = cutout;
+    }
+
     /// Number of triangles over all instances (the first primitive id of the shapes).
     pub fn triangle_count(&self) -> u32 {
         self.triangle_count
@@ -382,7 +433,7 @@ impl SceneAccel {
     fn hit_instance(&self, instance: usize, ray: &Ray, best: &mut Option<Hit>) -> Option<f32> {
         let local = self.to_object(instance, ray);
         let placed = &self.instances[instance];
-        let h = placed.mesh.bvh.closest_hit(&local)?;
+        let h = placed.closest(&local)?;
         *best = Some(Hit {
             t: h.t,
             prim: placed.first_prim + h.prim,
@@ -454,7 +505,7 @@ impl SceneAccel {
         let n_inst = self.tlas_instances.len() as u32;
         let any_instance = |instance: usize, r: &Ray| {
             let local = self.to_object(instance, r);
-            self.instances[instance].mesh.bvh.any_hit(&local)
+            self.instances[instance].occluded(&local)
         };
         let any_shape =
             |s: u32, r: &Ray| shape::intersect(&self.shape_at(s as usize, r.time), r).is_some();
@@ -480,6 +531,81 @@ impl SceneAccel {
             })
         };
         hit_tlas || hit_moving() || self.unbounded_shapes.iter().any(|&s| any_shape(s, ray))
+    }
+
+    /// [`SceneAccel::closest_hit`] reporting its work to `tally` (the `bvh-cost` view): the
+    /// TLAS nodes it enters, the BLAS nodes and triangles of the instances it descends into
+    /// ([`prism_bvh::tally`]), and one primitive per analytic shape tested (the unbounded ones
+    /// always are). Finds the same hit as the plain query.
+    pub fn closest_hit_tallied<T: Tally>(&self, ray: &Ray, tally: &mut T) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        let instance_hit = |instance: usize, r: &Ray, tally: &mut T, best: &mut Option<Hit>| {
+            let inst = &self.instances[instance];
+            let local = self.to_object(instance, r);
+            let h = inst.closest_tallied(&local, tally)?;
+            *best = Some(Hit {
+                prim: inst.first_prim + h.prim,
+                ..Hit::from(h)
+            });
+            Some(h.t)
+        };
+        let shape_hit = |s: u32, r: &Ray, tally: &mut T, best: &mut Option<Hit>| {
+            tally.prims(1);
+            let t = shape::intersect(&self.shape_at(s as usize, r.time), r)?;
+            *best = Some(self.shape_hit(s, t));
+            Some(t)
+        };
+        if let Some(tlas) = &self.tlas {
+            let n_inst = self.tlas_instances.len() as u32;
+            tlas.closest_hit_tallied(ray, tally, |item, r, tally| {
+                if item < n_inst {
+                    instance_hit(
+                        self.tlas_instances[item as usize] as usize,
+                        r,
+                        tally,
+                        &mut best,
+                    )
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    shape_hit(s, r, tally, &mut best)
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        if let Some(tlas) = &self.motion_tlas {
+            tlas.closest_hit_tallied(&Ray { t_max, ..*ray }, tally, |entry, r, tally| {
+                let (segment, item) = &self.segments[entry as usize];
+                if !segment.contains(r.time) {
+                    return None;
+                }
+                match *item {
+                    Moving::Instance(i) => instance_hit(i as usize, r, tally, &mut best),
+                    Moving::Shape(s) => shape_hit(s, r, tally, &mut best),
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        for &s in &self.unbounded_shapes {
+            if let Some(t) = shape_hit(s, &Ray { t_max, ..*ray }, tally, &mut best) {
+                t_max = t;
+            }
+        }
+        best
+    }
+
+    /// The hit record of shape `s` at `t`.
+    fn shape_hit(&self, s: u32, t: f32) -> Hit {
+        Hit {
+            t,
+            prim: self.triangle_count + s,
+            b1: 0.0,
+            b2: 0.0,
+        }
     }
 }
 
@@ -607,6 +733,18 @@ mod tests {
             .unwrap();
             assert_eq!(accel.closest_hit(ray), still.closest_hit(ray));
             assert_eq!(accel.any_hit(ray), still.any_hit(ray));
+        }
+    }
+}
+
+impl From<prism_bvh::Hit> for Hit {
+    /// A BLAS hit, with the mesh's own primitive id.
+    fn from(h: prism_bvh::Hit) -> Self {
+        Hit {
+            t: h.t,
+            prim: h.prim,
+            b1: h.b1,
+            b2: h.b2,
         }
     }
 }

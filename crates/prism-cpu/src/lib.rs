@@ -4,6 +4,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod cutout;
 pub mod emitters;
 pub mod environment;
 pub mod filter;
@@ -116,7 +117,7 @@ impl CpuCore {
             let shutter = self
                 .view
                 .map_or([0.0, 0.0], |v| [v.shutter_open, v.shutter_close]);
-            let accel = SceneAccel::build_moving(
+            let mut accel = SceneAccel::build_moving(
                 &placed,
                 geometry,
                 &self.motion,
@@ -126,6 +127,7 @@ impl CpuCore {
             .map_err(|e| {
                 CoreError::InvalidSettings(format!("cannot build the scene's top-level BVH: {e}"))
             })?;
+            self.attach_cutouts(&mut accel);
             let instances = self
                 .instances
                 .iter()
@@ -192,6 +194,26 @@ impl CpuCore {
                         material: sh.material,
                     })
             })
+    }
+
+    /// Gives the instances of meshes with alpha-masked materials their alpha test (the
+    /// others stay on the unfiltered kernels).
+    fn attach_cutouts(&self, accel: &mut SceneAccel) {
+        if !self.materials.iter().any(cutout::has_mask) {
+            return;
+        }
+        let shared = Arc::new(cutout::CutoutMaterials {
+            materials: self.materials.clone(),
+            textures: self.textures.clone(),
+        });
+        let per_mesh: Vec<Option<cutout::Cutout>> = self
+            .meshes
+            .iter()
+            .map(|m| cutout::Cutout::of_mesh(&m.shading, &shared))
+            .collect();
+        for (i, inst) in self.instances.iter().enumerate() {
+            accel.set_cutout(i, per_mesh[inst.mesh as usize].clone());
+        }
     }
 
     fn pool(&mut self, threads: usize) -> Result<usize, CoreError> {
