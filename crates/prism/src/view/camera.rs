@@ -57,6 +57,11 @@ impl CameraRig {
         self.view
     }
 
+    /// The scene's camera, which [`CameraRig::reset`] returns to.
+    pub fn home(&self) -> View {
+        self.home
+    }
+
     /// Back to the scene's camera (orbit mode is kept).
     pub fn reset(&mut self) {
         self.view = self.home;
@@ -72,12 +77,16 @@ impl CameraRig {
     }
 
     /// The view from position, yaw and pitch.
+    /// The lens and the shutter are kept.
     fn rebuild(&mut self) {
         let limit = MAX_PITCH_DEG.to_radians();
         self.pitch = self.pitch.clamp(-limit, limit);
         let f = forward(self.yaw, self.pitch);
         if let Some(v) = View::look_at(self.position, self.position + f, Vec3::Y, self.view.fov_y) {
-            self.view = v;
+            self.view = View {
+                world_from_camera: v.world_from_camera,
+                ..self.view
+            };
         }
     }
 
@@ -142,13 +151,47 @@ impl CameraRig {
         self.view.fov_y.to_degrees()
     }
 
-    /// Puts the camera at `position` looking at `target` (up +Y), as a scene file's camera.
-    /// Returns false (and changes nothing) when the two do not define a view.
+    /// Sets the thin lens's aperture radius (scene units; 0 = pinhole, negative or NaN
+    /// become 0).
+    pub fn set_aperture(&mut self, radius: f32) {
+        self.view.aperture_radius = if radius > 0.0 && radius.is_finite() {
+            radius
+        } else {
+            0.0
+        };
+    }
+
+    /// Sets the distance of the plane in focus along the view axis; returns false (and
+    /// changes nothing) unless it is finite and > 0.
+    pub fn set_focus(&mut self, distance: f32) -> bool {
+        let ok = distance > 0.0 && distance.is_finite();
+        if ok {
+            self.view.focus_distance = distance;
+        }
+        ok
+    }
+
+    /// The depth of `point` along the view axis (what the thin lens focuses by: the plane in
+    /// focus is perpendicular to the axis, see `prism_cpu::camera::Camera::lens_ray`).
+    pub fn axial_depth(&self, point: Vec3) -> f32 {
+        let axis = -self.view.world_from_camera.z_axis.truncate();
+        (point - self.view.position()).dot(axis)
+    }
+
+    /// Puts the camera at `position` looking at `target` (up +Y), as a scene file's camera
+    /// (focused on the target, as a scene file without `focus_distance`); the aperture and
+    /// the shutter are kept. Returns false (and changes nothing) when the two do not define
+    /// a view.
     pub fn look_at(&mut self, position: Vec3, target: Vec3, fov_deg: Option<f32>) -> bool {
         let fov = fov_deg.map_or(self.view.fov_y, f32::to_radians);
         match View::look_at(position, target, Vec3::Y, fov) {
             Some(v) => {
-                self.view = v;
+                self.view = View {
+                    aperture_radius: self.view.aperture_radius,
+                    shutter_open: self.view.shutter_open,
+                    shutter_close: self.view.shutter_close,
+                    ..v
+                };
                 self.derive();
                 true
             }
@@ -204,6 +247,32 @@ mod tests {
         let to_centre = (r.centre - v.position()).normalize();
         assert!((f - to_centre).length() < 1e-4);
         assert!(((v.position() - r.centre).length() - d0).abs() < 1e-4);
+    }
+
+    #[test]
+    fn moving_keeps_the_lens_and_axial_depth_is_along_the_view_axis() {
+        let mut r = rig();
+        r.set_aperture(0.1);
+        assert!(r.set_focus(2.5));
+        assert!(!r.set_focus(0.0) && !r.set_focus(f32::NAN));
+        r.translate(Vec3::new(0.5, 0.0, -1.0));
+        r.turn(0.3, 0.1);
+        r.set_orbit(true);
+        r.turn(0.2, 0.0);
+        assert_eq!(
+            (r.view().aperture_radius, r.view().focus_distance),
+            (0.1, 2.5)
+        );
+        r.set_aperture(-1.0);
+        assert_eq!(r.view().aperture_radius, 0.0);
+        // A point 3 units ahead and 4 to the side: depth 3, distance 5.
+        let v = r.view();
+        let (f, right) = (
+            -v.world_from_camera.z_axis.truncate(),
+            v.world_from_camera.x_axis.truncate(),
+        );
+        let p = v.position() + 3.0 * f + 4.0 * right;
+        assert!((r.axial_depth(p) - 3.0).abs() < 1e-5);
     }
 
     #[test]

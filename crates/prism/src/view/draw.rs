@@ -44,6 +44,16 @@ impl SrgbTable {
         self.thresholds.partition_point(|&t| t <= x) as u8
     }
 
+    /// The smallest linear value that [`SrgbTable::encode`] maps to `code` (so encoding it
+    /// gives `code` back exactly); 0 for code 0, and infinity for a code the scale never
+    /// reaches.
+    pub fn decode(&self, code: u8) -> f32 {
+        match code {
+            0 => 0.0,
+            k => self.thresholds[k as usize - 1],
+        }
+    }
+
     /// A pixel as softbuffer's `0x00RRGGBB`.
     #[inline]
     pub fn pixel(&self, c: Rgb) -> u32 {
@@ -305,6 +315,12 @@ mod tests {
                     let below = f32::from_bits(t.to_bits().saturating_sub(1));
                     assert_eq!(table.encode(t), to_srgb8(t, scale));
                     assert_eq!(table.encode(below), to_srgb8(below, scale));
+                }
+            }
+            for code in 0..=255u8 {
+                let x = table.decode(code);
+                if x.is_finite() {
+                    assert_eq!(table.encode(x), code);
                 }
             }
             assert_eq!(table.encode(f32::NAN), 0);

@@ -5,7 +5,7 @@ use winit::keyboard::KeyCode;
 /// A key the viewer knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Key {
-    /// A letter, digit or `=`/`-` (upper-case letters).
+    /// A letter, digit, `=`/`-` or `[`/`]` (upper-case letters).
     Char(char),
     /// Tab.
     Tab,
@@ -45,9 +45,12 @@ pub const HELP: &[&str] = &[
     "scroll       field of view",
     "O            orbit mode on/off      R  reset camera",
     "Tab          next view (Shift: previous)",
-    "1..9, 0      whitted normals albedo depth rays rays-primary",
+    "C            cook / whitted",
+    "1..9, 0      whitted cook normals albedo depth rays rays-primary",
     "             rays-shadow rays-reflection rays-refraction",
-    "             recursion-depth",
+    "             (Tab also: recursion-depth bvh-cost)",
+    "[ / ]        aperture half / double (below the smallest: pinhole)",
+    "click        focus on the depth under the cursor",
     "= / -        exposure +/- half a stop",
     "Ctrl+click   explain the pixel (ray tree drawn, text on stdout)",
     "H            overlay on/off         F1 this list",
@@ -70,7 +73,7 @@ pub fn parse_key(name: &str) -> Option<KeyPress> {
         _ => {
             let mut chars = base.chars();
             let c = chars.next()?.to_ascii_uppercase();
-            if chars.next().is_some() || !(c.is_ascii_alphanumeric() || c == '=' || c == '-') {
+            if chars.next().is_some() || !(c.is_ascii_alphanumeric() || "=-[]".contains(c)) {
                 return None;
             }
             Key::Char(c)
@@ -90,6 +93,8 @@ pub fn from_code(code: KeyCode, shift: bool) -> Option<KeyPress> {
         K::F12 => Key::F12,
         K::Equal | K::NumpadAdd => Key::Char('='),
         K::Minus | K::NumpadSubtract => Key::Char('-'),
+        K::BracketLeft => Key::Char('['),
+        K::BracketRight => Key::Char(']'),
         _ => {
             let name = format!("{code:?}");
             let c = name
@@ -128,6 +133,8 @@ mod tests {
         assert_eq!(parse_key("w"), from_code(KeyCode::KeyW, false));
         assert_eq!(parse_key("7"), from_code(KeyCode::Digit7, false));
         assert_eq!(parse_key("Tab"), from_code(KeyCode::Tab, false));
+        assert_eq!(parse_key("]"), from_code(KeyCode::BracketRight, false));
+        assert_eq!(parse_key("["), from_code(KeyCode::BracketLeft, false));
         assert_eq!(parse_key("Banana"), None);
         assert_eq!(movement(Key::Char('W')), Some([0.0, 0.0, -1.0]));
         assert_eq!(movement(Key::Char('R')), None);

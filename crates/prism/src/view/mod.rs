@@ -63,8 +63,8 @@ pub struct ViewArgs {
 
     /// Drive the viewer from FILE: camera moves and key presses by frame, one per line as
     /// `FRAME COMMAND ARGS` — key NAME, move X Y Z, turn YAW PITCH, fov DEG,
-    /// look-at PX PY PZ TX TY TZ [FOV], orbit on|off, integrator NAME, resize W H, save FILE,
-    /// pause [SECONDS], quit. Commands of frame F run before frame F renders.
+    /// look-at PX PY PZ TX TY TZ [FOV], orbit on|off, integrator NAME, aperture R, focus D,
+    /// click X Y [ctrl], resize W H, save FILE, grab FILE, pause [SECONDS], quit. Commands of frame F run before frame F renders.
     #[arg(long, value_name = "FILE")]
     pub script: Option<PathBuf>,
 
@@ -81,7 +81,7 @@ pub struct ViewArgs {
     #[arg(long)]
     pub no_overlay: bool,
 
-    /// Print one line per frame on stdout (frame, spp, render ms, Mrays/s).
+    /// Print one line per frame on stdout (frame, spp, integrator, lens, render ms, Mrays/s).
     #[arg(long)]
     pub verbose: bool,
 }
@@ -182,6 +182,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
     let mut session = Session::new(input.scene, args.width, args.height, settings)?;
     session.max_spp = args.max_spp;
     session.overlay = !args.no_overlay;
+    session.name = input.name.clone();
     let plan = ViewPlan {
         frames: args.frames,
         script,
@@ -194,9 +195,16 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         window::run(session, plan)?
     };
     if let Some((summary, size)) = summary {
-        println!("{}", summary.line(size));
+        say(summary.line(size));
     }
     Ok(())
+}
+
+/// Prints a line on stdout; a closed stdout (`prism view … | head`) is not an error of the
+/// viewer, so the line is then dropped instead of panicking.
+pub fn say(line: impl std::fmt::Display) {
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stdout().lock(), "{line}");
 }
 
 /// One frame's script actions; returns (pause seconds if any, quit).
@@ -225,12 +233,14 @@ pub fn after_frame(session: &Session, plan: &ViewPlan, frame: u64) -> Result<()>
     }
     if plan.verbose {
         let t = session.last;
-        println!(
-            "frame {frame}: spp {}, render {:.2} ms, {:.2} Mrays/s",
+        say(format_args!(
+            "frame {frame}: spp {}, {}, {}, render {:.2} ms, {:.2} Mrays/s",
             session.spp(),
+            session.integrator().name(),
+            session.lens_line(),
             t.render_seconds * 1e3,
             t.rays as f64 / t.render_seconds.max(1e-9) / 1e6
-        );
+        ));
     }
     Ok(())
 }

@@ -12,8 +12,12 @@
 //! | `look-at PX PY PZ TX TY TZ [FOV]` | put the camera at P looking at T, up +Y (as a scene file) |
 //! | `orbit on\|off` | orbit mode |
 //! | `integrator NAME` | switch integrator or debug view (`prism render --integrator` names) |
+//! | `aperture R` | set the lens's aperture radius (scene units; 0 = pinhole) |
+//! | `focus D` | set the focus distance along the view axis (scene units, > 0) |
+//! | `click X Y [ctrl]` | a left click on pixel (X, Y): focus there; with `ctrl`, explain the pixel (tree drawn, text on stdout) |
 //! | `resize W H` | change the resolution (the window too) |
 //! | `save FILE` | write the current image (.png, .exr, .pfm) |
+//! | `grab FILE` | write the picture as shown, with overlay and ray tree (.png) |
 //! | `pause [SECONDS]` | window only: after rendering this frame, hold it until Space is pressed or SECONDS (default 10) pass, printing `paused at frame F` on stdout |
 //! | `quit` | stop after this frame |
 
@@ -38,6 +42,21 @@ pub enum Action {
     Orbit(bool),
     /// Switch integrator.
     Integrator(IntegratorKind),
+    /// Set the aperture radius.
+    Aperture(f32),
+    /// Set the focus distance.
+    Focus(f32),
+    /// A left click on a pixel: focus, or (Ctrl) explain.
+    Click {
+        /// Column.
+        x: u32,
+        /// Row.
+        y: u32,
+        /// Ctrl held: explain instead of focusing.
+        explain: bool,
+    },
+    /// Write the displayed picture.
+    Grab(PathBuf),
     /// New resolution.
     Resize(u32, u32),
     /// Save the image.
@@ -152,6 +171,45 @@ fn parse_line(line: &str) -> Result<(u64, Action)> {
             };
             Action::Integrator(crate::integrator_arg::parse(name).map_err(anyhow::Error::msg)?)
         }
+        "aperture" => {
+            let r = nums(1)?[0];
+            if r < 0.0 {
+                bail!("an aperture radius is ≥ 0, got {r}");
+            }
+            Action::Aperture(r)
+        }
+        "focus" => {
+            let d = nums(1)?[0];
+            if d <= 0.0 {
+                bail!("a focus distance is > 0, got {d}");
+            }
+            Action::Focus(d)
+        }
+        "click" => {
+            let (x, y, explain) = match args[..] {
+                [x, y] => (x, y, false),
+                [x, y, "ctrl"] => (x, y, true),
+                _ => bail!("`click` takes a column, a row and optionally `ctrl`"),
+            };
+            let px = |s: &str| -> Result<u32> {
+                s.parse()
+                    .with_context(|| format!("`{s}` is not a pixel coordinate"))
+            };
+            Action::Click {
+                x: px(x)?,
+                y: px(y)?,
+                explain,
+            }
+        }
+        "grab" => {
+            let [file] = args[..] else {
+                bail!("`grab` takes one file name");
+            };
+            if prism_render::image_format_for(Path::new(file))? != prism_render::ImageFormat::Png {
+                bail!("`grab` writes the displayed picture as .png, not `{file}`");
+            }
+            Action::Grab(PathBuf::from(file))
+        }
         "resize" => {
             let [w, h] = args[..] else {
                 bail!("`resize` takes a width and a height");
@@ -184,7 +242,7 @@ fn parse_line(line: &str) -> Result<(u64, Action)> {
         },
         "quit" => Action::Quit,
         other => bail!(
-            "unknown command `{other}` (key, move, turn, fov, look-at, orbit, integrator, resize, save, pause, quit)"
+            "unknown command `{other}` (key, move, turn, fov, look-at, orbit, integrator, aperture, focus, click, resize, save, grab, pause, quit)"
         ),
     };
     Ok((frame, action))
@@ -199,7 +257,9 @@ mod tests {
         let s = Script::parse(
             "# a demo\n5 move 0 0 -1\n0 key W\n2 turn 10 -5  # look\n2 fov 30\n\
              3 look-at 0 1 5 0 0 0\n3 look-at 0 1 5 0 0 0 25\n4 integrator normals\n\
-             4 resize 64 40\n4 save a.png\n4 orbit on\n6 pause\n6 pause 0.5\n7 quit\n",
+             4 resize 64 40\n4 save a.png\n4 orbit on\n6 pause\n6 pause 0.5\n7 quit\n\
+             8 aperture 0.05\n8 focus 3.5\n8 click 10 20\n8 click 3 4 ctrl\n8 grab g.png\n\
+             8 key ]\n",
         )
         .unwrap();
         assert_eq!(s.at(0).collect::<Vec<_>>(), [&Action::Key("W".into())]);
@@ -213,7 +273,26 @@ mod tests {
             s.at(6).collect::<Vec<_>>(),
             [&Action::Pause(10.0), &Action::Pause(0.5)]
         );
-        assert_eq!(s.last_frame(), Some(7));
+        assert_eq!(s.last_frame(), Some(8));
+        assert_eq!(
+            s.at(8).collect::<Vec<_>>(),
+            [
+                &Action::Aperture(0.05),
+                &Action::Focus(3.5),
+                &Action::Click {
+                    x: 10,
+                    y: 20,
+                    explain: false
+                },
+                &Action::Click {
+                    x: 3,
+                    y: 4,
+                    explain: true
+                },
+                &Action::Grab("g.png".into()),
+                &Action::Key("]".into()),
+            ]
+        );
         assert!(matches!(
             s.at(3).nth(1),
             Some(Action::LookAt(_, _, Some(25.0)))
@@ -227,7 +306,12 @@ mod tests {
             ("1 jump", "unknown command `jump`"),
             ("1 move 1 2", "3 numbers"),
             ("1 key Banana", "unknown key"),
-            ("1 integrator cook", "unknown integrator"),
+            ("1 integrator glossy", "unknown integrator"),
+            ("1 aperture -1", "≥ 0"),
+            ("1 focus 0", "> 0"),
+            ("1 click 1 2 alt", "`ctrl`"),
+            ("1 click -1 2", "pixel coordinate"),
+            ("1 grab a.exr", ".png"),
             ("1 resize 0 10", "outside"),
             ("1 save a.jpg", ".jpg"),
         ] {

@@ -2,7 +2,7 @@
 //! camera rig, integrator; one progressive pass per frame, restarted on any change.
 
 use super::camera::CameraRig;
-use super::draw::{Canvas, SrgbTable};
+use super::draw::{Canvas, GLYPH_H, SCALE, SrgbTable};
 use super::keys::{self, Key, KeyPress};
 use super::script::Action;
 use anyhow::{Context, Result};
@@ -21,6 +21,14 @@ use std::time::Instant;
 
 /// Seconds of movement a scripted tap of a movement key stands for.
 pub const TAP_SECONDS: f32 = 0.1;
+
+/// The first aperture radius `]` opens a pinhole lens to, as a fraction of the scene's size
+/// (the diagonal of its bounds): 0.5 % makes depth of field plain at a few scene sizes away
+/// without blurring everything.
+pub const APERTURE_STEP_OF_SIZE: f32 = 0.005;
+
+/// How many halvings below that first step `[` allows before the lens closes to a pinhole.
+pub const APERTURE_HALVINGS: i32 = 4;
 
 /// What a frame did, for the overlay and the summary.
 #[derive(Clone, Copy, Debug, Default)]
@@ -57,7 +65,22 @@ pub struct Session {
     pub frame_seconds: f64,
     /// The explained pixel whose tree is drawn over the image.
     pub explained: Option<Explanation>,
+    /// The scene's name, for explanations.
+    pub name: String,
+    /// The aperture radius `]` opens a pinhole to (see [`APERTURE_STEP_OF_SIZE`]).
+    pub aperture_step: f32,
     saves: u32,
+}
+
+/// What a click did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Click {
+    /// The focus moved to this depth along the view axis.
+    Focused(f32),
+    /// Nothing is under the cursor; the focus stays.
+    NothingThere,
+    /// The pixel was explained: the text, as `prism explain` prints it.
+    Explained(String),
 }
 
 /// The centre and a size (the bounds' diagonal) of the bounded part of `scene`.
@@ -120,6 +143,8 @@ impl Session {
             last: FrameTiming::default(),
             frame_seconds: 0.0,
             explained: None,
+            name: "the view".to_string(),
+            aperture_step: APERTURE_STEP_OF_SIZE * size,
             saves: 0,
         })
     }
@@ -162,6 +187,86 @@ impl Session {
         }
     }
 
+    /// Sets the lens's aperture radius (scene units, 0 = pinhole; a restart when it changes).
+    pub fn set_aperture(&mut self, radius: f32) {
+        let before = self.rig.view().aperture_radius;
+        self.rig.set_aperture(radius);
+        if self.rig.view().aperture_radius != before {
+            self.changed = true;
+        }
+    }
+
+    /// `]` (`wider`) doubles the aperture, opening a pinhole to [`Session::aperture_step`];
+    /// `[` halves it, closing to a pinhole below [`APERTURE_HALVINGS`] halvings of the step.
+    pub fn step_aperture(&mut self, wider: bool) {
+        let r = self.rig.view().aperture_radius;
+        let smallest = self.aperture_step * 0.5f32.powi(APERTURE_HALVINGS);
+        let next = match (wider, r > 0.0) {
+            (true, false) => self.aperture_step,
+            (true, true) => 2.0 * r,
+            (false, _) if r < 1.5 * smallest => 0.0,
+            (false, _) => 0.5 * r,
+        };
+        self.set_aperture(next);
+    }
+
+    /// Sets the focus distance along the view axis (a restart when it changes); returns false
+    /// unless it is finite and > 0.
+    pub fn set_focus(&mut self, distance: f32) -> bool {
+        let before = self.rig.view().focus_distance;
+        let ok = self.rig.set_focus(distance);
+        if self.rig.view().focus_distance != before {
+            self.changed = true;
+        }
+        ok
+    }
+
+    /// A click on pixel `(x, y)`: with `explain`, explains it (the tree is then drawn over the
+    /// image); otherwise focuses the lens on what the pixel shows, at its depth along the
+    /// view axis (the thin lens focuses on a plane perpendicular to it).
+    pub fn click(&mut self, x: u32, y: u32, explain: bool) -> Result<Click> {
+        let (w, h) = self.size();
+        if explain {
+            let e = self.explain(x, y)?.clone();
+            let (v, home) = (self.rig.view(), self.rig.home());
+            let name = if (v.world_from_camera, v.fov_y) == (home.world_from_camera, home.fov_y) {
+                self.name.clone()
+            } else {
+                format!("{} from the viewer's camera", self.name)
+            };
+            let text = crate::explain_cmd::to_text(&e, &self.scene, &name, w, h);
+            return Ok(Click::Explained(text));
+        }
+        match self.first_hit(x, y)? {
+            Some(p) => {
+                let depth = self.rig.axial_depth(p);
+                if self.set_focus(depth) {
+                    Ok(Click::Focused(depth))
+                } else {
+                    Ok(Click::NothingThere)
+                }
+            }
+            None => Ok(Click::NothingThere),
+        }
+    }
+
+    /// Where the pinhole camera ray through the centre of pixel `(x, y)` first hits, if it
+    /// hits anything (the primary ray of `prism explain`'s tree).
+    fn first_hit(&mut self, x: u32, y: u32) -> Result<Option<Vec3>> {
+        let (w, h) = self.size();
+        let view = self.rig.view();
+        self.core
+            .set_view(&view.with_lens(0.0, view.focus_distance))?;
+        let centre = RenderSettings {
+            jitter: false,
+            ..self.settings
+        };
+        let e = self.core.explain_pixel(&centre, w, h, x, y, 0);
+        self.core.set_view(&view)?;
+        let e = e.context("cannot trace the pixel")?;
+        Ok(e.root.hit().map(|hit| hit.point))
+    }
+
     /// Moves the camera by `dir` (camera frame, unit steps) for `seconds` at the rig's speed.
     pub fn fly(&mut self, dir: Vec3, seconds: f32) {
         if dir != Vec3::ZERO {
@@ -202,6 +307,20 @@ impl Session {
                 self.changed = true;
             }
             Action::Integrator(k) => self.set_integrator(*k),
+            Action::Aperture(r) => self.set_aperture(*r),
+            Action::Focus(d) => {
+                if !self.set_focus(*d) {
+                    anyhow::bail!("focus: {d} is not a distance > 0");
+                }
+            }
+            Action::Click { x, y, explain } => {
+                let (w, h) = self.size();
+                if *x >= w || *y >= h {
+                    anyhow::bail!("click: pixel ({x}, {y}) is outside the {w}×{h} image");
+                }
+                super::say(self.click(*x, *y, *explain)?.message(*x, *y));
+            }
+            Action::Grab(path) => self.grab(path)?,
             Action::Resize(w, h) => self.resize(*w, *h)?,
             Action::Save(path) => self.save(path)?,
             Action::Pause(s) => return Ok(Some(*s)),
@@ -225,7 +344,7 @@ impl Session {
                 let ext = if k.shift { "exr" } else { "png" };
                 let path = PathBuf::from(format!("prism-view-{:04}.{ext}", self.saves));
                 self.save(&path)?;
-                println!("saved {}", path.display());
+                super::say(format_args!("saved {}", path.display()));
             }
             Key::Tab => {
                 let all = IntegratorKind::ALL;
@@ -251,6 +370,13 @@ impl Session {
                 self.changed = true;
             }
             Key::Char('H') => self.overlay = !self.overlay,
+            Key::Char('C') => self.set_integrator(if self.integrator() == IntegratorKind::Cook {
+                IntegratorKind::Whitted
+            } else {
+                IntegratorKind::Cook
+            }),
+            Key::Char(']') => self.step_aperture(true),
+            Key::Char('[') => self.step_aperture(false),
             Key::Char('=') => self.set_exposure(self.exposure + 0.5),
             Key::Char('-') => self.set_exposure(self.exposure - 0.5),
             Key::Char(c @ '0'..='9') => {
@@ -315,21 +441,44 @@ impl Session {
         Ok(())
     }
 
-    /// Explains pixel `(x, y)` of the current view (sample 0 of the current settings) and
-    /// keeps the tree for drawing.
+    /// Explains pixel `(x, y)` of the current view — the Whitted tree of the camera ray
+    /// through its centre, as `prism explain --pixel X,Y` — and keeps the tree for drawing.
     pub fn explain(&mut self, x: u32, y: u32) -> Result<&Explanation> {
         let (w, h) = self.size();
         self.core.set_view(&self.rig.view())?;
+        let centre = RenderSettings {
+            jitter: false,
+            ..self.settings
+        };
         let e = self
             .core
-            .explain_pixel(&self.settings, w, h, x, y, 0)
+            .explain_pixel(&centre, w, h, x, y, 0)
             .context("cannot explain the pixel")?;
         Ok(self.explained.insert(e))
     }
 
-    /// The scene.
-    pub fn scene(&self) -> &Scene {
-        &self.scene
+    /// Writes the picture the window shows (image, ray tree, overlay, key list) as a PNG.
+    pub fn grab(&self, path: &Path) -> Result<()> {
+        if prism_render::image_format_for(path)? != prism_render::ImageFormat::Png {
+            anyhow::bail!(
+                "{}: a grab is the displayed picture, written as .png",
+                path.display()
+            );
+        }
+        let (w, h) = self.size();
+        let mut shown = vec![0u32; (w * h) as usize];
+        self.display(&mut shown);
+        // Linear values that the PNG writer encodes back to exactly the displayed bytes.
+        let unit = SrgbTable::new(1.0);
+        let pixels: Vec<Rgb> = shown
+            .iter()
+            .map(|&p| {
+                let c = |shift: u32| unit.decode((p >> shift) as u8);
+                Rgb::new(c(16), c(8), c(0))
+            })
+            .collect();
+        prism_render::write_image(path, w, h, &pixels, 0.0)?;
+        Ok(())
     }
 
     /// The image for the window: `0x00RRGGBB` pixels with overlay, key list and ray tree.
@@ -352,7 +501,12 @@ impl Session {
         }
         if self.help {
             let lines: Vec<String> = keys::HELP.iter().map(|s| s.to_string()).collect();
-            let y = if self.overlay { 4 + 5 * 18 } else { 4 };
+            let y = if self.overlay {
+                let n = self.overlay_lines().len() as u32;
+                4 + n * GLYPH_H * SCALE + 2 * SCALE + 4
+            } else {
+                4
+            };
             canvas.text_box(4, y, &lines, 0xFFFF80);
         }
     }
@@ -390,8 +544,22 @@ impl Session {
                 self.rig.fov_deg(),
                 self.exposure
             ),
+            self.lens_line(),
             "F1 keys".to_string(),
         ]
+    }
+
+    /// The overlay's lens line: pinhole, or aperture radius and focus distance.
+    pub fn lens_line(&self) -> String {
+        let v = self.rig.view();
+        if v.aperture_radius > 0.0 {
+            format!(
+                "lens aperture {:.4}, focus {:.3}",
+                v.aperture_radius, v.focus_distance
+            )
+        } else {
+            format!("lens pinhole (focus {:.3})", v.focus_distance)
+        }
     }
 
     /// Draws the explained ray tree projected into the current view, coloured by kind.
@@ -477,5 +645,67 @@ impl Session {
                 }
             }
         }
+    }
+}
+
+impl Click {
+    /// What the viewer prints for a click on pixel `(x, y)`.
+    pub fn message(&self, x: u32, y: u32) -> String {
+        match self {
+            Click::Focused(d) => format!("focus {d:.4} (pixel {x},{y})"),
+            Click::NothingThere => {
+                format!("nothing under pixel {x},{y} to focus on; the focus stays")
+            }
+            Click::Explained(text) => text.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn session() -> Session {
+        let settings = RenderSettings::default();
+        Session::new(prism_scene::builtin_default(), 32, 20, settings).unwrap()
+    }
+
+    #[test]
+    fn aperture_keys_double_halve_and_close_to_a_pinhole() {
+        let mut s = session();
+        let step = s.aperture_step;
+        assert!(step > 0.0);
+        let aperture = |s: &Session| s.rig.view().aperture_radius;
+        assert_eq!(aperture(&s), 0.0);
+        s.step_aperture(false);
+        assert_eq!(aperture(&s), 0.0);
+        s.step_aperture(true);
+        assert_eq!(aperture(&s), step);
+        s.step_aperture(true);
+        assert_eq!(aperture(&s), 2.0 * step);
+        for k in 0..=APERTURE_HALVINGS {
+            s.step_aperture(false);
+            assert_eq!(aperture(&s), step * 0.5f32.powi(k));
+        }
+        s.step_aperture(false);
+        assert_eq!(aperture(&s), 0.0);
+    }
+
+    #[test]
+    fn clicks_focus_on_hits_and_keep_the_focus_on_misses() {
+        let mut s = session();
+        let before = s.rig.view().focus_distance;
+        // The top row sees the black sky above the floor.
+        assert_eq!(s.click(16, 0, false).unwrap(), Click::NothingThere);
+        assert_eq!(s.rig.view().focus_distance, before);
+        let Click::Focused(d) = s.click(16, 19, false).unwrap() else {
+            panic!("the bottom row sees the floor");
+        };
+        assert_eq!(s.rig.view().focus_distance, d);
+        assert!(
+            d > 0.0 && d < before,
+            "the floor near the camera: {d} vs {before}"
+        );
+        assert!(s.click(40, 0, false).is_err());
     }
 }

@@ -153,11 +153,11 @@ impl App {
         self.summary.rays += timing.rays;
         after_frame(&self.session, &self.plan, self.frame)?;
         if let Some(s) = pause {
-            println!(
+            super::say(format_args!(
                 "paused at frame {} (spp {})",
                 self.frame,
                 self.session.spp()
-            );
+            ));
             self.paused_until = Some(Instant::now() + Duration::from_secs_f32(s));
         }
         self.quit_after = quit;
@@ -223,7 +223,7 @@ impl ApplicationHandler for App {
         match made {
             Ok((window, surface)) => {
                 if let Some(id) = window_id(&window) {
-                    println!("window id {id}");
+                    super::say(format_args!("window id {id}"));
                 }
                 self.window = Some(window);
                 self.surface = Some(surface);
@@ -281,23 +281,12 @@ impl ApplicationHandler for App {
                 MouseButton::Right => {
                     self.look = (state == ElementState::Pressed).then_some(self.cursor);
                 }
-                MouseButton::Left if state == ElementState::Pressed && self.mods.control_key() => {
+                MouseButton::Left if state == ElementState::Pressed => {
                     let (w, h) = self.session.size();
                     let (x, y) = (self.cursor.0.max(0.0) as u32, self.cursor.1.max(0.0) as u32);
                     if x < w && y < h {
-                        let name = "the view";
-                        match self.session.explain(x, y) {
-                            Ok(e) => {
-                                let e = e.clone();
-                                let text = crate::explain_cmd::to_text(
-                                    &e,
-                                    self.session.scene(),
-                                    name,
-                                    w,
-                                    h,
-                                );
-                                println!("{text}");
-                            }
+                        match self.session.click(x, y, self.mods.control_key()) {
+                            Ok(c) => super::say(c.message(x, y)),
                             Err(e) => eprintln!("error: {e:#}"),
                         }
                     }
