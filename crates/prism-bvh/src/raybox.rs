@@ -68,9 +68,17 @@ impl RayBox {
             };
             let tn = (near - self.origin[k]) * self.inv_dir[k];
             let tf = (far - self.origin[k]) * self.inv_dir[k];
-            // `f32::max`/`min` return the other operand when one is NaN (see the module docs).
-            t0 = t0.max(tn);
-            t1 = t1.min(tf);
+            // A NaN `tn`/`tf` fails its comparison and is ignored (see the module docs); `t0`
+            // and `t1` are never NaN (they start at 0 and the ray's `t_max`, never NaN, and
+            // only ever take non-NaN values). So this is `t0.max(tn)`, `t1.min(tf)` up to the
+            // sign of a zero (which no comparison sees), in one `maxss`/`minss` each instead
+            // of `f32::max`/`min`'s NaN handling: the box test is most of a BVH2 traversal.
+            if tn > t0 {
+                t0 = tn;
+            }
+            if tf < t1 {
+                t1 = tf;
+            }
         }
         (t0 <= t1 * ROBUST_FAR).then_some(t0)
     }
@@ -182,6 +190,54 @@ mod tests {
             rb.hit_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 0.0], f32::INFINITY)
                 .is_some()
         );
+    }
+
+    /// The slab test as `f32::max`/`min` fold it, for comparison.
+    fn hit_box_by_max_min(rb: &RayBox, min: &[f32; 3], max: &[f32; 3], t_max: f32) -> Option<f32> {
+        let (mut t0, mut t1) = (0.0f32, t_max);
+        for k in 0..3 {
+            let (near, far) = if rb.neg[k] == 1 {
+                (max[k], min[k])
+            } else {
+                (min[k], max[k])
+            };
+            t0 = t0.max((near - rb.origin[k]) * rb.inv_dir[k]);
+            t1 = t1.min((far - rb.origin[k]) * rb.inv_dir[k]);
+        }
+        (t0 <= t1 * ROBUST_FAR).then_some(t0)
+    }
+
+    #[test]
+    fn comparisons_fold_the_slabs_as_max_and_min_do() {
+        // Coordinates from a small set, so that origins on face planes, zero and negative-zero
+        // direction components, flat and empty boxes all come up often.
+        let values = [-2.0f32, -1.0, -0.0, 0.0, 0.5, 1.0, 3.0];
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut pick = |n: usize| {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 33) as usize % n
+        };
+        let mut hits = 0;
+        for _ in 0..200_000 {
+            let mut v = || values[pick(values.len())];
+            let o = Vec3::new(v(), v(), v());
+            let d = Vec3::new(v(), v(), v());
+            let (a, b) = ([v(), v(), v()], [v(), v(), v()]);
+            let t_max = [f32::INFINITY, 0.5, 2.0, 4.0][pick(4)];
+            let rb = RayBox::new(&Ray::new(o, d));
+            let got = rb.hit_box(&a, &b, t_max);
+            let want = hit_box_by_max_min(&rb, &a, &b, t_max);
+            // Equal, up to the sign of a zero entry distance.
+            assert_eq!(
+                got.map(|t| t + 0.0),
+                want.map(|t| t + 0.0),
+                "{o:?} {d:?} {a:?} {b:?}"
+            );
+            hits += got.is_some() as u32;
+        }
+        assert!(hits > 2_000, "{hits}");
     }
 
     #[test]
