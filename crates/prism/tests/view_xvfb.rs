@@ -1,5 +1,6 @@
 //! End to end under Xvfb: start a virtual X server, run `prism view` in a real window driven
-//! by a script (camera moves) and xdotool (keys that end its pauses), grab the window with
+//! by a script (camera moves) and xdotool (keys that end its pauses; a Ctrl+click that prints
+//! the pixel's explanation and a click that focuses the lens), grab the window with
 //! ImageMagick's `import`, and check that the picture changed when the camera moved and that
 //! each grab equals `prism render` of the same camera and samples.
 //!
@@ -145,19 +146,43 @@ fn viewer_window_under_xvfb_moves_and_matches_prism_render() {
     let id = wait_for("window id ")
         .trim_start_matches("window id ")
         .to_string();
+    // Xvfb has no window manager: focus the window before sending it keys or clicks.
+    let xdotool = |args: &[&str]| {
+        let mut all = vec!["windowfocus", "--sync", id.as_str()];
+        all.extend(args);
+        run(&dir, "xdotool", &all, &display);
+    };
     let mut grab = |name: &str| {
         wait_for("paused at frame");
         run(&dir, "import", &["-window", &id, name], &display);
-        // Xvfb has no window manager: focus the window before sending it a key.
-        run(
-            &dir,
-            "xdotool",
-            &["windowfocus", "--sync", &id, "key", "space"],
-            &display,
-        );
     };
     grab("grab-home.png");
+    xdotool(&["key", "space"]);
     grab("grab-moved.png");
+    // Real clicks on the paused window: Ctrl+click prints the pixel's explanation, a plain
+    // click focuses the lens on the floor under the cursor.
+    xdotool(&[
+        "mousemove",
+        "--window",
+        &id,
+        "80",
+        "50",
+        "keydown",
+        "ctrl",
+        "click",
+        "1",
+        "keyup",
+        "ctrl",
+    ]);
+    let header = wait_for("pixel (");
+    assert!(
+        header.starts_with("pixel (80, 50) of <built-in> from the viewer's camera at 160×100"),
+        "{header}"
+    );
+    xdotool(&["mousemove", "--window", &id, "80", "95", "click", "1"]);
+    let focus = wait_for("focus ");
+    assert!(focus.ends_with("(pixel 80,95)"), "{focus}");
+    xdotool(&["key", "space"]);
     let _ = wait_for("8 frames at 160");
     drop(viewer);
 
