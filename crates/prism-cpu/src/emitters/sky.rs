@@ -13,7 +13,7 @@ use prism_math::{Frame, Rgb, Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, PI};
 
 /// The largest side of the sampling grid of a map; larger maps are sampled through a coarser
-/// grid whose cells bound the radiance of the texels they cover.
+/// grid whose cells average the texels they overlap.
 const MAX_GRID_SIDE: u32 = 1024;
 
 /// The environment, ready to be sampled.
@@ -32,7 +32,8 @@ pub enum Sky {
     },
 }
 
-/// Texel index `i` (possibly one outside `0..n`) folded back into range as `wrap` does.
+/// Texel index `i` (at most one outside `0..n`) folded back into range as the bilinear
+/// lookup's `wrap` does.
 fn wrap_index(i: i64, n: u32, wrap: Wrap) -> u32 {
     let n = i64::from(n);
     let j = match wrap {
@@ -134,36 +135,54 @@ impl Sky {
     }
 }
 
-/// The sampling density of an equirect map: on a grid of at most [`MAX_GRID_SIDE`] per side,
-/// each cell's value is the largest luminance of `scale × texel` over the texels the bilinear
-/// lookup can blend inside it (the texels it covers and one more on each side), times sin θ at
-/// the cell's centre. Bounding rather than averaging keeps the density positive wherever the
-/// filtered radiance is, so the estimator stays unbiased. `None` when every cell is black.
+/// The sampling density of an equirect map, on a grid of at most [`MAX_GRID_SIDE`] cells a
+/// side. At the map's resolution a texel's cell gets the mean over the cell of the luminance
+/// of `scale ×` the bilinear lookup — exactly `Σ w(dx)·w(dy)·Y(x+dx, y+dy)` with weights
+/// `(⅛, ¾, ⅛)` over the 3 × 3 neighbours (through the wrap modes), since bilinear
+/// interpolation with texel centres at `i + ½` integrates to that over `[i, i+1]`. A coarser
+/// cell takes the mean of the texel cells it overlaps. Either way a cell's value is positive
+/// wherever the filtered radiance is, so the estimator stays unbiased. Each value is then
+/// weighted by sin θ at the cell's centre (the equirect map's area element). `None` when every
+/// cell is black.
 fn map_density(texture: &Texture, scale: Rgb) -> Option<Distribution2D> {
+    const W: [f32; 3] = [0.125, 0.75, 0.125];
     let (w, h) = (texture.width(), texture.height());
     let (gw, gh) = (w.min(MAX_GRID_SIDE), h.min(MAX_GRID_SIDE));
     let lum = |x: u32, y: u32| {
         let t = texture.texel(x, y);
         (scale * Rgb::new(t[0], t[1], t[2])).luminance()
     };
-    // Texel range [lo, hi) of grid cell c of g cells over n texels, widened by one.
+    // Mean luminance of the bilinear lookup over texel (x, y)'s cell.
+    let cell_mean = |x: u32, y: u32| {
+        let mut sum = 0.0f32;
+        for (dy, wy) in W.iter().enumerate() {
+            let yy = wrap_index(i64::from(y) + dy as i64 - 1, h, texture.wrap_t);
+            for (dx, wx) in W.iter().enumerate() {
+                let xx = wrap_index(i64::from(x) + dx as i64 - 1, w, texture.wrap_s);
+                sum += wx * wy * lum(xx, yy);
+            }
+        }
+        sum
+    };
+    // The texels [lo, hi) whose cells overlap grid cell c of g cells over n texels.
     let span = |c: u32, g: u32, n: u32| {
-        let lo = (u64::from(c) * u64::from(n) / u64::from(g)) as i64 - 1;
-        let hi = (u64::from(c + 1) * u64::from(n)).div_ceil(u64::from(g)) as i64 + 1;
-        lo..hi
+        let lo = u64::from(c) * u64::from(n) / u64::from(g);
+        let hi = (u64::from(c + 1) * u64::from(n)).div_ceil(u64::from(g));
+        lo as u32..hi as u32
     };
     let mut func = Vec::with_capacity(gw as usize * gh as usize);
     for cy in 0..gh {
         let sin_t = ((cy as f32 + 0.5) / gh as f32 * PI).sin();
+        let ys = span(cy, gh, h);
         for cx in 0..gw {
-            let mut m = 0.0f32;
-            for y in span(cy, gh, h) {
-                let y = wrap_index(y, h, texture.wrap_t);
-                for x in span(cx, gw, w) {
-                    m = m.max(lum(wrap_index(x, w, texture.wrap_s), y));
-                }
-            }
-            func.push(m * sin_t);
+            let xs = span(cx, gw, w);
+            let count = (xs.len() * ys.len()) as f32;
+            let sum: f32 = ys
+                .clone()
+                .flat_map(|y| xs.clone().map(move |x| (x, y)))
+                .map(|(x, y)| cell_mean(x, y))
+                .sum();
+            func.push(sum / count * sin_t);
         }
     }
     let grid = Distribution2D::new(&func, gw as usize, gh as usize);

@@ -38,6 +38,23 @@ fn irradiance(e: &Emitters, strategy: usize, p: Vec3, n: Vec3, n2: usize, picks:
     sum / (picks * n2 * n2) as f32
 }
 
+/// [`irradiance`] of strategy 0 with one uniformly jittered point per cell of the `n2 × n2`
+/// grid: unbiased for any integrand (the midpoint rule aliases with the steep warps of a
+/// peaked map's cdf).
+fn irradiance_jittered(e: &Emitters, p: Vec3, n: Vec3, n2: usize) -> Rgb {
+    use crate::sampler::{IndependentSampler, Sampler};
+    let mut rng = IndependentSampler::new(0, 0, 1);
+    let mut sum = Rgb::BLACK;
+    for k in 0..n2 * n2 {
+        let cell = Vec2::new((k % n2) as f32, (k / n2) as f32);
+        let u = (cell + rng.next_2d()) / n2 as f32;
+        if let Some(s) = e.sample(0, p, n, u, 0.5) {
+            sum += s.radiance_over_pdf * s.wi.dot(n).max(0.0);
+        }
+    }
+    sum / (n2 * n2) as f32
+}
+
 /// `∫ pdf dω` over the whole sphere, by a midpoint rule in `(cos θ, φ)`.
 fn pdf_integral(e: &Emitters, strategy: usize, p: Vec3, n: Vec3, steps: usize) -> f32 {
     let mut sum = 0.0f64;
@@ -315,9 +332,9 @@ fn environment_map_is_importance_sampled_without_bias() {
         let n = Vec3::new(0.2, 0.7, 0.6).normalize();
         let p = Vec3::new(1.0, 2.0, 3.0);
         let want = map_irradiance(sky, n);
-        let got = irradiance(&e, 0, p, n, 512, 1);
+        let got = irradiance_jittered(&e, p, n, 512);
         for (g, w) in got.to_array().into_iter().zip(want.to_array()) {
-            assert!(close(g, w, 5e-3), "{background}: {got:?} vs {want:?}");
+            assert!(close(g, w, 3e-3), "{background}: {got:?} vs {want:?}");
         }
         assert!(close(pdf_integral(&e, 0, p, n, 1024), 1.0, 5e-3));
         // Samples agree with the density, and most go to the bright block.
@@ -500,4 +517,64 @@ fn sphere_light_penumbra_behind_a_box_edge_has_the_similar_triangles_width() {
     assert!((lit(0.0) - 0.5).abs() < 0.01, "{}", lit(0.0));
     let (a, b) = (lit(-0.5 * x_e), lit(0.5 * x_e));
     assert!(a < 0.5 && b > 0.5 && (a + b - 1.0).abs() < 0.01, "{a} {b}");
+}
+
+/// A 64 × 32 sky: a dim gradient and a small sun (one texel of radiance 2 · 10⁴, about
+/// 0.2 % of the solid angle, giving most of the light).
+fn sun_and_sky() -> Texture {
+    let (w, h) = (64u32, 32u32);
+    let texels = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let sky = 0.2 + 0.8 * (1.0 - y as f32 / h as f32);
+            let v = if (x, y) == (40, 8) { 2e4 } else { sky };
+            [v, v, v, 1.0]
+        })
+        .collect();
+    Texture::new(w, h, texels, Wrap::Repeat, Wrap::Clamp).unwrap()
+}
+
+/// Relative RMS error of `trials` irradiance estimates of `n` samples each, against `want`,
+/// with independent numbers from [`crate::sampler::IndependentSampler`].
+fn relative_rms(estimate: impl Fn(Vec2) -> f32, want: f32, n: usize, trials: usize) -> f32 {
+    use crate::sampler::{IndependentSampler, Sampler};
+    let mut sq = 0.0f64;
+    for t in 0..trials {
+        let mut s = IndependentSampler::new(t as u64, 0, 7);
+        let mean = (0..n).map(|_| estimate(s.next_2d())).sum::<f32>() / n as f32;
+        sq += f64::from((mean - want) / want).powi(2);
+    }
+    (sq / trials as f64).sqrt() as f32
+}
+
+#[test]
+fn importance_sampling_a_sunny_map_beats_cosine_sampling() {
+    let textures = [sun_and_sky()];
+    let env = Environment::Map {
+        texture: 0,
+        scale: Rgb::WHITE,
+    };
+    let e = Emitters::build(&[], &[], [], &env, &textures);
+    let sky = e.sky().unwrap();
+    let n = Vec3::Y;
+    let want = map_irradiance(sky, n).r;
+    let importance = |u: Vec2| {
+        e.sample(0, Vec3::ZERO, n, u, 0.5)
+            .map_or(0.0, |s| s.radiance_over_pdf.r * s.wi.dot(n).max(0.0))
+    };
+    // Cosine-weighted hemisphere sampling: L · π per sample.
+    let cosine = |u: Vec2| {
+        sky.radiance(
+            prism_math::Frame::from_normal(n).to_world(prism_math::sampling::cosine_hemisphere(u)),
+        )
+        .r * PI
+    };
+    let (is, cos) = (
+        relative_rms(importance, want, 16, 400),
+        relative_rms(cosine, want, 16, 400),
+    );
+    eprintln!(
+        "sun-and-sky irradiance, 16 samples: relative RMS error {is:.4} (map importance) vs {cos:.4} (cosine)"
+    );
+    assert!(is < 0.1 * cos, "{is} vs {cos}");
 }
