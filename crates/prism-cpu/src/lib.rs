@@ -128,6 +128,7 @@ impl CpuCore {
             let emitters = Emitters::build(
                 &self.lights,
                 &self.emission,
+                &self.shapes,
                 self.emissive_triangles(),
                 &self.environment,
                 &self.textures,

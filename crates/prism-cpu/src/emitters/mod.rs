@@ -3,8 +3,9 @@
 //! [`Light::Rect`], [`Light::Disk`]), the emissive triangles (materials with non-black
 //! emission) and the environment (constant or map).
 //!
-//! A diffuse point draws one sample from each *strategy* (one per area light, one for all
-//! emissive triangles together, one for a non-black environment); each sample carries
+//! A diffuse point draws one sample from each *strategy* (one per area light, one per
+//! emissive sphere or disk shape, one for all emissive triangles together, one for a
+//! non-black environment); each sample carries
 //! `L_e / pdf_ω`, so that `f · radiance_over_pdf · cos θ` (times the shadow ray's visibility)
 //! is an unbiased estimate of that strategy's share of the reflected radiance.
 
@@ -13,7 +14,7 @@ pub mod distribution;
 mod sky;
 mod triangles;
 
-use prism_core::{Environment, Light, Texture};
+use prism_core::{Environment, Light, Shape, ShapeGeometry, Texture};
 use prism_math::{Ray, Rgb, Vec2, Vec3};
 pub use sky::Sky;
 pub use triangles::{EmissiveTriangles, EmitterTriangle};
@@ -35,6 +36,8 @@ pub struct EmitterSample {
 pub enum Strategy {
     /// The area light of this index in the world's light list.
     AreaLight(usize),
+    /// The analytic shape of this index (a sphere or a disk) whose material emits.
+    EmissiveShape(usize),
     /// All emissive triangles, one picked by power.
     EmissiveTriangles,
     /// The environment.
@@ -58,18 +61,23 @@ pub struct AreaLightHit {
 pub struct Emitters {
     /// The area lights with their index in the world's light list.
     area_lights: Vec<(usize, Light)>,
+    /// The emissive sphere and disk shapes, with their shape index, as the area light of the
+    /// same surface and radiance (a disk emits from both sides: see [`facing`]).
+    shapes: Vec<(usize, Light)>,
     triangles: Option<EmissiveTriangles>,
     sky: Option<Sky>,
 }
 
 impl Emitters {
     /// Built once per world from the lights (only the area lights are kept), the emitted
-    /// radiance per material, the world-space triangles of every instance with their
-    /// material and primitive id (only emissive ones are kept), and the environment with the
-    /// textures it may name.
+    /// radiance per material, the analytic shapes (the spheres and disks whose material
+    /// emits are kept; emissive boxes and planes are seen by rays but not sampled), the
+    /// world-space triangles of every instance with their material and primitive id (only
+    /// emissive ones are kept), and the environment with the textures it may name.
     pub fn build(
         lights: &[Light],
         emission: &[Rgb],
+        shapes: &[Shape],
         triangles: impl IntoIterator<Item = EmitterTriangle>,
         environment: &Environment,
         textures: &[Texture],
@@ -80,6 +88,35 @@ impl Emitters {
             .filter(|(_, l)| l.is_area())
             .map(|(i, l)| (i, *l))
             .collect();
+        let shapes = shapes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, s)| {
+                let radiance = *emission.get(s.material as usize)?;
+                if radiance.is_black() {
+                    return None;
+                }
+                let light = match s.geometry {
+                    ShapeGeometry::Sphere { center, radius } => Light::Sphere {
+                        center,
+                        radius,
+                        radiance,
+                    },
+                    ShapeGeometry::Disk {
+                        center,
+                        normal,
+                        radius,
+                    } => Light::Disk {
+                        center,
+                        normal,
+                        radius,
+                        radiance,
+                    },
+                    ShapeGeometry::Box { .. } | ShapeGeometry::Plane { .. } => return None,
+                };
+                Some((i, light))
+            })
+            .collect();
         let triangles = if emission.iter().all(|e| e.is_black()) {
             None
         } else {
@@ -87,6 +124,7 @@ impl Emitters {
         };
         Self {
             area_lights,
+            shapes,
             triangles,
             sky: Sky::build(environment, textures),
         }
@@ -97,21 +135,36 @@ impl Emitters {
     /// the environment when it is not black.
     pub fn strategy_count(&self) -> usize {
         self.area_lights.len()
+            + self.shapes.len()
             + usize::from(self.triangles.is_some())
             + usize::from(self.sky.is_some())
     }
 
     /// What strategy `strategy` (`< strategy_count()`) samples: the area lights come first,
-    /// in light order, then the emissive triangles, then the environment.
+    /// in light order, then the emissive shapes in shape order, then the emissive triangles,
+    /// then the environment.
     pub fn strategy(&self, strategy: usize) -> Strategy {
         let n = self.area_lights.len();
+        let m = n + self.shapes.len();
         if strategy < n {
             Strategy::AreaLight(self.area_lights[strategy].0)
-        } else if strategy == n && self.triangles.is_some() {
+        } else if strategy < m {
+            Strategy::EmissiveShape(self.shapes[strategy - n].0)
+        } else if strategy == m && self.triangles.is_some() {
             Strategy::EmissiveTriangles
         } else {
             Strategy::Environment
         }
+    }
+
+    /// The strategy that samples analytic shape `shape`, if it is an emissive sphere or disk
+    /// (for multiple importance sampling when a ray hits it: its primitive id minus the
+    /// world's triangle count).
+    pub fn shape_strategy(&self, shape: usize) -> Option<usize> {
+        self.shapes
+            .binary_search_by_key(&shape, |(i, _)| *i)
+            .ok()
+            .map(|k| self.area_lights.len() + k)
     }
 
     /// The emissive triangles, if any emits.
@@ -140,6 +193,7 @@ impl Emitters {
     ) -> Option<EmitterSample> {
         match self.strategy(strategy) {
             Strategy::AreaLight(_) => area::sample(&self.area_lights[strategy].1, p, u),
+            Strategy::EmissiveShape(_) => area::sample(&self.shape_light(strategy, p), p, u),
             Strategy::EmissiveTriangles => self.triangles.as_ref()?.sample(p, u, u_pick),
             Strategy::Environment => self.sky.as_ref()?.sample(n, u),
         }
@@ -153,9 +207,16 @@ impl Emitters {
     pub fn pdf(&self, strategy: usize, p: Vec3, n: Vec3, wi: Vec3) -> f32 {
         match self.strategy(strategy) {
             Strategy::AreaLight(_) => area::pdf(&self.area_lights[strategy].1, p, wi),
+            Strategy::EmissiveShape(_) => area::pdf(&self.shape_light(strategy, p), p, wi),
             Strategy::EmissiveTriangles => self.triangles.as_ref().map_or(0.0, |t| t.pdf(p, wi)),
             Strategy::Environment => self.sky.as_ref().map_or(0.0, |s| s.pdf(n, wi)),
         }
+    }
+
+    /// The emissive shape of strategy `strategy` as the area light `p` sees.
+    #[inline]
+    fn shape_light(&self, strategy: usize, p: Vec3) -> Light {
+        facing(&self.shapes[strategy - self.area_lights.len()].1, p)
     }
 
     /// The closest area-light surface (sphere, rect, disk lights only — they are not in the
@@ -182,6 +243,27 @@ impl Emitters {
     /// the ray.
     pub fn hit(&self, ray: &Ray) -> Option<(f32, Rgb)> {
         self.hit_light(ray).map(|h| (h.t, h.radiance))
+    }
+}
+
+/// A two-sided emitter as the one-sided light that point `p` sees: a disk turned to face
+/// `p` (from any point only one side of a flat surface is visible); a sphere unchanged (from
+/// outside only its outer side is visible; from inside [`area::sample`] gives nothing).
+#[inline]
+fn facing(light: &Light, p: Vec3) -> Light {
+    match *light {
+        Light::Disk {
+            center,
+            normal,
+            radius,
+            radiance,
+        } if (p - center).dot(normal) < 0.0 => Light::Disk {
+            center,
+            normal: -normal,
+            radius,
+            radiance,
+        },
+        l => l,
     }
 }
 

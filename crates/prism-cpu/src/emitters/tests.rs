@@ -87,7 +87,7 @@ fn polygon_irradiance(vertices: &[Vec3], p: Vec3, n: Vec3) -> f32 {
 }
 
 fn emitters(lights: &[Light]) -> Emitters {
-    Emitters::build(lights, &[], [], &Environment::default(), &[])
+    Emitters::build(lights, &[], &[], [], &Environment::default(), &[])
 }
 
 #[test]
@@ -211,7 +211,7 @@ fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
         t(9, flat, 1),
         t(12, a, 9),
     ];
-    let e = Emitters::build(&[], &emission, tris, &Environment::default(), &[]);
+    let e = Emitters::build(&[], &emission, &[], tris, &Environment::default(), &[]);
     let set = e.emissive_triangles().expect("two emit");
     assert_eq!(
         set.len(),
@@ -250,7 +250,8 @@ fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
     assert!(close(pdf_integral(&e, 0, p, n, 1024), 1.0, 1e-2));
     // Nothing emits: no strategy.
     assert_eq!(
-        Emitters::build(&[], &[Rgb::BLACK], tris, &Environment::default(), &[]).strategy_count(),
+        Emitters::build(&[], &[Rgb::BLACK], &[], tris, &Environment::default(), &[])
+            .strategy_count(),
         0
     );
 }
@@ -258,7 +259,7 @@ fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
 #[test]
 fn constant_environment_gives_pi_l_cosine_weighted_or_uniform() {
     let l = Rgb::new(0.3, 0.6, 0.9);
-    let e = Emitters::build(&[], &[], [], &Environment::Constant(l), &[]);
+    let e = Emitters::build(&[], &[], &[], [], &Environment::Constant(l), &[]);
     assert_eq!(e.strategy(0), Strategy::Environment);
     let n = Vec3::new(1.0, 2.0, 3.0).normalize();
     let p = Vec3::new(5.0, -1.0, 2.0);
@@ -280,7 +281,8 @@ fn constant_environment_gives_pi_l_cosine_weighted_or_uniform() {
     assert!(close(pdf_integral(&e, 0, p, n, 512), 1.0, 1e-3));
     assert!(close(pdf_integral(&e, 0, p, Vec3::ZERO, 64), 1.0, 1e-5));
     assert_eq!(
-        Emitters::build(&[], &[], [], &Environment::Constant(Rgb::BLACK), &[]).strategy_count(),
+        Emitters::build(&[], &[], &[], [], &Environment::Constant(Rgb::BLACK), &[])
+            .strategy_count(),
         0
     );
 }
@@ -325,7 +327,7 @@ fn environment_map_is_importance_sampled_without_bias() {
             texture: 0,
             scale: Rgb::new(1.0, 2.0, 2.0),
         };
-        let e = Emitters::build(&[], &[], [], &env, &textures);
+        let e = Emitters::build(&[], &[], &[], [], &env, &textures);
         assert_eq!(e.strategy_count(), 1);
         let sky = e.sky().unwrap();
         // The bright block is toward +z (u ≈ 0 or 1) and above the horizon (v in ¼..½).
@@ -361,7 +363,7 @@ fn environment_map_is_importance_sampled_without_bias() {
         scale: Rgb::WHITE,
     };
     assert_eq!(
-        Emitters::build(&[], &[], [], &env, &black).strategy_count(),
+        Emitters::build(&[], &[], &[], [], &env, &black).strategy_count(),
         0
     );
     let env = Environment::Map {
@@ -369,7 +371,7 @@ fn environment_map_is_importance_sampled_without_bias() {
         scale: Rgb::BLACK,
     };
     assert_eq!(
-        Emitters::build(&[], &[], [], &env, &[map(0.1, 1.0)]).strategy_count(),
+        Emitters::build(&[], &[], &[], [], &env, &[map(0.1, 1.0)]).strategy_count(),
         0
     );
 }
@@ -554,7 +556,7 @@ fn importance_sampling_a_sunny_map_beats_cosine_sampling() {
         texture: 0,
         scale: Rgb::WHITE,
     };
-    let e = Emitters::build(&[], &[], [], &env, &textures);
+    let e = Emitters::build(&[], &[], &[], [], &env, &textures);
     let sky = e.sky().unwrap();
     let n = Vec3::Y;
     let want = map_irradiance(sky, n).r;
@@ -577,4 +579,90 @@ fn importance_sampling_a_sunny_map_beats_cosine_sampling() {
         "sun-and-sky irradiance, 16 samples: relative RMS error {is:.4} (map importance) vs {cos:.4} (cosine)"
     );
     assert!(is < 0.1 * cos, "{is} vs {cos}");
+}
+
+#[test]
+fn emissive_spheres_and_disks_are_sampled_like_area_lights_and_disks_from_both_sides() {
+    let l = Rgb::new(3.0, 2.0, 1.0);
+    let emission = [Rgb::BLACK, l];
+    let shape = |geometry, material| prism_core::Shape { geometry, material };
+    let (r, h) = (0.7f32, 1.3f32);
+    let shapes = [
+        shape(
+            ShapeGeometry::Plane {
+                point: Vec3::ZERO,
+                normal: Vec3::Y,
+            },
+            1,
+        ),
+        shape(
+            ShapeGeometry::Sphere {
+                center: Vec3::new(0.0, 3.0, 0.0),
+                radius: 0.5,
+            },
+            1,
+        ),
+        shape(
+            ShapeGeometry::Sphere {
+                center: Vec3::new(5.0, 3.0, 0.0),
+                radius: 0.5,
+            },
+            0,
+        ),
+        shape(
+            ShapeGeometry::Disk {
+                center: Vec3::new(0.0, h, 0.0),
+                normal: Vec3::Y,
+                radius: r,
+            },
+            1,
+        ),
+        shape(
+            ShapeGeometry::Box {
+                min: Vec3::splat(4.0),
+                max: Vec3::splat(5.0),
+            },
+            1,
+        ),
+    ];
+    let lights = [Light::Point {
+        position: Vec3::ONE,
+        intensity: Rgb::WHITE,
+    }];
+    let e = Emitters::build(
+        &lights,
+        &emission,
+        &shapes,
+        [],
+        &Environment::default(),
+        &[],
+    );
+    assert_eq!(
+        e.strategy_count(),
+        2,
+        "the emissive sphere and disk; not planes or boxes"
+    );
+    assert_eq!(e.strategy(0), Strategy::EmissiveShape(1));
+    assert_eq!(e.strategy(1), Strategy::EmissiveShape(3));
+    assert_eq!(
+        (e.shape_strategy(1), e.shape_strategy(3)),
+        (Some(0), Some(1))
+    );
+    assert_eq!((e.shape_strategy(0), e.shape_strategy(2)), (None, None));
+    // The sphere: the same estimator as the sphere light.
+    let p = Vec3::new(0.0, 0.0, 0.0);
+    let got = irradiance(&e, 0, p, Vec3::Y, 64, 1);
+    let want = l * (PI * (0.5f32 / 3.0).powi(2));
+    assert!(close(got.r, want.r, 1e-3), "{got:?} vs {want:?}");
+    // The disk, whose normal points away from p: seen from below and from above alike.
+    let want = PI * l.r * r * r / (r * r + h * h);
+    let below = irradiance(&e, 1, p, Vec3::Y, 128, 1).r;
+    let above = irradiance(&e, 1, Vec3::new(0.0, 2.0 * h, 0.0), Vec3::NEG_Y, 128, 1).r;
+    assert!(
+        close(below, want, 1e-3) && close(above, want, 1e-3),
+        "{below} {above} {want}"
+    );
+    assert!(close(pdf_integral(&e, 1, p, Vec3::Y, 1024), 1.0, 1e-2));
+    // Shapes are in the BVH: `hit` reports area lights only.
+    assert!(e.hit(&Ray::new(p, Vec3::Y)).is_none());
 }
