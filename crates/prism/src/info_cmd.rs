@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use prism_core::{Albedo, Light, Material};
+use prism_core::{Albedo, Environment, Light, Material};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -92,6 +92,23 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         scene.lights.len(),
         join(&lights)
     );
+    match scene.environment {
+        Environment::Constant(c) => {
+            println!("  environment: constant [{}, {}, {}]", c.r, c.g, c.b)
+        }
+        Environment::Map { texture, scale } => {
+            let t = &scene.textures[texture as usize];
+            println!(
+                "  environment: {}×{} equirectangular map × [{}, {}, {}] (a light for the cook \
+                 integrator)",
+                t.width(),
+                t.height(),
+                scale.r,
+                scale.g,
+                scale.b
+            )
+        }
+    }
     if report.cameras.is_empty() {
         println!("  cameras in the file: none");
     } else {
