@@ -25,20 +25,40 @@ const SOBOL_DIM1: [u32; 32] = {
     v
 };
 
+/// [`SOBOL_DIM1`] folded per index byte: `SOBOL_DIM1_BYTES[k][b]` is the XOR of the direction
+/// numbers of the set bits of byte value `b` in byte `k` of the index, so the matrix–vector
+/// product takes four lookups instead of a loop over 32 (unpredictable) bits.
+const SOBOL_DIM1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let mut v = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if b & (1 << bit) != 0 {
+                    v ^= SOBOL_DIM1[8 * k + bit];
+                }
+                bit += 1;
+            }
+            t[k][b] = v;
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+};
+
 /// The first two Sobol dimensions of `index`, as 32-bit fractions.
 #[inline]
 pub fn sobol_pair(index: u32) -> (u32, u32) {
     let d0 = index.reverse_bits();
-    let mut d1 = 0;
-    let mut bits = index;
-    let mut i = 0;
-    while bits != 0 {
-        if bits & 1 != 0 {
-            d1 ^= SOBOL_DIM1[i];
-        }
-        bits >>= 1;
-        i += 1;
-    }
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    let d1 = SOBOL_DIM1_BYTES[0][b0 as usize]
+        ^ SOBOL_DIM1_BYTES[1][b1 as usize]
+        ^ SOBOL_DIM1_BYTES[2][b2 as usize]
+        ^ SOBOL_DIM1_BYTES[3][b3 as usize];
     (d0, d1)
 }
 
@@ -141,6 +161,22 @@ mod tests {
                 seen[cell as usize] = true;
             }
         }
+    }
+
+    #[test]
+    fn the_byte_tables_equal_the_bit_loop() {
+        let by_bits = |index: u32| {
+            (0..32)
+                .filter(|i| index & (1 << i) != 0)
+                .fold(0u32, |d, i| d ^ SOBOL_DIM1[i])
+        };
+        let mut x = 0x1234_5678u64;
+        for _ in 0..10_000 {
+            x = splitmix64(x);
+            let index = x as u32;
+            assert_eq!(sobol_pair(index).1, by_bits(index));
+        }
+        assert_eq!(sobol_pair(u32::MAX).1, by_bits(u32::MAX));
     }
 
     #[test]

@@ -254,23 +254,24 @@ fn furnace_image(material: Material, spp: u32) -> Vec<Rgb> {
 
 #[test]
 fn furnace_glossy_conductors_never_brighten_and_lose_little_at_low_roughness() {
+    // The sky is also sampled as a light by the glossy lobe (MIS), so single samples may
+    // exceed 1 while their expectation does not: the sphere's mean must stay at or below 1,
+    // every pixel within its noise of it.
     for roughness in [0.05f32, 0.1, 0.3, 0.6, 1.0] {
         let img = furnace_image(
             Material::Mirror {
                 tint: Rgb::WHITE,
                 roughness,
             },
-            64,
+            256,
         );
         let brightest = img.iter().map(|p| p.max_channel()).fold(0.0f32, f32::max);
-        assert!(
-            brightest <= 1.0 + 1e-5,
-            "roughness {roughness}: {brightest}"
-        );
         let mean = img.iter().map(|p| p.g as f64).sum::<f64>() / img.len() as f64;
         eprintln!(
             "conductor furnace: roughness {roughness}: mean {mean:.4}, brightest {brightest:.5}"
         );
+        assert!(mean <= 1.0 + 2e-3, "roughness {roughness}: mean {mean}");
+        assert!(brightest <= 1.03, "roughness {roughness}: {brightest}");
         if roughness <= 0.3 {
             assert!(mean >= 0.95, "roughness {roughness} keeps only {mean:.4}");
         }

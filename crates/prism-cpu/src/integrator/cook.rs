@@ -20,12 +20,18 @@
 //!   with its shadow ray — penumbras and soft sky shadows;
 //! - what emits is seen by camera, mirror and glossy rays: area lights (which are not in the
 //!   BVH, [`crate::emitters::Emitters::hit`]), emissive surfaces and the environment. Diffuse
-//!   surfaces spawn no rays, so no light is counted twice and no MIS is needed.
+//!   surfaces spawn no rays, so nothing is counted twice there;
+//! - glossy lobes gather light both ways and weight them by multiple importance sampling with
+//!   the power heuristic (Veach & Guibas 1995): one light sample per emitter strategy, and the
+//!   reflected ray, whose emitter hit (area light, emissive surface, sky) is weighted against
+//!   the density with which the lights would have sampled its direction. Point, spot and
+//!   directional lights give glossy highlights by light sampling alone.
 //!
 //! With the pixel centre, aperture 0, a closed shutter, roughness 0 and point lights, every
 //! branch here is the Whitted integrator's, so `cook` reduces to `whitted`.
 
 use super::TraceStats;
+use crate::accel::Hit;
 use crate::microfacet::Ggx;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::sampler::Sampler;
@@ -40,6 +46,25 @@ const SHADOW_EPSILON: f32 = 1e-4;
 
 /// The medium a ray travels through: vacuum, or the inside of a dielectric (its σa).
 type Medium = Option<Rgb>;
+
+/// Where a ray drawn from a glossy lobe left, for weighting the emission it finds against
+/// light sampling (multiple importance sampling).
+#[derive(Clone, Copy, Debug)]
+struct LobeSample {
+    /// The shading point it left.
+    p: Vec3,
+    /// The shading normal there, on the side it left.
+    n: Vec3,
+    /// The lobe's solid-angle density of its direction.
+    pdf: f32,
+}
+
+/// The power heuristic `a² / (a² + b²)` (Veach & Guibas 1995, β = 2).
+#[inline]
+fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+}
 
 /// The distributed ray tracer over a world, with the recursion limits of the Whitted one.
 pub struct Cook<'a> {
@@ -62,17 +87,35 @@ impl<'a> Cook<'a> {
     /// from `sampler` (counted as a primary ray).
     pub fn radiance<S: Sampler>(&self, ray: &Ray, sampler: &mut S, stats: &mut TraceStats) -> Rgb {
         stats.rays.primary += 1;
-        self.trace(ray, 0, Rgb::WHITE, None, sampler, stats)
+        self.trace(ray, 0, Rgb::WHITE, None, None, sampler, stats)
+    }
+
+    /// The MIS weight of emission found along a ray drawn from a glossy lobe (`from`), given
+    /// the density with which light sampling from the same point picks that direction; 1 for
+    /// rays that light sampling cannot produce (camera, specular, dielectric rays).
+    #[inline]
+    fn lobe_weight(
+        &self,
+        from: &Option<LobeSample>,
+        light_pdf: impl FnOnce(&LobeSample) -> f32,
+    ) -> f32 {
+        match from {
+            None => 1.0,
+            Some(l) => power_heuristic(l.pdf, light_pdf(l)),
+        }
     }
 
     /// Radiance along `ray` at recursion `depth`, whose contribution to the pixel is scaled
-    /// by `weight`, travelling through `medium`.
+    /// by `weight`, travelling through `medium`; `from` when the ray was drawn from a glossy
+    /// lobe.
+    #[allow(clippy::too_many_arguments)]
     fn trace<S: Sampler>(
         &self,
         ray: &Ray,
         depth: u32,
         weight: Rgb,
         medium: Medium,
+        from: Option<LobeSample>,
         sampler: &mut S,
         stats: &mut TraceStats,
     ) -> Rgb {
@@ -82,16 +125,30 @@ impl<'a> Cook<'a> {
             t_max: hit.map_or(ray.t_max, |h| h.t),
             ..*ray
         };
-        if let Some((t, le)) = self.world.emitters.hit(&before) {
-            return medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, t)) * le;
+        let emitters = &self.world.emitters;
+        if let Some(light) = emitters.hit_light(&before) {
+            let w = self.lobe_weight(&from, |l| emitters.pdf(light.strategy, l.p, l.n, ray.dir));
+            return medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, light.t))
+                * (w * light.radiance);
         }
         let Some(hit) = hit else {
-            return self.world.escaped(ray.dir);
+            let w = match emitters.sky() {
+                Some(_) => self.lobe_weight(&from, |l| {
+                    emitters.pdf(emitters.strategy_count() - 1, l.p, l.n, ray.dir)
+                }),
+                None => 1.0,
+            };
+            return w * self.world.escaped(ray.dir);
         };
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
         let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
         let emitted = self.world.emission(surf.material);
+        let emitted = if emitted.is_black() || from.is_none() {
+            emitted
+        } else {
+            emitted * self.emitter_weight(&from, &hit, &surf, ray)
+        };
         let l = match self.world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = self.world.albedo(&albedo, &surf);
@@ -157,6 +214,30 @@ impl<'a> Cook<'a> {
             }
         };
         transmittance * (emitted + l)
+    }
+
+    /// The MIS weight of the emission of the surface `surf` (hit `hit` of `ray`) found by a
+    /// ray drawn from a glossy lobe: emissive triangles and emissive shapes are light-sampled.
+    fn emitter_weight(
+        &self,
+        from: &Option<LobeSample>,
+        hit: &Hit,
+        surf: &SurfaceHit,
+        ray: &Ray,
+    ) -> f32 {
+        let emitters = &self.world.emitters;
+        let triangles = self.world.accel.triangle_count();
+        self.lobe_weight(from, |l| {
+            if hit.prim < triangles {
+                emitters
+                    .emissive_triangles()
+                    .map_or(0.0, |t| t.pdf_hit(hit.prim, l.p, surf.p))
+            } else {
+                emitters
+                    .shape_strategy((hit.prim - triangles) as usize)
+                    .map_or(0.0, |s| emitters.pdf(s, l.p, l.n, ray.dir))
+            }
+        })
     }
 
     /// Direct light on a Lambertian surface (two-sided: lit on the side the ray came from):
@@ -244,8 +325,8 @@ impl<'a> Cook<'a> {
     }
 
     /// Radiance reflected by a (glossy) mirror at `surf` toward `−ray.dir`, per unit tint:
-    /// the perfect reflection for roughness 0, else the reflection about a GGX visible normal
-    /// times `G2/G1`.
+    /// the perfect reflection for roughness 0; else the GGX lobe's direct light
+    /// ([`Cook::glossy_direct`]) plus the reflection about a visible normal, times `G2/G1`.
     #[allow(clippy::too_many_arguments)]
     fn reflected<S: Sampler>(
         &self,
@@ -267,25 +348,115 @@ impl<'a> Cook<'a> {
             1.0
         };
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
-        let (dir, lobe) = if roughness == 0.0 {
-            (reflect(ray.dir, ns), 1.0)
-        } else {
-            let u = sampler.next_2d();
-            let frame = shading_frame(ns, ng, ray.dir);
-            let ggx = Ggx::from_roughness(roughness);
-            let wo = frame.to_local(-ray.dir);
-            let m = ggx.sample_visible_normal(wo, u);
-            let wi = reflect(-wo, m);
-            let dir = frame.to_world(wi);
-            if wi.z <= 0.0 || dir.dot(ng) <= 0.0 {
-                // Below the macro surface: this single-scattering model absorbs it.
-                return Rgb::BLACK;
-            }
-            (dir, ggx.g2(wo, wi) / ggx.g1(wo))
+        if roughness == 0.0 {
+            stats.rays.reflection += 1;
+            let r = spawn(surf, reflect(ray.dir, ns), ray.time);
+            return self.trace(&r, depth + 1, weight, medium, None, sampler, stats);
+        }
+        let frame = shading_frame(ns, ng, ray.dir);
+        let ggx = Ggx::from_roughness(roughness);
+        let wo = frame.to_local(-ray.dir);
+        let direct = self.glossy_direct(surf, ray.time, &frame, ng, &ggx, wo, sampler, stats);
+        let m = ggx.sample_visible_normal(wo, sampler.next_2d());
+        let wi = reflect(-wo, m);
+        let dir = frame.to_world(wi);
+        if wi.z <= 0.0 || dir.dot(ng) <= 0.0 {
+            // Below the macro surface: this single-scattering model absorbs it.
+            return direct;
+        }
+        let lobe = ggx.g2(wo, wi) / ggx.g1(wo);
+        let from = LobeSample {
+            p: surf.p,
+            n: frame.n,
+            pdf: ggx.reflection_pdf(wo, wi),
         };
         stats.rays.reflection += 1;
         let r = spawn(surf, dir, ray.time);
-        lobe * self.trace(&r, depth + 1, weight * lobe, medium, sampler, stats)
+        direct
+            + lobe
+                * self.trace(
+                    &r,
+                    depth + 1,
+                    weight * lobe,
+                    medium,
+                    Some(from),
+                    sampler,
+                    stats,
+                )
+    }
+
+    /// Direct light reflected by a GGX lobe (per unit tint; `ωo = wo` in `frame`): for point,
+    /// spot and directional lights `D·G2/(4 cos θo) · E`, for each emitter strategy one light
+    /// sample `D·G2/(4 cos θo) · L_e/pdf_ω` weighted by the power heuristic against the lobe's
+    /// density `G1·D/(4 cos θo)`, each with its shadow ray.
+    #[allow(clippy::too_many_arguments)]
+    fn glossy_direct<S: Sampler>(
+        &self,
+        surf: &SurfaceHit,
+        time: f32,
+        frame: &Frame,
+        ng: Vec3,
+        ggx: &Ggx,
+        wo: Vec3,
+        sampler: &mut S,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        let origin = offset_ray_origin(surf.p, ng);
+        // f·cos θi for light arriving from unit local direction wi (microfacet BRDF with the
+        // tint as its reflectance), and the lobe's density of wi.
+        let lobe = |wi: Vec3| -> Option<(f32, f32)> {
+            if wi.z <= 0.0 {
+                return None;
+            }
+            let h = (wo + wi).normalize_or_zero();
+            let f_cos = ggx.d(h) * ggx.g2(wo, wi) / (4.0 * wo.z);
+            Some((f_cos, ggx.reflection_pdf(wo, wi)))
+        };
+        let visible = |wi: Vec3, distance: f32, stats: &mut TraceStats| {
+            stats.rays.shadow += 1;
+            let shadow = if distance.is_finite() {
+                let to = surf.p + distance * wi - origin;
+                let d = to.length();
+                Ray::segment(origin, to / d, d * (1.0 - SHADOW_EPSILON))
+            } else {
+                Ray::new(origin, wi)
+            };
+            !self.world.accel.any_hit(&shadow.at_time(time))
+        };
+        let mut l = Rgb::BLACK;
+        for light in self.world.lights.iter().filter(|l| !l.is_area()) {
+            let Some(ls) = crate::light::sample_light(light, surf.p) else {
+                continue;
+            };
+            if ng.dot(ls.wi) <= 0.0 {
+                continue;
+            }
+            let Some((f_cos, _)) = lobe(frame.to_local(ls.wi)) else {
+                continue;
+            };
+            if f_cos > 0.0 && visible(ls.wi, ls.distance, stats) {
+                l += f_cos * ls.irradiance;
+            }
+        }
+        let emitters = &self.world.emitters;
+        for strategy in 0..emitters.strategy_count() {
+            let u = sampler.next_2d();
+            let u_pick = sampler.next_1d();
+            let Some(ls) = emitters.sample(strategy, surf.p, frame.n, u, u_pick) else {
+                continue;
+            };
+            if ng.dot(ls.wi) <= 0.0 {
+                continue;
+            }
+            let Some((f_cos, lobe_pdf)) = lobe(frame.to_local(ls.wi)) else {
+                continue;
+            };
+            if f_cos > 0.0 && visible(ls.wi, ls.distance, stats) {
+                let light_pdf = emitters.pdf(strategy, surf.p, frame.n, ls.wi);
+                l += (f_cos * power_heuristic(light_pdf, lobe_pdf)) * ls.radiance_over_pdf;
+            }
+        }
+        l
     }
 
     /// A smooth dielectric interface, exactly the Whitted integrator's: Fresnel splits the
@@ -316,7 +487,7 @@ impl<'a> Cook<'a> {
         if fr > 0.0 && self.admit(depth, weight * fr, stats) {
             let r = spawn(surf, reflect(ray.dir, n), ray.time);
             stats.rays.reflection += 1;
-            l += fr * self.trace(&r, depth + 1, weight * fr, medium, sampler, stats);
+            l += fr * self.trace(&r, depth + 1, weight * fr, medium, None, sampler, stats);
         }
         if ft > 0.0
             && self.admit(depth, weight * ft, stats)
@@ -325,7 +496,7 @@ impl<'a> Cook<'a> {
             let t = spawn(surf, dir, ray.time);
             let inside = entering.then_some(interface.absorption);
             stats.rays.refraction += 1;
-            l += ft * self.trace(&t, depth + 1, weight * ft, inside, sampler, stats);
+            l += ft * self.trace(&t, depth + 1, weight * ft, inside, None, sampler, stats);
         }
         l
     }
@@ -400,7 +571,7 @@ impl<'a> Cook<'a> {
             stats.rays.refraction += 1;
         }
         let r = spawn(surf, dir, ray.time);
-        lobe * self.trace(&r, depth + 1, weight, next_medium, sampler, stats)
+        lobe * self.trace(&r, depth + 1, weight, next_medium, None, sampler, stats)
     }
 }
 
