@@ -194,16 +194,21 @@ pub struct RenderArgs {
 
     /// Radius of the thin lens in scene units (0 = pinhole: everything sharp), overriding the
     /// scene's camera. Depth of field is rendered by the `cook` integrator.
-    #[arg(long, value_name = "RADIUS", conflicts_with = "f_number")]
+    #[arg(
+        long,
+        value_name = "RADIUS",
+        conflicts_with = "f_number",
+        allow_negative_numbers = true
+    )]
     pub aperture: Option<f32>,
 
     /// The aperture as an f-number of a full-frame (24 mm high) sensor, instead of --aperture.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub f_number: Option<f32>,
 
     /// Distance of the plane in focus along the view direction, scene units, overriding the
     /// scene's camera.
-    #[arg(long, value_name = "DISTANCE")]
+    #[arg(long, value_name = "DISTANCE", allow_negative_numbers = true)]
     pub focus: Option<f32>,
 
     /// Sample sequence of the `cook` integrator: `sobol` (Owen-scrambled, the default) or
@@ -213,7 +218,7 @@ pub struct RenderArgs {
 
     /// Stop after the last whole pass (of one sample per pixel) that starts within SECONDS
     /// of the start of rendering, even if fewer than --spp samples were taken.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub time_limit: Option<f64>,
 
     /// Which of a glTF file's cameras to render through, counted from 0 as `prism info`
