@@ -8,16 +8,18 @@
 
 use crate::error::{LoadReport, SceneError};
 use crate::framing;
+use crate::gltf_animation::{Animations, Interpolation, Track};
 use crate::image_texture;
 use crate::load::{LoadOptions, read_bytes};
+use crate::motion_keys;
 use crate::scene::{Mesh, Scene};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::json::validation::{Checked, Validate};
 use prism_core::{
-    Albedo, AlphaMask, Environment, Instance, Light, Material, Rgb, Texture, UvTransform, View,
-    Wrap,
+    Albedo, AlphaMask, Environment, Instance, Light, Material, Motion, MotionTarget, Rgb, Texture,
+    UvTransform, View, Wrap,
 };
-use prism_math::{Mat4, Vec2, Vec3};
+use prism_math::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -37,6 +39,14 @@ pub const SUPPORTED_EXTENSIONS: [&str; 8] = [
 /// The most elements one accessor may have (a guard against a `count` that would commit
 /// gigabytes for an accessor without a buffer view).
 const MAX_ACCESSOR_ELEMENTS: usize = 1 << 26;
+
+/// Evenly spaced instants at which animated nodes are sampled over the shutter (the
+/// animation's own keys inside the shutter are added).
+const MOTION_SAMPLES: usize = 17;
+
+/// The nodes from a root down to a node: index, rest `(translation, rotation, scale)` and
+/// local matrix of each.
+type Chain = Vec<(usize, (Vec3, Quat, Vec3), Mat4)>;
 
 /// The deepest node hierarchy followed.
 const MAX_NODE_DEPTH: usize = 256;
@@ -207,9 +217,47 @@ impl<'p> Loader<'p> {
                 ));
             }
         }
-        if doc.animations().next().is_some() {
-            self.ignore("animations are ignored (the scene is rendered at rest)");
-        }
+        // Animations play when a frame time or a shutter is asked for; otherwise the scene is
+        // shown at rest, as it always was.
+        let animated = options.time.is_some() || options.shutter.is_some();
+        let frame_time = options.time.unwrap_or(0.0);
+        let animations = if doc.animations().next().is_none() {
+            None
+        } else if animated {
+            Some(self.animations()?)
+        } else {
+            self.ignore(
+                "animations are ignored (the scene is rendered at rest; --time or --shutter \
+                 plays them)",
+            );
+            None
+        };
+        // The instants at which moving nodes are sampled into keys: evenly over the shutter
+        // around the frame time, plus every key of the animation inside it.
+        let shutter = options
+            .shutter
+            .map(|[open, close]| [frame_time + open, frame_time + close])
+            .filter(|[open, close]| close > open);
+        let key_times: Vec<f32> = match (&animations, shutter) {
+            (Some(anim), Some([open, close])) => {
+                let mut times: Vec<f32> = (0..MOTION_SAMPLES)
+                    .map(|i| open + (close - open) * i as f32 / (MOTION_SAMPLES - 1) as f32)
+                    .collect();
+                times.extend(
+                    anim.nodes
+                        .values()
+                        .flat_map(|n| [&n.translation, &n.rotation, &n.scale])
+                        .flatten()
+                        .flat_map(|t| t.times().iter().copied())
+                        .filter(|&t| t > open && t < close),
+                );
+                times.sort_by(f32::total_cmp);
+                times.dedup();
+                times
+            }
+            _ => Vec::new(),
+        };
+        let mut motion = Vec::new();
 
         // Materials: every glTF material, then the glTF default material.
         let mut mapped = Vec::new();
@@ -248,6 +296,8 @@ impl<'p> Loader<'p> {
         // The node hierarchy of the default scene.
         let mut instances = Vec::new();
         let mut cameras: Vec<(usize, Mat4)> = Vec::new();
+        // With animations: the node chain (root first) of each camera, for its motion.
+        let mut camera_chains: Vec<Chain> = Vec::new();
         let mut lights = Vec::new();
         let scene = doc.default_scene().or_else(|| doc.scenes().next());
         if scene.is_none() && doc.nodes().next().is_some() {
@@ -257,13 +307,13 @@ impl<'p> Loader<'p> {
             ));
         }
         if let Some(scene) = scene {
-            let mut stack: Vec<(gltf::Node, Mat4, usize)> = scene
+            let mut stack: Vec<(gltf::Node, Mat4, usize, Chain)> = scene
                 .nodes()
-                .map(|n| (n, Mat4::IDENTITY, 0))
+                .map(|n| (n, Mat4::IDENTITY, 0, Vec::new()))
                 .collect::<Vec<_>>();
             stack.reverse();
             let mut visits = 0usize;
-            while let Some((node, parent, depth)) = stack.pop() {
+            while let Some((node, parent, depth, mut chain)) = stack.pop() {
                 visits += 1;
                 if depth > MAX_NODE_DEPTH || visits > 4 * doc.nodes().len() + 16 {
                     return Err(self.err(format!(
@@ -272,7 +322,15 @@ impl<'p> Loader<'p> {
                     )));
                 }
                 let local = Mat4::from_cols_array_2d(&node.transform().matrix());
-                let world = parent * local;
+                let world = match &animations {
+                    None => parent * local,
+                    Some(anim) => {
+                        let (t, r, sc) = node.transform().decomposed();
+                        let rest = (Vec3::from(t), Quat::from_array(r), Vec3::from(sc));
+                        chain.push((node.index(), rest, local));
+                        anim.world(&chain, frame_time)
+                    }
+                };
                 if !world.is_finite() {
                     return Err(self.err(format!(
                         "nodes[{}]: the transform is not finite",
@@ -286,6 +344,22 @@ impl<'p> Loader<'p> {
                     if let Some(Some(m)) = mesh_map.get(mesh.index()) {
                         let det = world.determinant();
                         if det.abs() > 1e-30 && det.is_finite() {
+                            if let Some(anim) = &animations
+                                && !key_times.is_empty()
+                                && anim.moves(&chain.iter().map(|c| c.0).collect::<Vec<_>>())
+                            {
+                                match motion_keys::sample(&key_times, |t| anim.world(&chain, t)) {
+                                    Ok(keys) => motion.push(Motion {
+                                        target: MotionTarget::Instance(instances.len() as u32),
+                                        keys,
+                                    }),
+                                    Err(_) => self.ignore(
+                                        "animated nodes whose placement shears (a rotated \
+                                         non-uniform scale) or collapses do not move over the \
+                                         shutter; they are shown at the frame time",
+                                    ),
+                                }
+                            }
                             instances.push(Instance {
                                 mesh: *m,
                                 world_from_object: world,
@@ -297,12 +371,13 @@ impl<'p> Loader<'p> {
                 }
                 if let Some(camera) = node.camera() {
                     cameras.push((camera.index(), world));
+                    camera_chains.push(chain.clone());
                 }
                 if let Some(light) = self.light(&node, world)? {
                     lights.push(light);
                 }
                 for child in node.children().collect::<Vec<_>>().into_iter().rev() {
-                    stack.push((child, world, depth + 1));
+                    stack.push((child, world, depth + 1, chain.clone()));
                 }
             }
         }
@@ -355,12 +430,48 @@ impl<'p> Loader<'p> {
                 first
             }
         };
-        let view = chosen.and_then(|i| {
-            let m = cameras[i].1;
+        let view_at = |m: Mat4, i: usize| {
             let pos = m.w_axis.truncate();
             let forward = -m.z_axis.truncate();
             View::look_at(pos, pos + forward, m.y_axis.truncate(), perspective(i)?)
-        });
+        };
+        let view = chosen.and_then(|i| view_at(cameras[i].1, i));
+        // A camera under animated nodes moves over the shutter.
+        if let (Some(anim), Some(i), Some(_)) = (&animations, chosen, view) {
+            let chain = &camera_chains[i];
+            if !key_times.is_empty() && anim.moves(&chain.iter().map(|c| c.0).collect::<Vec<_>>()) {
+                let keys: Option<Vec<_>> = key_times
+                    .iter()
+                    .map(|&t| {
+                        let v = view_at(anim.world(chain, t), i)?;
+                        let mut key = motion_keys::key_from_matrix(t, &v.world_from_camera)?;
+                        key.scale = Vec3::ONE;
+                        Some(key)
+                    })
+                    .collect();
+                match keys {
+                    Some(mut keys) => {
+                        for k in 1..keys.len() {
+                            if keys[k - 1].rotation.dot(keys[k].rotation) < 0.0 {
+                                keys[k].rotation = -keys[k].rotation;
+                            }
+                        }
+                        motion.push(Motion {
+                            target: MotionTarget::Camera,
+                            keys,
+                        });
+                    }
+                    None => self.ignore(
+                        "the camera's animation passes through a degenerate placement; it is \
+                         shown at the frame time",
+                    ),
+                }
+            }
+        }
+        let view = match (view, shutter) {
+            (Some(v), Some([open, close])) => Some(v.with_shutter(open, close)),
+            (v, _) => v,
+        };
         if chosen.is_some() && view.is_none() {
             self.warnings.push(format!(
                 "{}: camera {} has a degenerate placement or field of view; a camera framing \
@@ -382,7 +493,7 @@ impl<'p> Loader<'p> {
             environment: Environment::default(),
             textures: std::mem::take(&mut self.textures),
             emission: Vec::new(),
-            motion: Vec::new(),
+            motion,
         };
         if mapped.iter().any(|m| !m.emission.is_black()) {
             scene.emission = mapped.iter().map(|m| m.emission).collect();
@@ -526,6 +637,93 @@ impl<'p> Loader<'p> {
                     ),
                 )
             })
+    }
+
+    /// The translation, rotation and scale channels of every animation (morph-target
+    /// weights are ignored); a property animated by two channels keeps the first.
+    fn animations(&mut self) -> Result<Animations, SceneError> {
+        use gltf::json::animation::{Interpolation as I, Property};
+        let root = self.doc.as_json().clone();
+        let (nodes, accessors) = (root.nodes.len(), root.accessors.len());
+        let mut out = Animations::default();
+        for (a, anim) in root.animations.iter().enumerate() {
+            for (c, channel) in anim.channels.iter().enumerate() {
+                let at = format!("animations[{a}].channels[{c}]");
+                let node = channel.target.node.value();
+                if node >= nodes {
+                    return Err(self.err(format!(
+                        "{at}: target node {node} does not exist ({nodes} nodes)"
+                    )));
+                }
+                let rotation = match channel.target.path {
+                    Checked::Valid(Property::Translation) | Checked::Valid(Property::Scale) => {
+                        false
+                    }
+                    Checked::Valid(Property::Rotation) => true,
+                    _ => {
+                        self.ignore("morph-target weight animations are ignored");
+                        continue;
+                    }
+                };
+                let Some(sampler) = anim.samplers.get(channel.sampler.value()) else {
+                    return Err(self.err(format!(
+                        "{at}: sampler {} does not exist ({} samplers)",
+                        channel.sampler.value(),
+                        anim.samplers.len()
+                    )));
+                };
+                let interpolation = match sampler.interpolation {
+                    Checked::Valid(I::Linear) => Interpolation::Linear,
+                    Checked::Valid(I::Step) => Interpolation::Step,
+                    Checked::Valid(I::CubicSpline) => Interpolation::CubicSpline,
+                    Checked::Invalid => {
+                        return Err(self.err(format!("{at}: unknown interpolation")));
+                    }
+                };
+                let (input, output) = (sampler.input.value(), sampler.output.value());
+                if input >= accessors || output >= accessors {
+                    return Err(self.err(format!(
+                        "{at}: its sampler's accessors {input} and {output} do not all exist \
+                         ({accessors} accessors)"
+                    )));
+                }
+                let doc = self.doc.clone();
+                let accessor = |i: usize| doc.accessors().nth(i).expect("index checked above");
+                let (times, n) = self.accessor(&accessor(input))?;
+                if n != 1 {
+                    return Err(self.err(format!("{at}: the input accessor must be scalar times")));
+                }
+                let (values, n) = self.accessor(&accessor(output))?;
+                let want = if rotation { 4 } else { 3 };
+                if n != want {
+                    return Err(self.err(format!(
+                        "{at}: the output accessor has {n} components, the property needs {want}"
+                    )));
+                }
+                let values = values
+                    .chunks_exact(n)
+                    .map(|v| {
+                        let w = if n == 4 { v[3] } else { 0.0 };
+                        Vec4::new(v[0] as f32, v[1] as f32, v[2] as f32, w as f32)
+                    })
+                    .collect();
+                let times = times.iter().map(|&t| t as f32).collect();
+                let track = Track::new(times, values, interpolation, rotation)
+                    .map_err(|e| self.err(format!("{at}: {e}")))?;
+                let tracks = out.nodes.entry(node).or_default();
+                let slot = match channel.target.path {
+                    Checked::Valid(Property::Translation) => &mut tracks.translation,
+                    Checked::Valid(Property::Rotation) => &mut tracks.rotation,
+                    _ => &mut tracks.scale,
+                };
+                if slot.is_some() {
+                    self.ignore("a second animation channel of the same node property is ignored");
+                } else {
+                    *slot = Some(track);
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// An accessor's values as `f64` (exact for every component type), `count × n`

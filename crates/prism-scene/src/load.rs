@@ -15,12 +15,19 @@ pub const MAX_SCENE_FILE_BYTES: u64 = 256 * 1024 * 1024;
 pub const SUPPORTED_EXTENSIONS: [&str; 5] = ["toml", "gltf", "glb", "obj", "ply"];
 
 /// Choices a caller makes about how a file becomes a scene.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct LoadOptions {
     /// Which of the file's cameras to use (glTF; counted from 0 in the order the default
     /// scene's nodes reach them, as `prism info` lists them). `None`: the first perspective
     /// camera.
     pub camera: Option<usize>,
+    /// The frame time T, seconds, at which glTF animations are shown (`prism render --time`).
+    /// With neither this nor `shutter`, animations are ignored and the scene is at rest.
+    pub time: Option<f32>,
+    /// The shutter `[open, close]`, seconds relative to the frame time (`prism render
+    /// --shutter`): glTF animations are sampled into motion keys over `[T + open, T + close]`
+    /// and the camera's shutter is that interval. `None`: the instant T, no motion blur.
+    pub shutter: Option<[f32; 2]>,
 }
 
 /// The scene [`builtin_default`] returns, `scenes/whitted-classic.toml` compiled in.
@@ -37,8 +44,41 @@ pub fn load(path: &Path) -> Result<(Scene, LoadReport), SceneError> {
 /// [`load`] with options. `.gltf`/`.glb` are glTF 2.0, `.obj` Wavefront OBJ (with its MTL
 /// files), `.ply` the Stanford polygon format; every file is read whole, under
 /// [`MAX_SCENE_FILE_BYTES`].
+///
+/// [`LoadOptions::time`] and [`LoadOptions::shutter`] apply to every format: with a shutter
+/// the camera's shutter becomes `[T + open, T + close]` (replacing a TOML `[camera] shutter`);
+/// with only a time, a scene with motion is shown at the instant `T` (shutter `[T, T]`).
 pub fn load_with(path: &Path, options: &LoadOptions) -> Result<(Scene, LoadReport), SceneError> {
-    load_at_depth(path, options, 0)
+    let invalid = |message: String| SceneError::Invalid {
+        path: path.to_owned(),
+        line: None,
+        column: None,
+        message,
+    };
+    let time = options.time.unwrap_or(0.0);
+    if !time.is_finite() {
+        return Err(invalid(format!(
+            "the frame time must be finite, got {time}"
+        )));
+    }
+    if let Some([open, close]) = options.shutter
+        && !(open.is_finite() && close.is_finite() && open <= close)
+    {
+        return Err(invalid(format!(
+            "the shutter must be finite with open ≤ close, got [{open}, {close}]"
+        )));
+    }
+    let (mut scene, report) = load_at_depth(path, options, 0)?;
+    match (options.shutter, options.time) {
+        (Some([open, close]), _) => {
+            scene.camera = scene.camera.with_shutter(time + open, time + close);
+        }
+        (None, Some(t)) if !scene.motion.is_empty() => {
+            scene.camera = scene.camera.with_shutter(t, t);
+        }
+        _ => {}
+    }
+    Ok((scene, report))
 }
 
 /// Loads a file named by an `[[include]]` of a file `depth − 1` includes deep.

@@ -230,3 +230,32 @@ fn bad_motion_is_refused_with_the_line_and_what_is_wrong() {
         "{e}"
     );
 }
+
+/// `--time` and `--shutter` (load options) apply to a TOML scene's camera too.
+#[test]
+fn load_options_replace_the_shutter_of_a_toml_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.toml");
+    let text = format!(
+        "{HEAD}\n[[shapes]]\ntype = \"sphere\"\ncenter = [0, 1, 0]\nradius = 0.5\nmaterial = \
+         \"white\"\nmotion = [{{ time = 0 }}, {{ time = 2, translate = [1, 0, 0] }}]\n"
+    );
+    std::fs::write(&path, text).unwrap();
+    let with = |time, shutter| {
+        let options = prism_scene::LoadOptions {
+            time,
+            shutter,
+            ..Default::default()
+        };
+        prism_scene::load_with(&path, &options)
+            .map(|(s, _)| (s.camera.shutter_open, s.camera.shutter_close))
+    };
+    assert_eq!(with(None, None).unwrap(), (0.0, 0.5));
+    assert_eq!(with(Some(1.0), Some([-0.25, 0.25])).unwrap(), (0.75, 1.25));
+    assert_eq!(with(None, Some([0.0, 2.0])).unwrap(), (0.0, 2.0));
+    assert_eq!(with(Some(1.5), None).unwrap(), (1.5, 1.5));
+    let e = with(None, Some([1.0, 0.0])).unwrap_err().to_string();
+    assert!(e.contains("s.toml") && e.contains("open ≤ close"), "{e}");
+    let e = with(Some(f32::NAN), None).unwrap_err().to_string();
+    assert!(e.contains("frame time must be finite"), "{e}");
+}

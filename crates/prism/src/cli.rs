@@ -188,6 +188,18 @@ pub struct RenderArgs {
     #[arg(long, value_name = "N")]
     pub camera: Option<usize>,
 
+    /// Frame time in seconds at which a glTF file's animations are shown (without --time or
+    /// --shutter they are ignored and the scene is at rest); with motion in a TOML scene and
+    /// no --shutter, the instant rendered.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true, value_parser = crate::time_arg::parse_time)]
+    pub time: Option<f32>,
+
+    /// Shutter interval `OPEN,CLOSE` in seconds relative to --time (default 0), open ≤ close:
+    /// glTF animations are sampled over it into motion keys, and it replaces a TOML
+    /// `[camera] shutter`. Moving geometry blurs over it with the `cook` integrator.
+    #[arg(long, value_name = "OPEN,CLOSE", allow_negative_numbers = true, value_parser = crate::time_arg::parse_shutter)]
+    pub shutter: Option<[f32; 2]>,
+
     /// Also write the render statistics (resolution, spp, time, rays by kind, Mrays/s,
     /// recursion depth, rays cut) as one JSON object to FILE.
     #[arg(long, value_name = "FILE")]

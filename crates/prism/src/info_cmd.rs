@@ -24,6 +24,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let start = Instant::now();
     let options = prism_scene::LoadOptions {
         camera: args.camera,
+        ..prism_scene::LoadOptions::default()
     };
     let (scene, report) = prism_scene::load_with(&args.scene, &options)?;
     let load_s = start.elapsed().as_secs_f64();

@@ -14,6 +14,7 @@ mod progress;
 mod render_cmd;
 mod scene_input;
 mod stats;
+mod time_arg;
 mod view;
 
 use clap::Parser;

@@ -131,7 +131,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     }
 
-    let input = scene_input::load_with(plan.scene.as_deref(), args.camera)?;
+    let options = prism_scene::LoadOptions {
+        camera: args.camera,
+        time: args.time,
+        shutter: args.shutter,
+    };
+    let input = scene_input::load_with(plan.scene.as_deref(), &options)?;
     for warning in &input.report.warnings {
         eprintln!("warning: {warning}");
     }

@@ -17,20 +17,23 @@ pub struct SceneInput {
     pub report: LoadReport,
 }
 
-/// [`load`] with a choice of the file's camera (`--camera N`; glTF).
-pub fn load_with(path: Option<&Path>, camera: Option<usize>) -> Result<SceneInput> {
-    match (path, camera) {
-        (Some(path), Some(_)) => {
-            let options = prism_scene::LoadOptions { camera };
-            let (scene, report) = prism_scene::load_with(path, &options)?;
+/// [`load`] with the loader's options: the file's camera (`--camera N`; glTF), the frame
+/// time and the shutter (`--time`, `--shutter`).
+pub fn load_with(path: Option<&Path>, options: &prism_scene::LoadOptions) -> Result<SceneInput> {
+    match path {
+        Some(path) if *options != prism_scene::LoadOptions::default() => {
+            let (scene, report) = prism_scene::load_with(path, options)?;
             Ok(SceneInput {
                 scene,
                 name: path.display().to_string(),
                 report,
             })
         }
-        (None, Some(_)) => anyhow::bail!("--camera needs a scene file"),
-        (_, None) => load(path),
+        None if options.camera.is_some() => anyhow::bail!("--camera needs a scene file"),
+        None if options.time.is_some() || options.shutter.is_some() => {
+            anyhow::bail!("--time and --shutter need a scene file")
+        }
+        _ => load(path),
     }
 }
 
