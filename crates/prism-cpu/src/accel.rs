@@ -8,6 +8,14 @@
 //!   transform can change without touching its mesh's BVH. Unbounded shapes (infinite planes)
 //!   are tested after the TLAS, in a short linear list.
 //!
+//! - Motion (see [`crate::motion_bounds`]): instances and shapes named by a [`Motion`] leave
+//!   the TLAS for a second one, the motion TLAS, holding one entry per time segment of each
+//!   moving item, bounded over that segment only; an entry whose time range does not hold
+//!   `ray.time` is skipped without testing the geometry. A moving instance is intersected in
+//!   its object space under its transform interpolated at `ray.time` (its BLAS is
+//!   unchanged), a moving shape where its translation puts it at `ray.time`. With nothing
+//!   moving there is no motion TLAS and the queries are those of a static scene.
+//!
 //! Instances whose transform is the identity are queried with the world ray itself, so meshes
 //! given in world space are intersected exactly as a flat loop would (same `t`, bit for bit).
 //! Other instances get the ray in object space (`M⁻¹·o`, `M⁻¹·d`, the direction not
@@ -361,19 +369,33 @@ impl SceneAccel {
     #[inline]
     fn to_object(&self, instance: usize, ray: &Ray) -> Ray {
         let placed = &self.instances[instance];
-        let moved;
-        let m = match (&placed.object_from_world, &placed.motion) {
-            (Some(m), _) => m,
-            (None, None) => return *ray,
-            (None, Some(motion)) => {
-                moved = motion.at(ray.time).matrix().inverse();
-                &moved
-            }
-        };
-        Ray {
+        let transformed = |m: &Mat4| Ray {
             origin: m.transform_point3(ray.origin),
             dir: m.transform_vector3(ray.dir),
             ..*ray
+        };
+        match &placed.object_from_world {
+            Some(m) => transformed(m),
+            None => match &placed.motion {
+                None => *ray,
+                Some(motion) => transformed(&motion.at(ray.time).matrix().inverse()),
+            },
+        }
+    }
+
+    /// Where shape `shape` is for `ray` (its static geometry when no shape moves).
+    #[inline]
+    fn shape_for<'a>(
+        &'a self,
+        shape: u32,
+        ray: &Ray,
+        moved: &'a mut ShapeGeometry,
+    ) -> &'a ShapeGeometry {
+        if self.shape_motion.is_empty() {
+            &self.shapes[shape as usize]
+        } else {
+            *moved = self.shape_at(shape as usize, ray.time);
+            moved
         }
     }
 
@@ -392,10 +414,17 @@ impl SceneAccel {
         Some(h.t)
     }
 
-    /// Closest hit of `ray` with shape `shape` as it is at `ray.time`, recorded in `best`.
+    /// Closest hit of `ray` with shape `shape`, whose geometry (at `ray.time`) is `geometry`,
+    /// recorded in `best`.
     #[inline]
-    fn hit_shape(&self, shape: u32, ray: &Ray, best: &mut Option<Hit>) -> Option<f32> {
-        let t = shape::intersect(&self.shape_at(shape as usize, ray.time), ray)?;
+    fn hit_shape(
+        &self,
+        shape: u32,
+        geometry: &ShapeGeometry,
+        ray: &Ray,
+        best: &mut Option<Hit>,
+    ) -> Option<f32> {
+        let t = shape::intersect(geometry, ray)?;
         *best = Some(Hit {
             t,
             prim: self.triangle_count + shape,
@@ -417,8 +446,9 @@ impl SceneAccel {
                     let instance = self.tlas_instances[item as usize] as usize;
                     self.hit_instance(instance, r, &mut best)
                 } else {
+                    // Still shapes only: their geometry as given.
                     let s = self.bounded_shapes[(item - n_inst) as usize];
-                    self.hit_shape(s, r, &mut best)
+                    self.hit_shape(s, &self.shapes[s as usize], r, &mut best)
                 }
             });
             if let Some(h) = &best {
@@ -433,15 +463,22 @@ impl SceneAccel {
                 }
                 match *item {
                     Moving::Instance(i) => self.hit_instance(i as usize, r, &mut best),
-                    Moving::Shape(s) => self.hit_shape(s, r, &mut best),
+                    Moving::Shape(s) => {
+                        self.hit_shape(s, &self.shape_at(s as usize, r.time), r, &mut best)
+                    }
                 }
             });
             if let Some(h) = &best {
                 t_max = h.t;
             }
         }
+        let mut moved = ShapeGeometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        };
         for &s in &self.unbounded_shapes {
-            self.hit_shape(s, &Ray { t_max, ..*ray }, &mut best);
+            let geometry = self.shape_for(s, ray, &mut moved);
+            self.hit_shape(s, geometry, &Ray { t_max, ..*ray }, &mut best);
             if let Some(h) = &best {
                 t_max = h.t;
             }
@@ -456,14 +493,14 @@ impl SceneAccel {
             let local = self.to_object(instance, r);
             self.instances[instance].mesh.bvh.any_hit(&local)
         };
-        let any_shape =
-            |s: u32, r: &Ray| shape::intersect(&self.shape_at(s as usize, r.time), r).is_some();
         let hit_tlas = self.tlas.as_ref().is_some_and(|tlas| {
             tlas.any_hit(ray, |item, r| {
                 if item < n_inst {
                     any_instance(self.tlas_instances[item as usize] as usize, r)
                 } else {
-                    any_shape(self.bounded_shapes[(item - n_inst) as usize], r)
+                    // Still shapes only: their geometry as given.
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    shape::intersect(&self.shapes[s as usize], r).is_some()
                 }
             })
         });
@@ -474,12 +511,23 @@ impl SceneAccel {
                     segment.contains(r.time)
                         && match *item {
                             Moving::Instance(i) => any_instance(i as usize, r),
-                            Moving::Shape(s) => any_shape(s, r),
+                            Moving::Shape(s) => {
+                                shape::intersect(&self.shape_at(s as usize, r.time), r).is_some()
+                            }
                         }
                 })
             })
         };
-        hit_tlas || hit_moving() || self.unbounded_shapes.iter().any(|&s| any_shape(s, ray))
+        let mut moved = ShapeGeometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        };
+        let mut hit_unbounded = || {
+            self.unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(self.shape_for(s, ray, &mut moved), ray).is_some())
+        };
+        hit_tlas || hit_moving() || hit_unbounded()
     }
 }
 
@@ -551,7 +599,7 @@ mod tests {
                 let Moving::Shape(s) = *item else {
                     unreachable!()
                 };
-                accel.hit_shape(s, r, &mut best)
+                accel.hit_shape(s, &accel.shape_at(s as usize, r.time), r, &mut best)
             });
             hits += usize::from(best.is_some());
             assert_eq!(
