@@ -119,6 +119,8 @@ pub struct SceneAccel {
     /// TLAS over the time segments of what moves: item `i` is `segments[i]`.
     motion_tlas: Option<Bvh>,
     segments: Vec<(TimeSegment, Moving)>,
+    /// Whether anything moves (else the queries walk the static path only).
+    moving: bool,
     triangle_count: u32,
 }
 
@@ -318,6 +320,7 @@ impl SceneAccel {
             let boxes: Vec<Aabb> = segments.iter().map(|(s, _)| s.bounds).collect();
             Some(Bvh::build(&boxes, &tlas_params())?)
         };
+        let moving = motion_tlas.is_some() || !shape_motion.is_empty();
         Ok(Self {
             instance_starts: placed.iter().map(|p| p.first_prim).collect(),
             instances: placed,
@@ -327,6 +330,7 @@ impl SceneAccel {
             tlas_instances,
             bounded_shapes,
             unbounded_shapes,
+            moving,
             motion_tlas,
             segments,
             triangle_count: first_prim,
@@ -349,6 +353,11 @@ impl SceneAccel {
         &self.instances[instance].mesh
     }
 
+    /// Whether anything (an instance or a shape) moves.
+    pub fn moves(&self) -> bool {
+        self.moving
+    }
+
     /// The keyframed `world_from_object` of instance `instance`, when it moves.
     pub fn instance_motion(&self, instance: usize) -> Option<&Motion> {
         self.instances[instance].motion.as_ref()
@@ -361,6 +370,20 @@ impl SceneAccel {
         match self.shape_motion.get(shape).and_then(Option::as_ref) {
             None => g,
             Some(m) => translated(g, m.at(time).translation),
+        }
+    }
+
+    /// `ray` in the object space of still instance `instance` (unchanged for identity
+    /// instances).
+    #[inline]
+    fn to_object_still(&self, instance: usize, ray: &Ray) -> Ray {
+        match &self.instances[instance].object_from_world {
+            None => *ray,
+            Some(m) => Ray {
+                origin: m.transform_point3(ray.origin),
+                dir: m.transform_vector3(ray.dir),
+                ..*ray
+            },
         }
     }
 
@@ -437,6 +460,59 @@ impl SceneAccel {
     /// The nearest hit in `(0, ray.t_max)`, if any, with moving geometry where it is at
     /// `ray.time`.
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        if self.moving {
+            return self.closest_hit_moving(ray);
+        }
+        // Nothing moves: the static scene's walk, untouched (TLAS item i is instance i).
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        if let Some(tlas) = &self.tlas {
+            let n_inst = self.instances.len() as u32;
+            tlas.closest_hit(ray, |item, r| {
+                if item < n_inst {
+                    let local = self.to_object_still(item as usize, r);
+                    let h = self.instances[item as usize].mesh.bvh.closest_hit(&local)?;
+                    let prim = self.instances[item as usize].first_prim + h.prim;
+                    best = Some(Hit {
+                        t: h.t,
+                        prim,
+                        b1: h.b1,
+                        b2: h.b2,
+                    });
+                    Some(h.t)
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    let t = shape::intersect(&self.shapes[s as usize], r)?;
+                    best = Some(Hit {
+                        t,
+                        prim: self.triangle_count + s,
+                        b1: 0.0,
+                        b2: 0.0,
+                    });
+                    Some(t)
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        for &s in &self.unbounded_shapes {
+            if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
+                t_max = t;
+                best = Some(Hit {
+                    t,
+                    prim: self.triangle_count + s,
+                    b1: 0.0,
+                    b2: 0.0,
+                });
+            }
+        }
+        best
+    }
+
+    /// [`SceneAccel::closest_hit`] when something moves: the still TLAS, then the motion TLAS
+    /// (entries of other times skipped), then the unbounded shapes, at `ray.time`.
+    fn closest_hit_moving(&self, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(tlas) = &self.tlas {
@@ -488,6 +564,31 @@ impl SceneAccel {
 
     /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`.
     pub fn any_hit(&self, ray: &Ray) -> bool {
+        if self.moving {
+            return self.any_hit_moving(ray);
+        }
+        // Nothing moves: the static scene's walk, untouched.
+        let n_inst = self.instances.len() as u32;
+        let hit_tlas = self.tlas.as_ref().is_some_and(|tlas| {
+            tlas.any_hit(ray, |item, r| {
+                if item < n_inst {
+                    let local = self.to_object_still(item as usize, r);
+                    self.instances[item as usize].mesh.bvh.any_hit(&local)
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    shape::intersect(&self.shapes[s as usize], r).is_some()
+                }
+            })
+        });
+        hit_tlas
+            || self
+                .unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+
+    /// [`SceneAccel::any_hit`] when something moves.
+    fn any_hit_moving(&self, ray: &Ray) -> bool {
         let n_inst = self.tlas_instances.len() as u32;
         let any_instance = |instance: usize, r: &Ray| {
             let local = self.to_object(instance, r);

@@ -95,7 +95,10 @@ impl World {
             let ng = (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
             let (p, ng, ns) = match (
-                self.accel.instance_motion(instance),
+                self.accel
+                    .moves()
+                    .then(|| self.accel.instance_motion(instance))
+                    .flatten(),
                 &inst.world_from_object,
             ) {
                 // A moving instance is where its keys put it at the ray's instant.
@@ -129,7 +132,11 @@ impl World {
         } else {
             let index = (hit.prim - self.accel.triangle_count()) as usize;
             let s = &self.shapes[index];
-            let surf = shape::surface(&self.accel.shape_at(index, ray.time), ray, hit.t);
+            let surf = if self.accel.moves() {
+                shape::surface(&self.accel.shape_at(index, ray.time), ray, hit.t)
+            } else {
+                shape::surface(&s.geometry, ray, hit.t)
+            };
             SurfaceHit {
                 p: surf.p,
                 ng: surf.n,
