@@ -8,6 +8,14 @@
 //!   transform can change without touching its mesh's BVH. Unbounded shapes (infinite planes)
 //!   are tested after the TLAS, in a short linear list.
 //!
+//! - Motion (see [`crate::motion_bounds`]): instances and shapes named by a [`Motion`] leave
+//!   the TLAS for a second one, the motion TLAS, holding one entry per time segment of each
+//!   moving item, bounded over that segment only; an entry whose time range does not hold
+//!   `ray.time` is skipped without testing the geometry. A moving instance is intersected in
+//!   its object space under its transform interpolated at `ray.time` (its BLAS is
+//!   unchanged), a moving shape where its translation puts it at `ray.time`. With nothing
+//!   moving there is no motion TLAS and the queries are those of a static scene.
+//!
 //! Meshes with alpha-masked materials (glTF `MASK`) carry a [`Cutout`] and take the BLAS's
 //! filtered queries, which reject candidates in the holes during traversal; solid meshes take
 //! the unfiltered kernels.
@@ -156,6 +164,8 @@ pub struct SceneAccel {
     /// TLAS over the time segments of what moves: item `i` is `segments[i]`.
     motion_tlas: Option<Bvh>,
     segments: Vec<(TimeSegment, Moving)>,
+    /// Whether anything moves (else the queries walk the static path only).
+    moving: bool,
     triangle_count: u32,
 }
 
@@ -356,6 +366,7 @@ impl SceneAccel {
             let boxes: Vec<Aabb> = segments.iter().map(|(s, _)| s.bounds).collect();
             Some(Bvh::build(&boxes, &tlas_params())?)
         };
+        let moving = motion_tlas.is_some() || !shape_motion.is_empty();
         Ok(Self {
             instance_starts: placed.iter().map(|p| p.first_prim).collect(),
             instances: placed,
@@ -365,6 +376,7 @@ impl SceneAccel {
             tlas_instances,
             bounded_shapes,
             unbounded_shapes,
+            moving,
             motion_tlas,
             segments,
             triangle_count: first_prim,
@@ -392,6 +404,11 @@ impl SceneAccel {
         &self.instances[instance].mesh
     }
 
+    /// Whether anything (an instance or a shape) moves.
+    pub fn moves(&self) -> bool {
+        self.moving
+    }
+
     /// The keyframed `world_from_object` of instance `instance`, when it moves.
     pub fn instance_motion(&self, instance: usize) -> Option<&Motion> {
         self.instances[instance].motion.as_ref()
@@ -407,24 +424,52 @@ impl SceneAccel {
         }
     }
 
+    /// `ray` in the object space of still instance `instance` (unchanged for identity
+    /// instances).
+    #[inline]
+    fn to_object_still(&self, instance: usize, ray: &Ray) -> Ray {
+        match &self.instances[instance].object_from_world {
+            None => *ray,
+            Some(m) => Ray {
+                origin: m.transform_point3(ray.origin),
+                dir: m.transform_vector3(ray.dir),
+                ..*ray
+            },
+        }
+    }
+
     /// `ray` in the object space of instance `instance` (unchanged for identity instances); a
     /// moving instance is placed by its transform at `ray.time`.
     #[inline]
     fn to_object(&self, instance: usize, ray: &Ray) -> Ray {
         let placed = &self.instances[instance];
-        let moved;
-        let m = match (&placed.object_from_world, &placed.motion) {
-            (Some(m), _) => m,
-            (None, None) => return *ray,
-            (None, Some(motion)) => {
-                moved = motion.at(ray.time).matrix().inverse();
-                &moved
-            }
-        };
-        Ray {
+        let transformed = |m: &Mat4| Ray {
             origin: m.transform_point3(ray.origin),
             dir: m.transform_vector3(ray.dir),
             ..*ray
+        };
+        match &placed.object_from_world {
+            Some(m) => transformed(m),
+            None => match &placed.motion {
+                None => *ray,
+                Some(motion) => transformed(&motion.at(ray.time).matrix().inverse()),
+            },
+        }
+    }
+
+    /// Where shape `shape` is for `ray` (its static geometry when no shape moves).
+    #[inline]
+    fn shape_for<'a>(
+        &'a self,
+        shape: u32,
+        ray: &Ray,
+        moved: &'a mut ShapeGeometry,
+    ) -> &'a ShapeGeometry {
+        if self.shape_motion.is_empty() {
+            &self.shapes[shape as usize]
+        } else {
+            *moved = self.shape_at(shape as usize, ray.time);
+            moved
         }
     }
 
@@ -443,10 +488,17 @@ impl SceneAccel {
         Some(h.t)
     }
 
-    /// Closest hit of `ray` with shape `shape` as it is at `ray.time`, recorded in `best`.
+    /// Closest hit of `ray` with shape `shape`, whose geometry (at `ray.time`) is `geometry`,
+    /// recorded in `best`.
     #[inline]
-    fn hit_shape(&self, shape: u32, ray: &Ray, best: &mut Option<Hit>) -> Option<f32> {
-        let t = shape::intersect(&self.shape_at(shape as usize, ray.time), ray)?;
+    fn hit_shape(
+        &self,
+        shape: u32,
+        geometry: &ShapeGeometry,
+        ray: &Ray,
+        best: &mut Option<Hit>,
+    ) -> Option<f32> {
+        let t = shape::intersect(geometry, ray)?;
         *best = Some(Hit {
             t,
             prim: self.triangle_count + shape,
@@ -459,6 +511,59 @@ impl SceneAccel {
     /// The nearest hit in `(0, ray.t_max)`, if any, with moving geometry where it is at
     /// `ray.time`.
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        if self.moving {
+            return self.closest_hit_moving(ray);
+        }
+        // Nothing moves: the static scene's walk, untouched (TLAS item i is instance i).
+        let mut best: Option<Hit> = None;
+        let mut t_max = ray.t_max;
+        if let Some(tlas) = &self.tlas {
+            let n_inst = self.instances.len() as u32;
+            tlas.closest_hit(ray, |item, r| {
+                if item < n_inst {
+                    let local = self.to_object_still(item as usize, r);
+                    let h = self.instances[item as usize].closest(&local)?;
+                    let prim = self.instances[item as usize].first_prim + h.prim;
+                    best = Some(Hit {
+                        t: h.t,
+                        prim,
+                        b1: h.b1,
+                        b2: h.b2,
+                    });
+                    Some(h.t)
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    let t = shape::intersect(&self.shapes[s as usize], r)?;
+                    best = Some(Hit {
+                        t,
+                        prim: self.triangle_count + s,
+                        b1: 0.0,
+                        b2: 0.0,
+                    });
+                    Some(t)
+                }
+            });
+            if let Some(h) = &best {
+                t_max = h.t;
+            }
+        }
+        for &s in &self.unbounded_shapes {
+            if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
+                t_max = t;
+                best = Some(Hit {
+                    t,
+                    prim: self.triangle_count + s,
+                    b1: 0.0,
+                    b2: 0.0,
+                });
+            }
+        }
+        best
+    }
+
+    /// [`SceneAccel::closest_hit`] when something moves: the still TLAS, then the motion TLAS
+    /// (entries of other times skipped), then the unbounded shapes, at `ray.time`.
+    fn closest_hit_moving(&self, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(tlas) = &self.tlas {
@@ -468,8 +573,9 @@ impl SceneAccel {
                     let instance = self.tlas_instances[item as usize] as usize;
                     self.hit_instance(instance, r, &mut best)
                 } else {
+                    // Still shapes only: their geometry as given.
                     let s = self.bounded_shapes[(item - n_inst) as usize];
-                    self.hit_shape(s, r, &mut best)
+                    self.hit_shape(s, &self.shapes[s as usize], r, &mut best)
                 }
             });
             if let Some(h) = &best {
@@ -484,15 +590,22 @@ impl SceneAccel {
                 }
                 match *item {
                     Moving::Instance(i) => self.hit_instance(i as usize, r, &mut best),
-                    Moving::Shape(s) => self.hit_shape(s, r, &mut best),
+                    Moving::Shape(s) => {
+                        self.hit_shape(s, &self.shape_at(s as usize, r.time), r, &mut best)
+                    }
                 }
             });
             if let Some(h) = &best {
                 t_max = h.t;
             }
         }
+        let mut moved = ShapeGeometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        };
         for &s in &self.unbounded_shapes {
-            self.hit_shape(s, &Ray { t_max, ..*ray }, &mut best);
+            let geometry = self.shape_for(s, ray, &mut moved);
+            self.hit_shape(s, geometry, &Ray { t_max, ..*ray }, &mut best);
             if let Some(h) = &best {
                 t_max = h.t;
             }
@@ -502,19 +615,44 @@ impl SceneAccel {
 
     /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`.
     pub fn any_hit(&self, ray: &Ray) -> bool {
+        if self.moving {
+            return self.any_hit_moving(ray);
+        }
+        // Nothing moves: the static scene's walk, untouched.
+        let n_inst = self.instances.len() as u32;
+        let hit_tlas = self.tlas.as_ref().is_some_and(|tlas| {
+            tlas.any_hit(ray, |item, r| {
+                if item < n_inst {
+                    let local = self.to_object_still(item as usize, r);
+                    self.instances[item as usize].occluded(&local)
+                } else {
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    shape::intersect(&self.shapes[s as usize], r).is_some()
+                }
+            })
+        });
+        hit_tlas
+            || self
+                .unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+
+    /// [`SceneAccel::any_hit`] when something moves.
+    fn any_hit_moving(&self, ray: &Ray) -> bool {
         let n_inst = self.tlas_instances.len() as u32;
         let any_instance = |instance: usize, r: &Ray| {
             let local = self.to_object(instance, r);
             self.instances[instance].occluded(&local)
         };
-        let any_shape =
-            |s: u32, r: &Ray| shape::intersect(&self.shape_at(s as usize, r.time), r).is_some();
         let hit_tlas = self.tlas.as_ref().is_some_and(|tlas| {
             tlas.any_hit(ray, |item, r| {
                 if item < n_inst {
                     any_instance(self.tlas_instances[item as usize] as usize, r)
                 } else {
-                    any_shape(self.bounded_shapes[(item - n_inst) as usize], r)
+                    // Still shapes only: their geometry as given.
+                    let s = self.bounded_shapes[(item - n_inst) as usize];
+                    shape::intersect(&self.shapes[s as usize], r).is_some()
                 }
             })
         });
@@ -525,12 +663,23 @@ impl SceneAccel {
                     segment.contains(r.time)
                         && match *item {
                             Moving::Instance(i) => any_instance(i as usize, r),
-                            Moving::Shape(s) => any_shape(s, r),
+                            Moving::Shape(s) => {
+                                shape::intersect(&self.shape_at(s as usize, r.time), r).is_some()
+                            }
                         }
                 })
             })
         };
-        hit_tlas || hit_moving() || self.unbounded_shapes.iter().any(|&s| any_shape(s, ray))
+        let mut moved = ShapeGeometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        };
+        let mut hit_unbounded = || {
+            self.unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(self.shape_for(s, ray, &mut moved), ray).is_some())
+        };
+        hit_tlas || hit_moving() || hit_unbounded()
     }
 
     /// [`SceneAccel::closest_hit`] reporting its work to `tally` (the `bvh-cost` view): the
@@ -677,7 +826,7 @@ mod tests {
                 let Moving::Shape(s) = *item else {
                     unreachable!()
                 };
-                accel.hit_shape(s, r, &mut best)
+                accel.hit_shape(s, &accel.shape_at(s as usize, r.time), r, &mut best)
             });
             hits += usize::from(best.is_some());
             assert_eq!(
