@@ -15,6 +15,8 @@ pub struct Camera {
     image_size: Vec2,
     aperture_radius: f32,
     focus_distance: f32,
+    /// When the shutter opens: the instant of the pinhole rays of [`Camera::shutter_ray`].
+    shutter_open: f32,
 }
 
 impl Camera {
@@ -30,6 +32,26 @@ impl Camera {
             image_size: Vec2::new(width as f32, height as f32),
             aperture_radius: view.aperture_radius,
             focus_distance: view.focus_distance,
+            shutter_open: view.shutter_open,
+        }
+    }
+
+    /// The pinhole ray through `raster` at the instant the shutter opens, from where the
+    /// camera's motion puts it then: the camera ray of the integrators that sample neither lens
+    /// nor shutter (`whitted`, the debug views). Without motion exactly [`Camera::ray`] with
+    /// that time.
+    #[inline]
+    pub fn shutter_ray(&self, raster: Vec2) -> Ray {
+        match &self.motion {
+            None => self.ray(raster).at_time(self.shutter_open),
+            Some(m) => {
+                let still = Camera {
+                    world_from_camera: m.at(self.shutter_open).matrix(),
+                    motion: None,
+                    ..*self
+                };
+                still.ray(raster).at_time(self.shutter_open)
+            }
         }
     }
 

@@ -32,7 +32,7 @@ pub fn render_pass(
     progress: &dyn RenderProgress,
 ) -> TraceStats {
     let (width, height) = (frame.width(), frame.height());
-    let camera = Camera::new(view, width, height);
+    let camera = Camera::new(view, width, height).with_motion(world.camera_motion.clone());
     let first_sample = frame.samples_per_pixel() as u64;
     let tiles: Vec<Tile> = (0..height.div_ceil(TILE_SIZE))
         .flat_map(|ty| {
@@ -47,14 +47,7 @@ pub fn render_pass(
     progress.begin(tiles.len() as u64);
     let integrator = Integrator::new(world, settings);
     let cook = match &integrator {
-        Integrator::Cook(c) => Some((
-            c,
-            CookCamera::new(
-                camera.clone().with_motion(world.camera_motion.clone()),
-                view,
-                settings,
-            ),
-        )),
+        Integrator::Cook(c) => Some((c, CookCamera::new(camera.clone(), view, settings))),
         _ => None,
     };
     let results: Vec<(Tile, Vec<[f64; 3]>, TraceStats)> = tiles
@@ -187,5 +180,5 @@ pub fn camera_ray(
     } else {
         Vec2::splat(0.5)
     };
-    camera.ray(Vec2::new(x as f32, y as f32) + jitter)
+    camera.shutter_ray(Vec2::new(x as f32, y as f32) + jitter)
 }

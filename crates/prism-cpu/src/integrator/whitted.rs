@@ -168,6 +168,7 @@ impl<'a> Whitted<'a> {
             } else {
                 Ray::new(origin, ls.wi)
             };
+            let shadow = shadow.at_time(ray.time);
             let blocked = self.world.accel.any_hit(&shadow);
             rec.shadow(index, &shadow, &ls, cos, blocked);
             if !blocked {
@@ -223,7 +224,7 @@ impl<'a> Whitted<'a> {
             1.0
         };
         let dir = reflect(ray.dir, facing * surf.ns);
-        let r = spawn(surf, dir);
+        let r = spawn(surf, dir, ray.time);
         stats.rays.reflection += 1;
         self.trace(
             &r,
@@ -261,7 +262,7 @@ impl<'a> Whitted<'a> {
         let mut l = Rgb::BLACK;
         // Reflection stays on the side the ray came from, in its medium.
         if fr > 0.0 && self.admit(RayKind::Reflection, depth, weight * fr, stats, rec) {
-            let r = spawn(surf, reflect(ray.dir, n));
+            let r = spawn(surf, reflect(ray.dir, n), ray.time);
             stats.rays.reflection += 1;
             let lr = self.trace(
                 &r,
@@ -278,7 +279,7 @@ impl<'a> Whitted<'a> {
         if ft > 0.0 && self.admit(RayKind::Refraction, depth, weight * ft, stats, rec) {
             // fr < 1, so Snell has a solution; fall back to none on rounding at the boundary.
             if let Some(dir) = refract(ray.dir, n, eta) {
-                let t = spawn(surf, dir);
+                let t = spawn(surf, dir, ray.time);
                 let inside = if entering { Some(absorption) } else { None };
                 stats.rays.refraction += 1;
                 let lt = self.trace(
@@ -298,14 +299,14 @@ impl<'a> Whitted<'a> {
     }
 }
 
-/// A ray leaving `surf` in direction `dir`, its origin offset to the side `dir` goes
-/// (Wächter & Binder, [`offset_ray_origin`]).
+/// A ray leaving `surf` in direction `dir` at instant `time` (that of the ray that arrived),
+/// its origin offset to the side `dir` goes (Wächter & Binder, [`offset_ray_origin`]).
 #[inline]
-fn spawn(surf: &SurfaceHit, dir: Vec3) -> Ray {
+fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     let n = if dir.dot(surf.ng) >= 0.0 {
         surf.ng
     } else {
         -surf.ng
     };
-    Ray::new(offset_ray_origin(surf.p, n), dir)
+    Ray::new(offset_ray_origin(surf.p, n), dir).at_time(time)
 }
