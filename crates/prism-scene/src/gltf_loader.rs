@@ -8,6 +8,7 @@
 
 use crate::error::{LoadReport, SceneError};
 use crate::framing;
+use crate::gltf_audit;
 use crate::image_texture;
 use crate::load::{LoadOptions, read_bytes};
 use crate::scene::{Mesh, Scene};
@@ -80,6 +81,10 @@ struct Loader<'p> {
     ignored: BTreeMap<String, usize>,
     textures: Vec<Texture>,
     texture_cache: HashMap<(usize, bool), Option<u32>>,
+    /// Which accessors and images were read for the scene; the others are checked at the
+    /// end, so a broken one is reported although it does not change the image.
+    accessors_read: Vec<bool>,
+    images_read: Vec<bool>,
 }
 
 /// A glTF material as Prism renders it.
@@ -95,8 +100,10 @@ struct MappedMaterial {
 
 impl<'p> Loader<'p> {
     fn new(path: &'p Path, bytes: &[u8]) -> Result<Self, SceneError> {
+        let mut warnings = Vec::new();
         let (json, blob) = if bytes.starts_with(b"glTF") {
-            let (json, bin) = split_glb(bytes).map_err(|e| invalid(path, format!("GLB: {e}")))?;
+            let (json, bin) =
+                split_glb(bytes, &mut warnings).map_err(|e| invalid(path, format!("GLB: {e}")))?;
             (json, bin.map(<[u8]>::to_vec))
         } else {
             (bytes, None)
@@ -175,17 +182,35 @@ impl<'p> Loader<'p> {
                 format!("asset.version is {version:?}; Prism reads glTF 2.x"),
             ));
         }
+        if let Some(raw) = gltf_audit::parse(json) {
+            let findings = gltf_audit::audit(&raw);
+            if !findings.errors.is_empty() {
+                return Err(invalid(
+                    path,
+                    format!("invalid glTF: {}", findings.errors.join("; ")),
+                ));
+            }
+            warnings.extend(findings.warnings);
+        }
+        let warnings = warnings
+            .into_iter()
+            .map(|w| format!("{}: {w}", path.display()))
+            .collect();
         let buffers = vec![None; root.buffers.len()];
+        let accessors_read = vec![false; root.accessors.len()];
+        let images_read = vec![false; root.images.len()];
         Ok(Self {
             path,
             dir: path.parent().map(Path::to_owned).unwrap_or_default(),
             doc,
             blob: gltf.blob,
             buffers,
-            warnings: Vec::new(),
+            warnings,
             ignored: BTreeMap::new(),
             textures: Vec::new(),
             texture_cache: HashMap::new(),
+            accessors_read,
+            images_read,
         })
     }
 
@@ -408,6 +433,7 @@ impl<'p> Loader<'p> {
                 self.path.display()
             ));
         }
+        self.check_unused();
         for (what, n) in std::mem::take(&mut self.ignored) {
             let times = if n > 1 {
                 format!(" ({n} times)")
@@ -419,6 +445,38 @@ impl<'p> Loader<'p> {
         }
         report.warnings = self.warnings;
         Ok((scene, report))
+    }
+
+    /// Reads the buffers, accessors and images the scene did not use, and warns about those
+    /// that are broken: they do not change the image, but the file is not what it claims.
+    fn check_unused(&mut self) {
+        let doc = self.doc.clone();
+        for acc in doc.accessors() {
+            if !self.accessors_read[acc.index()]
+                && let Err(e) = self.accessor(&acc)
+            {
+                self.warnings
+                    .push(format!("{e} (an accessor the scene does not use)"));
+            }
+        }
+        for i in 0..self.buffers.len() {
+            if self.buffers[i].is_none()
+                && let Err(e) = self.buffer(i)
+            {
+                self.warnings
+                    .push(format!("{e} (a buffer the scene does not use)"));
+            }
+        }
+        for i in 0..self.images_read.len() {
+            if !self.images_read[i]
+                && let Err(e) = self.decode_image(i, false, Wrap::Repeat, Wrap::Repeat)
+            {
+                self.warnings.push(format!(
+                    "{}: images[{i}]: {e} (an image the scene does not use)",
+                    self.path.display()
+                ));
+            }
+        }
     }
 
     // ----- buffers and accessors -----
@@ -466,6 +524,19 @@ impl<'p> Loader<'p> {
         if data.len() < length {
             return Err(format!(
                 "byteLength is {length} but the data has only {} bytes",
+                data.len()
+            ));
+        }
+        // A data: URI holds exactly byteLength bytes; a GLB chunk or a file may pad by 3.
+        let padding = if uri.as_deref().is_some_and(|u| u.starts_with("data:")) {
+            0
+        } else {
+            3
+        };
+        if data.len() > length + padding {
+            self.warnings.push(format!(
+                "{}: buffers[{index}]: byteLength is {length} but the data has {} bytes",
+                self.path.display(),
                 data.len()
             ));
         }
@@ -532,6 +603,7 @@ impl<'p> Loader<'p> {
     /// buffer view reads as zeros; sparse values are applied.
     fn accessor(&mut self, acc: &gltf::Accessor) -> Result<(Vec<f64>, usize), SceneError> {
         let at = format!("accessors[{}]", acc.index());
+        self.accessors_read[acc.index()] = true;
         let raw = &self.doc.as_json().accessors[acc.index()];
         if matches!(raw.type_, Checked::Invalid) || matches!(raw.component_type, Checked::Invalid) {
             return Err(self.err(format!("{at}: unknown type or componentType")));
@@ -630,6 +702,7 @@ impl<'p> Loader<'p> {
                 }
             }
         }
+        self.check_values(acc, &out, n);
         if acc.normalized() {
             let scale = |v: f64, max: f64| (v / max).max(-1.0);
             let max = match dtype {
@@ -645,6 +718,63 @@ impl<'p> Loader<'p> {
             }
         }
         Ok((out, n))
+    }
+
+    /// Warns when accessor `acc`'s values (`n` per element, not yet normalised) hold NaN or
+    /// infinities or lie outside its declared `min`/`max`.
+    fn check_values(&mut self, acc: &gltf::Accessor, values: &[f64], n: usize) {
+        let at = format!("{}: accessors[{}]", self.path.display(), acc.index());
+        if values.iter().any(|v| !v.is_finite()) {
+            self.warnings
+                .push(format!("{at}: holds NaN or infinite values"));
+        }
+        let raw = &self.doc.as_json().accessors[acc.index()];
+        let bound = |b: &Option<gltf::json::Value>| -> Option<Vec<f64>> {
+            let b = b.as_ref()?.as_array()?;
+            let b: Vec<f64> = b.iter().filter_map(gltf::json::Value::as_f64).collect();
+            (b.len() == n).then_some(b)
+        };
+        let (min, max) = (bound(&raw.min), bound(&raw.max));
+        // Writers round min and max to a few decimals; only a clear violation counts.
+        let slack = |b: f64| 1e-4 * b.abs().max(1.0);
+        let outside = values.chunks_exact(n).any(|e| {
+            e.iter().enumerate().any(|(c, v)| {
+                min.as_ref().is_some_and(|m| *v < m[c] - slack(m[c]))
+                    || max.as_ref().is_some_and(|m| *v > m[c] + slack(m[c]))
+            })
+        });
+        if outside {
+            self.warnings.push(format!(
+                "{at}: values lie outside the accessor's declared min/max"
+            ));
+        }
+    }
+
+    /// Vertex colours (`COLOR_n`) are not rendered; they are reported, and float colours are
+    /// checked to lie in `[0, 1]` as glTF requires.
+    fn vertex_colours(&mut self, prim: &gltf::Primitive) {
+        for (semantic, acc) in prim.attributes() {
+            if !matches!(semantic, gltf::Semantic::Colors(_)) {
+                continue;
+            }
+            self.ignore("vertex colours (COLOR_n) are ignored");
+            if acc.data_type() == DataType::F32 {
+                // A broken colour accessor does not change the image: a warning.
+                match self.accessor(&acc) {
+                    Ok((v, _)) if v.iter().any(|c| !(0.0..=1.0).contains(c)) => {
+                        self.warnings.push(format!(
+                            "{}: accessors[{}]: colour values lie outside [0, 1]",
+                            self.path.display(),
+                            acc.index()
+                        ));
+                    }
+                    Ok(_) => {}
+                    Err(e) => self
+                        .warnings
+                        .push(format!("{e} (vertex colours, not shown)")),
+                }
+            }
+        }
     }
 
     /// A float attribute of `want` components (positions, normals, uvs).
@@ -712,6 +842,7 @@ impl<'p> Loader<'p> {
                 )));
             }
             let vcount = positions.len();
+            self.vertex_colours(&prim);
             let normals = match prim.get(&gltf::Semantic::Normals) {
                 Some(acc) => {
                     let n = self.attribute(&acc, 3, "NORMAL")?;
@@ -773,6 +904,17 @@ impl<'p> Loader<'p> {
                             "{at}: indices must be unsigned integer scalars (accessors[{}])",
                             acc.index()
                         )));
+                    }
+                    let restart = match acc.data_type() {
+                        DataType::U8 => 255.0,
+                        DataType::U16 => 65535.0,
+                        _ => 4294967295.0,
+                    };
+                    if v.contains(&restart) {
+                        self.warnings.push(format!(
+                            "{}: {at}: an index is {restart}, the primitive-restart value,                              which glTF forbids (Prism reads it as a vertex index)",
+                            self.path.display()
+                        ));
                     }
                     let mut out = Vec::with_capacity(v.len());
                     for (k, i) in v.into_iter().enumerate() {
@@ -976,13 +1118,26 @@ impl<'p> Loader<'p> {
         };
         let sampler = texture.sampler();
         let (ws, wt) = (wrap(sampler.wrap_s()), wrap(sampler.wrap_t()));
-        let root = self.doc.as_json();
-        let source = root.textures[texture.index()].source.value();
-        let image = root
+        let source = self.doc.as_json().textures[texture.index()].source.value();
+        self.decode_image(source, srgb, ws, wt)
+    }
+
+    /// Decodes image `source` with the given colour space and wrap modes.
+    fn decode_image(
+        &mut self,
+        source: usize,
+        srgb: bool,
+        ws: Wrap,
+        wt: Wrap,
+    ) -> Result<Texture, String> {
+        let image = self
+            .doc
+            .as_json()
             .images
             .get(source)
             .ok_or("its image does not exist")?
             .clone();
+        self.images_read[source] = true;
         let bytes = if let Some(view) = image.buffer_view {
             let (buffer, offset, length) = {
                 let v = self
@@ -1189,7 +1344,12 @@ impl<'p> Loader<'p> {
 }
 
 /// The JSON chunk and the optional BIN chunk of a GLB container, every length checked.
-fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
+/// Harmless faults (unaligned chunk lengths, a BIN chunk not right after the JSON) go into
+/// `warnings`.
+fn split_glb<'b>(
+    bytes: &'b [u8],
+    warnings: &mut Vec<String>,
+) -> Result<(&'b [u8], Option<&'b [u8]>), String> {
     let u32_at = |o: usize| -> Option<usize> {
         bytes
             .get(o..o + 4)
@@ -1209,8 +1369,15 @@ fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
         ));
     }
     let (mut offset, mut json, mut bin) = (12usize, None, None);
+    let mut chunks = 0;
     while offset + 8 <= length {
         let (len, kind) = (u32_at(offset).unwrap_or(0), u32_at(offset + 4).unwrap_or(0));
+        chunks += 1;
+        if len % 4 != 0 {
+            warnings.push(format!(
+                "GLB: the chunk at offset {offset} has a length of {len}, not a multiple of 4"
+            ));
+        }
         let start = offset + 8;
         let end = start
             .checked_add(len)
@@ -1221,7 +1388,12 @@ fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
         match kind {
             0x4E4F_534A if json.is_none() && offset == 12 => json = Some(&bytes[start..end]),
             0x4E4F_534A => return Err("a second JSON chunk".into()),
-            0x004E_4942 if bin.is_none() && json.is_some() => bin = Some(&bytes[start..end]),
+            0x004E_4942 if bin.is_none() && json.is_some() => {
+                if chunks != 2 {
+                    warnings.push("GLB: the BIN chunk does not follow the JSON chunk".into());
+                }
+                bin = Some(&bytes[start..end]);
+            }
             0x004E_4942 => return Err("a misplaced or second BIN chunk".into()),
             _ => {} // unknown chunks are skipped, as the specification says
         }

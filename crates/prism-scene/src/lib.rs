@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod framing;
+mod gltf_audit;
 mod gltf_loader;
 pub mod image_texture;
 mod load;

@@ -2,7 +2,8 @@
 //! through `prism_scene::load` in its own thread under a time limit. None may panic or
 //! hang; every error names the file. Of the glTF-Validator assets, none that the validator
 //! calls valid may be rejected; of the invalid ones, the test prints how many Prism rejects,
-//! loads with a warning, and accepts silently.
+//! loads with a warning, and accepts silently, and requires that none is accepted silently
+//! and that at least 89 are rejected.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -147,4 +148,21 @@ fn bad_input_never_panics_or_hangs_and_valid_gltf_loads() {
         eprintln!("  silent: {s}");
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // The state this corpus is held to: every invalid file is refused or reported (none
+    // silently accepted), and the files whose errors change the image are refused.
+    assert_eq!(
+        silent,
+        0,
+        "invalid glTF files accepted without a warning:\n{}",
+        silent_list.join("\n")
+    );
+    assert!(
+        rejected >= 89,
+        "only {rejected} invalid glTF files rejected (was 89)"
+    );
+    assert!(
+        rejected + warned + silent >= 243,
+        "only {} invalid glTF files found in the index (243 expected)",
+        rejected + warned + silent
+    );
 }
