@@ -2,7 +2,7 @@
 
 use crate::{
     CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
-    RenderSettings, Rgb, Shape, Texture, View,
+    NormalMap, RenderSettings, Rgb, Shape, Texture, View,
 };
 
 /// A render core: it receives plain scene data, keeps its own copy in whatever layout it likes
@@ -50,6 +50,20 @@ pub trait RenderCore: Send {
             Err(CoreError::InvalidTexture {
                 texture: None,
                 reason: format!("the {} core does not support textures", self.name()),
+            })
+        }
+    }
+
+    /// Sets the normal map of each material, by material index (`None`, or an index past the
+    /// end, for none); empty (the default) when no material has one. A core that cannot
+    /// apply normal maps refuses a set with any map in it (the default).
+    fn set_normal_maps(&mut self, normal_maps: &[Option<NormalMap>]) -> Result<(), CoreError> {
+        if normal_maps.iter().all(Option::is_none) {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidTexture {
+                texture: None,
+                reason: format!("the {} core does not apply normal maps", self.name()),
             })
         }
     }

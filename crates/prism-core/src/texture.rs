@@ -1,5 +1,5 @@
-//! Image textures as they cross into a core: linear RGBA texels with glTF's wrap modes, and
-//! the affine uv transform of KHR_texture_transform.
+//! Image textures as they cross into a core: linear RGBA texels with glTF's wrap modes, the
+//! affine uv transform of KHR_texture_transform, and tangent-space normal maps.
 
 use crate::CoreError;
 use prism_math::Vec2;
@@ -185,4 +185,20 @@ mod tests {
             Vec2::new(0.3, 0.7)
         );
     }
+}
+
+/// A tangent-space normal map of a material (glTF `normalTexture`): the texture's RGB in
+/// `[0, 1]` encodes a unit normal `n = 2·rgb − 1` in the frame (tangent, bitangent, shading
+/// normal), with the tangent along increasing `u` and the bitangent along increasing `v`
+/// of the mesh's texture coordinates (glTF 2.0 § 3.9.3, MikkTSpace convention). The texture
+/// is linear (not sRGB).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalMap {
+    /// Index of the texture.
+    pub texture: u32,
+    /// glTF `normalTexture.scale`: the sampled normal's x and y are multiplied by it before
+    /// normalisation (1 = as authored, 0 = the mesh's own normal).
+    pub scale: f32,
+    /// Applied to the mesh's texture coordinates before sampling.
+    pub uv_transform: UvTransform,
 }

@@ -9,6 +9,7 @@ pub mod filter;
 pub mod integrator;
 pub mod light;
 pub mod microfacet;
+pub mod normal_map;
 pub mod optics;
 pub mod render;
 pub mod sampler;
@@ -20,8 +21,8 @@ pub mod world;
 
 use accel::{MeshAccel, SceneAccel};
 use prism_core::{
-    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, RenderCore,
-    RenderProgress, RenderSettings, Shape, Texture, View,
+    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, NormalMap,
+    RenderCore, RenderProgress, RenderSettings, Shape, Texture, View,
 };
 use prism_math::Vec3;
 use prism_math::{Mat3, Mat4};
@@ -46,6 +47,7 @@ pub struct CpuCore {
     shapes: Vec<Shape>,
     materials: Vec<Material>,
     textures: Vec<Texture>,
+    normal_maps: Vec<Option<NormalMap>>,
     lights: Vec<Light>,
     environment: Environment,
     view: Option<View>,
@@ -69,6 +71,7 @@ impl CpuCore {
             shapes: Vec::new(),
             materials: Vec::new(),
             textures: Vec::new(),
+            normal_maps: Vec::new(),
             lights: Vec::new(),
             environment: Environment::default(),
             view: None,
@@ -93,6 +96,19 @@ impl CpuCore {
                 self.materials.len(),
             )?;
             texture::references(&self.materials, &self.environment, &self.textures)?;
+            for (m, map) in self.normal_maps.iter().enumerate() {
+                if let Some(map) = map
+                    && map.texture as usize >= self.textures.len()
+                {
+                    return Err(CoreError::InvalidTexture {
+                        texture: Some(map.texture as usize),
+                        reason: format!(
+                            "the normal map of material {m} uses it, but only {} textures are set",
+                            self.textures.len()
+                        ),
+                    });
+                }
+            }
             let placed: Vec<_> = self
                 .instances
                 .iter()
@@ -129,6 +145,7 @@ impl CpuCore {
                 lights: self.lights.clone(),
                 environment: self.environment,
                 textures: self.textures.clone(),
+                normal_maps: self.normal_maps.clone(),
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
@@ -169,9 +186,14 @@ impl RenderCore for CpuCore {
             return Err(CoreError::MeshIndexOutOfRange { index: mesh, count });
         }
         validate::mesh(mesh, vertices, triangles)?;
-        let positions = vertices
+        let positions: Vec<[Vec3; 3]> = vertices
             .chunks_exact(3)
             .map(|v| [v[0], v[1], v[2]].map(|p| Vec3::new(p[0], p[1], p[2])))
+            .collect();
+        let shading = triangles
+            .iter()
+            .zip(&positions)
+            .map(|(t, p)| world::tri_shading(t, *p))
             .collect();
         let accel = MeshAccel::build(positions).map_err(|e| CoreError::InvalidMesh {
             mesh,
@@ -180,7 +202,7 @@ impl RenderCore for CpuCore {
         let copy = MeshCopy {
             triangles: triangles.to_vec(),
             accel: Arc::new(accel),
-            shading: Arc::new(triangles.iter().map(world::tri_shading).collect()),
+            shading: Arc::new(shading),
         };
         if mesh == count {
             self.meshes.push(copy);
@@ -223,6 +245,24 @@ impl RenderCore for CpuCore {
             texture::validate(i, t)?;
         }
         self.textures = textures.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_normal_maps(&mut self, normal_maps: &[Option<NormalMap>]) -> Result<(), CoreError> {
+        for (m, map) in normal_maps.iter().enumerate() {
+            if let Some(map) = map
+                && !(map.scale.is_finite() && map.uv_transform.is_finite())
+            {
+                return Err(CoreError::InvalidTexture {
+                    texture: Some(map.texture as usize),
+                    reason: format!(
+                        "the normal map of material {m} has a non-finite scale or uv transform"
+                    ),
+                });
+            }
+        }
+        self.normal_maps = normal_maps.to_vec();
         self.world = None;
         Ok(())
     }

@@ -3,8 +3,8 @@
 
 use crate::accel::{Hit, SceneAccel};
 use crate::shape;
-use prism_core::{Albedo, CoreTri, Environment, Light, Material, Shape, Texture};
-use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3};
+use prism_core::{Albedo, CoreTri, Environment, Light, Material, NormalMap, Shape, Texture};
+use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4};
 use std::sync::Arc;
 
 /// Per-triangle shading data in object space.
@@ -16,6 +16,9 @@ pub struct TriShading {
     pub uvs: [Vec2; 3],
     /// Material index.
     pub material: u32,
+    /// Unit tangent along increasing `u` and handedness in `w`, for normal maps (zero where
+    /// the uv mapping is degenerate): [`crate::normal_map::triangle_tangent`].
+    pub tangent: Vec4,
 }
 
 /// The surface at a hit, computed once for the winning primitive (shading phase).
@@ -63,6 +66,8 @@ pub struct World {
     pub environment: Environment,
     /// Textures by index.
     pub textures: Vec<Texture>,
+    /// The normal map of each material, by material index (shorter when the last have none).
+    pub normal_maps: Vec<Option<NormalMap>>,
 }
 
 impl World {
@@ -103,6 +108,17 @@ impl World {
             let ns = ns.try_normalize().unwrap_or(ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
             let uv = b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2];
+            let ns = match self.normal_maps.get(sh.material as usize) {
+                Some(Some(map)) => crate::normal_map::perturb(
+                    map,
+                    &self.textures,
+                    ns,
+                    ng,
+                    inst.tangent_to_world(sh.tangent),
+                    uv,
+                ),
+                _ => ns,
+            };
             SurfaceHit {
                 p,
                 ng,
@@ -124,12 +140,34 @@ impl World {
     }
 }
 
-/// Object-space shading data of a core triangle (normals renormalised; zero normals stay
-/// zero and fall back to the geometric normal when shading).
-pub fn tri_shading(tri: &CoreTri) -> TriShading {
+/// Object-space shading data of a core triangle with vertices `p` (normals renormalised;
+/// zero normals stay zero and fall back to the geometric normal when shading).
+pub fn tri_shading(tri: &CoreTri, p: [Vec3; 3]) -> TriShading {
+    let uvs = tri.uvs.map(Vec2::from);
     TriShading {
         normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
-        uvs: tri.uvs.map(Vec2::from),
+        uvs,
         material: tri.material,
+        tangent: crate::normal_map::triangle_tangent(p, uvs),
+    }
+}
+
+impl InstanceShading {
+    /// An object-space tangent (`w` = handedness) in world space: the direction through the
+    /// linear part of object → world, the handedness flipped by a mirroring transform (whose
+    /// normal matrix has a negative determinant), since the bitangent is rebuilt as `N × T`.
+    pub fn tangent_to_world(&self, tangent: Vec4) -> Vec4 {
+        match &self.world_from_object {
+            None => tangent,
+            Some(m) => {
+                let t = m.transform_vector3(tangent.truncate());
+                let w = if self.normal_from_object.determinant() < 0.0 {
+                    -tangent.w
+                } else {
+                    tangent.w
+                };
+                t.extend(w)
+            }
+        }
     }
 }

@@ -40,6 +40,7 @@ impl RenderSystem {
     pub fn upload_scene(scene: &Scene, core: &mut dyn RenderCore) -> Result<(), CoreError> {
         core.set_materials(&scene.materials)?;
         core.set_textures(&scene.textures)?;
+        core.set_normal_maps(&scene.normal_maps)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
             core.set_mesh(index as u32, &vertices, &triangles)?;

@@ -15,8 +15,8 @@ use crate::scene::{Mesh, Scene};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::json::validation::{Checked, Validate};
 use prism_core::{
-    Albedo, AlphaMask, Environment, Instance, Light, Material, Rgb, Texture, UvTransform, View,
-    Wrap,
+    Albedo, AlphaMask, Environment, Instance, Light, Material, NormalMap, Rgb, Texture,
+    UvTransform, View, Wrap,
 };
 use prism_math::{Mat4, Vec2, Vec3};
 use std::collections::{BTreeMap, HashMap};
@@ -96,6 +96,8 @@ struct MappedMaterial {
     invisible: bool,
     /// Which `TEXCOORD_n` its texture reads.
     uv_set: u32,
+    /// Its normal map (glTF `normalTexture`).
+    normal_map: Option<NormalMap>,
 }
 
 impl<'p> Loader<'p> {
@@ -257,6 +259,7 @@ impl<'p> Loader<'p> {
             emission: Rgb::BLACK,
             invisible: false,
             uv_set: 0,
+            normal_map: None,
         });
 
         // Meshes: one Scene mesh per glTF mesh (all its primitives).
@@ -407,7 +410,11 @@ impl<'p> Loader<'p> {
             environment: Environment::default(),
             textures: std::mem::take(&mut self.textures),
             emission: Vec::new(),
+            normal_maps: Vec::new(),
         };
+        if mapped.iter().any(|m| m.normal_map.is_some()) {
+            scene.normal_maps = mapped.iter().map(|m| m.normal_map).collect();
+        }
         if mapped.iter().any(|m| !m.emission.is_black()) {
             scene.emission = mapped.iter().map(|m| m.emission).collect();
             self.ignore(
@@ -1174,6 +1181,42 @@ impl<'p> Loader<'p> {
         }
     }
 
+    /// [`Self::uv_transform`] for a `normalTexture`, whose KHR_texture_transform the `gltf`
+    /// crate does not expose: read from the extension's JSON.
+    fn normal_uv_transform(&mut self, info: &gltf::material::NormalTexture) -> (UvTransform, u32) {
+        let Some(t) = info.extension_value("KHR_texture_transform") else {
+            return (UvTransform::IDENTITY, info.tex_coord());
+        };
+        let pair = |key: &str, default: [f32; 2]| -> [f32; 2] {
+            match t.get(key).and_then(|v| v.as_array()).map(Vec::as_slice) {
+                Some([a, b]) => [
+                    a.as_f64().map_or(f32::NAN, |v| v as f32),
+                    b.as_f64().map_or(f32::NAN, |v| v as f32),
+                ],
+                Some(_) => [f32::NAN; 2],
+                None => default,
+            }
+        };
+        let rotation = t
+            .get("rotation")
+            .map_or(0.0, |v| v.as_f64().map_or(f32::NAN, |v| v as f32));
+        let m = UvTransform::from_offset_rotation_scale(
+            pair("offset", [0.0, 0.0]),
+            rotation,
+            pair("scale", [1.0, 1.0]),
+        );
+        let set = t
+            .get("texCoord")
+            .and_then(|v| v.as_u64())
+            .map_or(info.tex_coord(), |s| s as u32);
+        if m.is_finite() {
+            (m, set)
+        } else {
+            self.ignore("non-finite KHR_texture_transform values are ignored");
+            (UvTransform::IDENTITY, info.tex_coord())
+        }
+    }
+
     fn material(&mut self, m: &gltf::Material) -> Result<MappedMaterial, SceneError> {
         let at = match m.index() {
             Some(i) => format!("materials[{i}]"),
@@ -1211,9 +1254,29 @@ impl<'p> Loader<'p> {
             rough *= mean.g;
             self.ignore("metallic-roughness textures are reduced to their mean value");
         }
-        if m.normal_texture().is_some() {
-            self.ignore("normal maps are not applied (shading normals come from the mesh)");
-        }
+        let normal_map = match m.normal_texture() {
+            Some(info) => {
+                let (uv_transform, set) = self.normal_uv_transform(&info);
+                if base_texture.is_some() && set != uv_set {
+                    self.ignore(
+                        "a normal map reading another TEXCOORD set than the base colour reads                          the base colour's (Prism meshes carry one uv set)",
+                    );
+                } else {
+                    uv_set = set;
+                }
+                let scale = info.scale();
+                if !scale.is_finite() {
+                    return Err(self.err(format!("{at}: normalTexture.scale is {scale}")));
+                }
+                self.texture(&info.texture(), false)
+                    .map(|texture| NormalMap {
+                        texture,
+                        scale,
+                        uv_transform,
+                    })
+            }
+            None => None,
+        };
         if m.occlusion_texture().is_some() {
             self.ignore("occlusion textures are ignored (a ray tracer computes occlusion)");
         }
@@ -1339,6 +1402,7 @@ impl<'p> Loader<'p> {
             emission,
             invisible,
             uv_set,
+            normal_map,
         })
     }
 }

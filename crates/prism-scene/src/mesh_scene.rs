@@ -66,6 +66,7 @@ pub fn single_mesh_scene(
         environment: Environment::default(),
         textures: m.textures,
         emission: m.emission,
+        normal_maps: Vec::new(),
     };
     scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
     scene.lights.push(framing::default_light(&scene.camera));

@@ -1,7 +1,7 @@
 //! The scene model the render system owns: everything needed to render, independent of the
 //! file it came from, and independent of any core's layout.
 
-use prism_core::{Environment, Instance, Light, Material, Shape, Texture, View};
+use prism_core::{Environment, Instance, Light, Material, NormalMap, Shape, Texture, View};
 use prism_math::{Rgb, Vec2, Vec3};
 
 /// An indexed triangle mesh in object space.
@@ -46,4 +46,7 @@ pub struct Scene {
     /// `Ke`): empty when nothing emits, else one per material. Carried for integrators that
     /// use it; the Whitted integrator does not.
     pub emission: Vec<Rgb>,
+    /// The normal map of each material (glTF `normalTexture`): empty when no material has
+    /// one, else one entry per material.
+    pub normal_maps: Vec<Option<NormalMap>>,
 }

@@ -14,7 +14,7 @@ use crate::toml_format::{
     SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
 };
 use prism_core::{
-    Albedo, Environment, Instance, Light, Material, Shape, ShapeGeometry, Texture, View,
+    Albedo, Environment, Instance, Light, Material, NormalMap, Shape, ShapeGeometry, Texture, View,
 };
 use prism_math::{Mat4, Rgb, Vec2, Vec3};
 use serde::Deserialize;
@@ -141,6 +141,8 @@ struct Builder {
     textures: Vec<Texture>,
     /// Emission of included materials (index, radiance); TOML materials emit nothing.
     emission: Vec<(u32, Rgb)>,
+    /// Normal maps of included materials (index, map); TOML materials have none.
+    normal_maps: Vec<(u32, NormalMap)>,
     warnings: Vec<Problem>,
     /// The folder `[[include]]` paths are relative to.
     base_dir: PathBuf,
@@ -253,6 +255,15 @@ impl Builder {
             }
             e
         };
+        let normal_maps = if self.normal_maps.is_empty() {
+            Vec::new()
+        } else {
+            let mut n = vec![None; self.materials.len()];
+            for &(i, map) in &self.normal_maps {
+                n[i as usize] = Some(map);
+            }
+            n
+        };
         Scene {
             camera,
             materials: std::mem::take(&mut self.materials),
@@ -264,6 +275,7 @@ impl Builder {
             environment,
             textures: std::mem::take(&mut self.textures),
             emission,
+            normal_maps,
         }
     }
 
@@ -315,6 +327,15 @@ impl Builder {
             for (i, e) in scene.emission.iter().enumerate() {
                 if !e.is_black() {
                     self.emission.push((material_base + i as u32, *e));
+                }
+            }
+            for (i, map) in scene.normal_maps.iter().enumerate() {
+                if let Some(map) = map {
+                    let map = NormalMap {
+                        texture: map.texture + texture_base,
+                        ..*map
+                    };
+                    self.normal_maps.push((material_base + i as u32, map));
                 }
             }
         }
