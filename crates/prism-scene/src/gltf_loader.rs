@@ -81,6 +81,8 @@ struct Loader<'p> {
     ignored: BTreeMap<String, usize>,
     textures: Vec<Texture>,
     texture_cache: HashMap<(usize, bool), Option<u32>>,
+    /// The mean colour of textures reduced to one value, by glTF texture index.
+    mean_cache: HashMap<usize, Option<Rgb>>,
     /// Which accessors and images were read for the scene; the others are checked at the
     /// end, so a broken one is reported although it does not change the image.
     accessors_read: Vec<bool>,
@@ -211,6 +213,7 @@ impl<'p> Loader<'p> {
             ignored: BTreeMap::new(),
             textures: Vec::new(),
             texture_cache: HashMap::new(),
+            mean_cache: HashMap::new(),
             accessors_read,
             images_read,
         })
@@ -474,9 +477,12 @@ impl<'p> Loader<'p> {
                     .push(format!("{e} (a buffer the scene does not use)"));
             }
         }
-        for i in 0..self.images_read.len() {
+        let images = self.doc.as_json().images.clone();
+        for (i, image) in images.iter().enumerate() {
             if !self.images_read[i]
-                && let Err(e) = self.decode_image(i, false, Wrap::Repeat, Wrap::Repeat)
+                && let Err(e) = self
+                    .image_bytes(image)
+                    .and_then(|b| image_texture::check(&b))
             {
                 self.warnings.push(format!(
                     "{}: images[{i}]: {e} (an image the scene does not use)",
@@ -1117,6 +1123,27 @@ impl<'p> Loader<'p> {
         t
     }
 
+    /// The mean linear RGB of a glTF texture, for properties Prism reduces to one value;
+    /// the texture is decoded once and not kept. `None`, with a warning, when unreadable.
+    fn texture_mean(&mut self, texture: &gltf::Texture) -> Option<Rgb> {
+        if let Some(m) = self.mean_cache.get(&texture.index()) {
+            return *m;
+        }
+        let mean = match self.decode_texture(texture, false) {
+            Ok(t) => Some(image_texture::mean_rgb(&t)),
+            Err(e) => {
+                self.warnings.push(format!(
+                    "{}: textures[{}]: {e}; the texture is left out",
+                    self.path.display(),
+                    texture.index()
+                ));
+                None
+            }
+        };
+        self.mean_cache.insert(texture.index(), mean);
+        mean
+    }
+
     fn decode_texture(&mut self, texture: &gltf::Texture, srgb: bool) -> Result<Texture, String> {
         let wrap = |w: gltf::texture::WrappingMode| match w {
             gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
@@ -1145,7 +1172,13 @@ impl<'p> Loader<'p> {
             .ok_or("its image does not exist")?
             .clone();
         self.images_read[source] = true;
-        let bytes = if let Some(view) = image.buffer_view {
+        let bytes = self.image_bytes(&image)?;
+        image_texture::decode(&bytes, srgb, ws, wt)
+    }
+
+    /// The encoded bytes of `image` (from its buffer view or URI).
+    fn image_bytes(&mut self, image: &gltf::json::Image) -> Result<Vec<u8>, String> {
+        Ok(if let Some(view) = image.buffer_view {
             let (buffer, offset, length) = {
                 let v = self
                     .doc
@@ -1161,8 +1194,7 @@ impl<'p> Loader<'p> {
             self.uri_bytes(uri)?
         } else {
             return Err("its image has neither a uri nor a bufferView".into());
-        };
-        image_texture::decode(&bytes, srgb, ws, wt)
+        })
     }
 
     fn uv_transform(&mut self, info: &gltf::texture::Info) -> (UvTransform, u32) {
@@ -1242,14 +1274,15 @@ impl<'p> Loader<'p> {
             None => None,
         };
         let mean_of = |s: &Self, t: u32| image_texture::mean_rgb(&s.textures[t as usize]);
+        let mut mr_mean = None;
+        if let Some(info) = pbr.metallic_roughness_texture() {
+            mr_mean = self.texture_mean(&info.texture());
+        }
         let (mut metal, mut rough) = (
             finite01(pbr.metallic_factor()),
             finite01(pbr.roughness_factor()),
         );
-        if let Some(info) = pbr.metallic_roughness_texture()
-            && let Some(t) = self.texture(&info.texture(), false)
-        {
-            let mean = mean_of(self, t);
+        if let Some(mean) = mr_mean {
             metal *= mean.b;
             rough *= mean.g;
             self.ignore("metallic-roughness textures are reduced to their mean value");

@@ -91,6 +91,27 @@ pub fn decode(bytes: &[u8], srgb: bool, wrap_s: Wrap, wrap_t: Wrap) -> Result<Te
     Texture::new(w, h, texels, wrap_s, wrap_t).map_err(|e| e.to_string())
 }
 
+/// Checks that `bytes` decode as an image Prism could use (format, size limit, complete
+/// data) without converting the texels: for images a scene does not use.
+pub fn check(bytes: &[u8]) -> Result<(), String> {
+    let reader = image::ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read the image: {e}"))?;
+    if reader.format().is_none() {
+        return Err("the image format is not recognised (Prism reads PNG, JPEG, HDR, EXR)".into());
+    }
+    let mut reader = reader;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(MAX_DECODE_BYTES);
+    reader.limits(limits);
+    reader
+        .decode()
+        .map(drop)
+        .map_err(|e| format!("cannot decode the image: {e}"))
+}
+
 /// The mean RGB of a texture's texels (for materials that take one colour where the file
 /// gives a texture).
 pub fn mean_rgb(texture: &Texture) -> Rgb {
