@@ -758,6 +758,18 @@ impl SceneAccel {
     }
 }
 
+impl From<prism_bvh::Hit> for Hit {
+    /// A BLAS hit, with the mesh's own primitive id.
+    fn from(h: prism_bvh::Hit) -> Self {
+        Hit {
+            t: h.t,
+            prim: h.prim,
+            b1: h.b1,
+            b2: h.b2,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -882,18 +894,6 @@ mod tests {
             .unwrap();
             assert_eq!(accel.closest_hit(ray), still.closest_hit(ray));
             assert_eq!(accel.any_hit(ray), still.any_hit(ray));
-        }
-    }
-}
-
-impl From<prism_bvh::Hit> for Hit {
-    /// A BLAS hit, with the mesh's own primitive id.
-    fn from(h: prism_bvh::Hit) -> Self {
-        Hit {
-            t: h.t,
-            prim: h.prim,
-            b1: h.b1,
-            b2: h.b2,
         }
     }
 }

@@ -12,6 +12,7 @@ pub mod integrator;
 pub mod light;
 pub mod microfacet;
 pub mod motion_bounds;
+pub mod normal_map;
 pub mod optics;
 pub mod render;
 pub mod sampler;
@@ -25,7 +26,7 @@ use accel::{MeshAccel, MotionParams, SceneAccel};
 use emitters::{EmitterTriangle, Emitters};
 use prism_core::{
     CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
-    MotionTarget, RenderCore, RenderProgress, RenderSettings, Rgb, Shape, Texture, View,
+    MotionTarget, NormalMap, RenderCore, RenderProgress, RenderSettings, Rgb, Shape, Texture, View,
 };
 use prism_math::Vec3;
 use prism_math::{Mat3, Mat4};
@@ -50,6 +51,7 @@ pub struct CpuCore {
     shapes: Vec<Shape>,
     materials: Vec<Material>,
     textures: Vec<Texture>,
+    normal_maps: Vec<Option<NormalMap>>,
     lights: Vec<Light>,
     /// Emitted radiance per material (empty: nothing emits).
     emission: Vec<Rgb>,
@@ -76,6 +78,7 @@ impl CpuCore {
             shapes: Vec::new(),
             materials: Vec::new(),
             textures: Vec::new(),
+            normal_maps: Vec::new(),
             lights: Vec::new(),
             emission: Vec::new(),
             environment: Environment::default(),
@@ -103,6 +106,19 @@ impl CpuCore {
             )?;
             texture::references(&self.materials, &self.environment, &self.textures)?;
             validate::motion_references(&self.motion, self.instances.len(), self.shapes.len())?;
+            for (m, map) in self.normal_maps.iter().enumerate() {
+                if let Some(map) = map
+                    && map.texture as usize >= self.textures.len()
+                {
+                    return Err(CoreError::InvalidTexture {
+                        texture: Some(map.texture as usize),
+                        reason: format!(
+                            "the normal map of material {m} uses it, but only {} textures are set",
+                            self.textures.len()
+                        ),
+                    });
+                }
+            }
             let placed: Vec<_> = self
                 .instances
                 .iter()
@@ -165,6 +181,7 @@ impl CpuCore {
                     .iter()
                     .find(|m| m.target == MotionTarget::Camera)
                     .cloned(),
+                normal_maps: self.normal_maps.clone(),
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
@@ -252,9 +269,14 @@ impl RenderCore for CpuCore {
             return Err(CoreError::MeshIndexOutOfRange { index: mesh, count });
         }
         validate::mesh(mesh, vertices, triangles)?;
-        let positions = vertices
+        let positions: Vec<[Vec3; 3]> = vertices
             .chunks_exact(3)
             .map(|v| [v[0], v[1], v[2]].map(|p| Vec3::new(p[0], p[1], p[2])))
+            .collect();
+        let shading = triangles
+            .iter()
+            .zip(&positions)
+            .map(|(t, p)| world::tri_shading(t, *p))
             .collect();
         let accel = MeshAccel::build(positions).map_err(|e| CoreError::InvalidMesh {
             mesh,
@@ -263,7 +285,7 @@ impl RenderCore for CpuCore {
         let copy = MeshCopy {
             triangles: triangles.to_vec(),
             accel: Arc::new(accel),
-            shading: Arc::new(triangles.iter().map(world::tri_shading).collect()),
+            shading: Arc::new(shading),
         };
         if mesh == count {
             self.meshes.push(copy);
@@ -306,6 +328,24 @@ impl RenderCore for CpuCore {
             texture::validate(i, t)?;
         }
         self.textures = textures.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_normal_maps(&mut self, normal_maps: &[Option<NormalMap>]) -> Result<(), CoreError> {
+        for (m, map) in normal_maps.iter().enumerate() {
+            if let Some(map) = map
+                && !(map.scale.is_finite() && map.uv_transform.is_finite())
+            {
+                return Err(CoreError::InvalidTexture {
+                    texture: Some(map.texture as usize),
+                    reason: format!(
+                        "the normal map of material {m} has a non-finite scale or uv transform"
+                    ),
+                });
+            }
+        }
+        self.normal_maps = normal_maps.to_vec();
         self.world = None;
         Ok(())
     }

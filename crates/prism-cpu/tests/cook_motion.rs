@@ -21,7 +21,7 @@ fn a_blurred_frame_is_the_mean_of_its_instants() {
         &[sphere(Vec3::new(-1.9, 0.4, 1.0), 0.4, 0)],
         &[Light::Directional {
             direction: Vec3::new(0.0, -1.0, -1.0).normalize(),
-            irradiance: Rgb::splat(3.14159),
+            irradiance: Rgb::splat(std::f32::consts::PI),
         }],
         Rgb::BLACK,
         base,

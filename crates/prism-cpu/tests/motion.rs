@@ -111,6 +111,11 @@ fn a_sphere_moving_across_the_shutter_smears_over_exactly_the_distance_it_travel
 }
 
 fn mesh_world(accel: SceneAccel, world_from_object: Mat4, tris: &[CoreTri]) -> World {
+    let shading = tris
+        .iter()
+        .zip(&accel.instance_mesh(0).triangles)
+        .map(|(t, p)| tri_shading(t, *p))
+        .collect();
     World {
         accel,
         instances: vec![InstanceShading {
@@ -118,7 +123,7 @@ fn mesh_world(accel: SceneAccel, world_from_object: Mat4, tris: &[CoreTri]) -> W
             world_from_object: Some(world_from_object),
             normal_from_object: Mat3::from_mat4(world_from_object).inverse().transpose(),
         }],
-        mesh_shading: vec![Arc::new(tris.iter().map(tri_shading).collect())],
+        mesh_shading: vec![Arc::new(shading)],
         materials: vec![diffuse(Rgb::splat(0.5))],
         ..World::default()
     }

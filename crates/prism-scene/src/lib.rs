@@ -8,6 +8,7 @@
 pub mod error;
 pub mod framing;
 mod gltf_animation;
+mod gltf_audit;
 mod gltf_loader;
 pub mod image_texture;
 mod load;

@@ -67,6 +67,7 @@ pub fn single_mesh_scene(
         textures: m.textures,
         emission: m.emission,
         motion: Vec::new(),
+        normal_maps: Vec::new(),
     };
     scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
     scene.lights.push(framing::default_light(&scene.camera));

@@ -1,7 +1,7 @@
 //! The scene model the render system owns: everything needed to render, independent of the
 //! file it came from, and independent of any core's layout.
 
-use prism_core::{Environment, Instance, Light, Material, Motion, Shape, Texture, View};
+use prism_core::{Environment, Instance, Light, Material, Motion, NormalMap, Shape, Texture, View};
 use prism_math::{Rgb, Vec2, Vec3};
 
 /// An indexed triangle mesh in object space.
@@ -49,4 +49,7 @@ pub struct Scene {
     /// Keyframed motion of the camera, instances and shapes over the shutter
     /// (`camera.shutter_open ..= camera.shutter_close`); empty when nothing moves.
     pub motion: Vec<Motion>,
+    /// The normal map of each material (glTF `normalTexture`): empty when no material has
+    /// one, else one entry per material.
+    pub normal_maps: Vec<Option<NormalMap>>,
 }

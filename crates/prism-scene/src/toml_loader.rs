@@ -16,8 +16,8 @@ use crate::toml_format::{
     SphereLightToml, SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
 };
 use prism_core::{
-    Albedo, Environment, Instance, Light, Material, Motion, MotionTarget, Shape, ShapeGeometry,
-    Texture, TransformKey, View,
+    Albedo, Environment, Instance, Light, Material, Motion, MotionTarget, NormalMap, Shape,
+    ShapeGeometry, Texture, TransformKey, View,
 };
 use prism_math::{Mat4, Rgb, Vec2, Vec3};
 use serde::Deserialize;
@@ -148,6 +148,8 @@ struct Builder {
     emission: Vec<(u32, Rgb)>,
     /// Keyframed motion of the camera, instances and shapes.
     motion: Vec<Motion>,
+    /// Normal maps of included materials (index, map); TOML materials have none.
+    normal_maps: Vec<(u32, NormalMap)>,
     warnings: Vec<Problem>,
     /// The folder `[[include]]` paths are relative to.
     base_dir: PathBuf,
@@ -274,6 +276,15 @@ impl Builder {
             }
             e
         };
+        let normal_maps = if self.normal_maps.is_empty() {
+            Vec::new()
+        } else {
+            let mut n = vec![None; self.materials.len()];
+            for &(i, map) in &self.normal_maps {
+                n[i as usize] = Some(map);
+            }
+            n
+        };
         Scene {
             camera,
             materials: std::mem::take(&mut self.materials),
@@ -286,6 +297,7 @@ impl Builder {
             textures: std::mem::take(&mut self.textures),
             emission,
             motion: std::mem::take(&mut self.motion),
+            normal_maps,
         }
     }
 
@@ -338,6 +350,15 @@ impl Builder {
             for (i, e) in scene.emission.iter().enumerate() {
                 if !e.is_black() {
                     self.emission.push((material_base + i as u32, *e));
+                }
+            }
+            for (i, map) in scene.normal_maps.iter().enumerate() {
+                if let Some(map) = map {
+                    let map = NormalMap {
+                        texture: map.texture + texture_base,
+                        ..*map
+                    };
+                    self.normal_maps.push((material_base + i as u32, map));
                 }
             }
         }
