@@ -129,6 +129,29 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         cam.position(),
         cam.fov_y.to_degrees()
     );
+    if cam.aperture_radius > 0.0 {
+        println!(
+            "  lens: aperture radius {}, focus distance {}",
+            cam.aperture_radius, cam.focus_distance
+        );
+    }
+    if cam.shutter_close > cam.shutter_open || !scene.motion.is_empty() {
+        let count = |f: fn(&prism_core::MotionTarget) -> bool| {
+            scene.motion.iter().filter(|m| f(&m.target)).count()
+        };
+        println!(
+            "  shutter: [{}, {}] s; moving: {} instances, {} shapes{}",
+            cam.shutter_open,
+            cam.shutter_close,
+            count(|t| matches!(t, prism_core::MotionTarget::Instance(_))),
+            count(|t| matches!(t, prism_core::MotionTarget::Shape(_))),
+            if count(|t| *t == prism_core::MotionTarget::Camera) > 0 {
+                ", the camera"
+            } else {
+                ""
+            }
+        );
+    }
     let texels: u64 = scene
         .textures
         .iter()
