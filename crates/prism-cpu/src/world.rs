@@ -89,6 +89,23 @@ impl World {
         crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
     }
 
+    /// Whether the albedo of material `material` is an image texture, the only reader of a
+    /// shape's surface coordinates (an unknown index reads none).
+    #[inline]
+    fn textured(&self, material: u32) -> bool {
+        matches!(
+            self.materials.get(material as usize),
+            Some(
+                Material::Diffuse {
+                    albedo: Albedo::Texture { .. }
+                } | Material::PartialSpecular {
+                    albedo: Albedo::Texture { .. },
+                    ..
+                }
+            )
+        )
+    }
+
     /// The radiance material `material` emits from both sides of its surfaces (black when
     /// it does not emit).
     #[inline]
@@ -167,10 +184,12 @@ impl World {
         } else {
             let index = (hit.prim - self.accel.triangle_count()) as usize;
             let s = &self.shapes[index];
+            // Shapes take no normal map, so only a texture reads their uv.
+            let with_uv = self.textured(s.material);
             let surf = if self.accel.moves() {
-                shape::surface(&self.accel.shape_at(index, ray.time), ray, hit.t)
+                shape::surface_with(&self.accel.shape_at(index, ray.time), ray, hit.t, with_uv)
             } else {
-                shape::surface(&s.geometry, ray, hit.t)
+                shape::surface_with(&s.geometry, ray, hit.t, with_uv)
             };
             SurfaceHit {
                 p: surf.p,

@@ -25,7 +25,8 @@ pub fn intersect(min: Vec3, max: Vec3, ray: &Ray) -> Option<f32> {
 }
 
 /// The surface at `p`: the face nearest to `p` gives the outward normal, and `p` is snapped
-/// onto that face. `uv`: the two other coordinates, normalised over the face.
+/// onto that face; `uv` is left zero ([`uv`]).
+#[inline]
 pub fn surface(min: Vec3, max: Vec3, p: Vec3) -> ShapeSurface {
     let size = (max - min).max(Vec3::splat(f32::MIN_POSITIVE));
     let mut best = (f32::INFINITY, 0usize, false);
@@ -44,7 +45,25 @@ pub fn surface(min: Vec3, max: Vec3, p: Vec3) -> ShapeSurface {
     n[axis] = if at_max { 1.0 } else { -1.0 };
     let mut p = p;
     p[axis] = if at_max { max[axis] } else { min[axis] };
+    ShapeSurface {
+        p,
+        n,
+        uv: Vec2::ZERO,
+    }
+}
+
+/// Surface coordinates of the point `p` on the face of outward normal `n` (as [`surface`]
+/// gives them): the two other coordinates, normalised over the face.
+#[inline]
+pub fn uv(min: Vec3, max: Vec3, p: Vec3, n: Vec3) -> Vec2 {
+    let size = (max - min).max(Vec3::splat(f32::MIN_POSITIVE));
+    let axis = if n.x != 0.0 {
+        0
+    } else if n.y != 0.0 {
+        1
+    } else {
+        2
+    };
     let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-    let uv = Vec2::new((p[a] - min[a]) / size[a], (p[b] - min[b]) / size[b]);
-    ShapeSurface { p, n, uv }
+    Vec2::new((p[a] - min[a]) / size[a], (p[b] - min[b]) / size[b])
 }

@@ -15,15 +15,21 @@ pub fn intersect(point: Vec3, normal: Vec3, ray: &Ray) -> Option<f32> {
     (t > 0.0 && t < ray.t_max).then_some(t)
 }
 
-/// The surface at `p`, snapped back onto the plane; `uv` are coordinates along the plane's
-/// tangent frame ([`Frame::from_normal`]) from `point`.
+/// The surface at `p`, snapped back onto the plane; `uv` is left zero ([`uv`]).
+#[inline]
 pub fn surface(point: Vec3, normal: Vec3, p: Vec3) -> ShapeSurface {
     let p = p - (p - point).dot(normal) * normal;
-    let frame = Frame::from_normal(normal);
-    let local = frame.to_local(p - point);
     ShapeSurface {
         p,
         n: normal,
-        uv: Vec2::new(local.x, local.y),
+        uv: Vec2::ZERO,
     }
+}
+
+/// Surface coordinates of the plane point `p`: coordinates along the plane's tangent frame
+/// ([`Frame::from_normal`]) from `point`.
+#[inline]
+pub fn uv(point: Vec3, normal: Vec3, p: Vec3) -> Vec2 {
+    let local = Frame::from_normal(normal).to_local(p - point);
+    Vec2::new(local.x, local.y)
 }

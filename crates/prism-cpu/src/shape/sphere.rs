@@ -36,15 +36,23 @@ pub fn intersect(center: Vec3, radius: f32, ray: &Ray) -> Option<f32> {
 
 /// The surface at (approximate) hit point `p`: `p` is re-projected onto the sphere, which
 /// removes most of the error of `origin + t·dir` (pbrt-v4, `Sphere::Intersect`), and the
-/// normal is the outward radial direction. `uv`: longitude and latitude about +Y, in `[0,1]`.
+/// normal is the outward radial direction; `uv` is left zero ([`uv`]).
+#[inline]
 pub fn surface(center: Vec3, radius: f32, p: Vec3) -> ShapeSurface {
     let n = (p - center).normalize();
     let p = center + radius * n;
-    let u = 0.5 + n.z.atan2(n.x) / (2.0 * PI);
-    let v = n.y.clamp(-1.0, 1.0).acos() / PI;
     ShapeSurface {
         p,
         n,
-        uv: Vec2::new(u, v),
+        uv: Vec2::ZERO,
     }
+}
+
+/// Surface coordinates at the point of outward unit normal `n`: longitude and latitude about
+/// +Y, in `[0,1]`.
+#[inline]
+pub fn uv(n: Vec3) -> Vec2 {
+    let u = 0.5 + n.z.atan2(n.x) / (2.0 * PI);
+    let v = n.y.clamp(-1.0, 1.0).acos() / PI;
+    Vec2::new(u, v)
 }
