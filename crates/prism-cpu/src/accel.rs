@@ -55,13 +55,77 @@ pub struct MeshAccel {
     /// Object-space triangles, in the mesh's order.
     pub triangles: Vec<[Vec3; 3]>,
     bvh: TriangleBvh8,
+    /// For a mesh whose BVH holds a single group of at most four triangles (a floor quad, a
+    /// card): that group's triangles and mesh-local ids in lane order, tested directly
+    /// (the 8-wide kernel's set-up costs more than the tests); `None` otherwise.
+    direct: Option<Box<[DirectTriangle]>>,
 }
+
+/// One triangle of [`MeshAccel::direct`]: the vertices as the BVH's group stores them and the
+/// mesh-local triangle id.
+type DirectTriangle = ([Vec3; 3], u32);
 
 impl MeshAccel {
     /// Builds the BVH over `triangles` (object space).
     pub fn build(triangles: Vec<[Vec3; 3]>) -> Result<Self, BuildError> {
         let bvh = TriangleBvh8::new(&triangles, &TriangleBvh8::params())?;
-        Ok(Self { triangles, bvh })
+        let direct = match (bvh.groups(), bvh.group_prims()) {
+            ([group], [ids]) => Some(
+                // Lanes past the group's triangles repeat the last one (`Tri4::pack`).
+                (0..4)
+                    .take_while(|&lane| lane == 0 || ids[lane] != ids[lane - 1])
+                    .map(|lane| (group.triangle(lane), ids[lane]))
+                    .collect(),
+            ),
+            _ => None,
+        };
+        Ok(Self {
+            triangles,
+            bvh,
+            direct,
+        })
+    }
+
+    /// The closest hit of `ray` (object space): [`TriangleBvh8::closest_hit`], or for a
+    /// one-group mesh the same answer from a loop over the group's lanes. The kernel tests the
+    /// lanes of its single leaf in lane order and keeps a later lane only for a strictly
+    /// smaller `t` (`intersect_triangle` accepts `t < t_max`, the best `t` so far), with the
+    /// same triangle test bit for bit ([`prism_bvh::tri4`]), and its box test before them is
+    /// conservative: the loop below does exactly that, so ties (a ray through the shared edge
+    /// of a quad) go to the same triangle.
+    #[inline]
+    pub fn closest_hit(&self, ray: &Ray) -> Option<prism_bvh::Hit> {
+        let Some(direct) = &self.direct else {
+            return self.bvh.closest_hit(ray);
+        };
+        let w = prism_bvh::WatertightRay::new(ray);
+        let mut best: Option<prism_bvh::Hit> = None;
+        let mut t_max = ray.t_max;
+        for &([v0, v1, v2], prim) in direct.iter() {
+            if let Some(h) = prism_bvh::intersect_triangle(&w, t_max, v0, v1, v2) {
+                t_max = h.t;
+                best = Some(prism_bvh::Hit {
+                    t: h.t,
+                    prim,
+                    b1: h.b1,
+                    b2: h.b2,
+                });
+            }
+        }
+        best
+    }
+
+    /// Whether anything of the mesh lies on `ray` (object space): [`TriangleBvh8::any_hit`],
+    /// directly for a one-group mesh (see [`MeshAccel::closest_hit`]).
+    #[inline]
+    pub fn any_hit(&self, ray: &Ray) -> bool {
+        let Some(direct) = &self.direct else {
+            return self.bvh.any_hit(ray);
+        };
+        let w = prism_bvh::WatertightRay::new(ray);
+        direct.iter().any(|&([v0, v1, v2], _)| {
+            prism_bvh::intersect_triangle(&w, ray.t_max, v0, v1, v2).is_some()
+        })
     }
 
     /// Object-space bounds.
@@ -90,7 +154,7 @@ impl PlacedMesh {
     #[inline]
     fn closest(&self, local: &Ray) -> Option<prism_bvh::Hit> {
         match &self.cutout {
-            None => self.mesh.bvh.closest_hit(local),
+            None => self.mesh.closest_hit(local),
             Some(c) => self
                 .mesh
                 .bvh
@@ -102,7 +166,7 @@ impl PlacedMesh {
     #[inline]
     fn occluded(&self, local: &Ray) -> bool {
         match &self.cutout {
-            None => self.mesh.bvh.any_hit(local),
+            None => self.mesh.any_hit(local),
             Some(c) => self
                 .mesh
                 .bvh
@@ -774,6 +838,93 @@ impl From<prism_bvh::Hit> for Hit {
 mod tests {
     use super::*;
     use prism_math::Quat;
+
+    mod small_mesh {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// A hit as bits, so that the comparison is exact (and NaN-proof).
+        fn bits(h: Option<prism_bvh::Hit>) -> Option<(u32, u32, u32, u32)> {
+            h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+        }
+
+        fn vec3() -> impl Strategy<Value = Vec3> {
+            (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+        }
+
+        /// Meshes of one to four triangles: a floor quad (two triangles on a shared
+        /// diagonal), a fan of `n` triangles around a shared vertex, or loose triangles.
+        fn mesh() -> impl Strategy<Value = Vec<[Vec3; 3]>> {
+            let quad = (0.1f32..10.0, -1.0f32..1.0).prop_map(|(s, y)| {
+                let c = [(-s, -s), (s, -s), (s, s), (-s, s)].map(|(x, z)| Vec3::new(x, y, z));
+                vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+            });
+            let fan = (vec3(), prop::collection::vec(vec3(), 2..=5))
+                .prop_map(|(hub, rim)| rim.windows(2).map(|w| [hub, w[0], w[1]]).collect());
+            let loose = prop::collection::vec((vec3(), vec3(), vec3()), 1..=4)
+                .prop_map(|t| t.into_iter().map(|(a, b, c)| [a, b, c]).collect());
+            prop_oneof![quad, fan, loose]
+        }
+
+        proptest! {
+            /// The direct loop of a one-group mesh answers exactly as its BVH8: the same
+            /// triangle, `t` and barycentrics bit for bit, also for rays aimed at a point of
+            /// an edge or a vertex that triangles share, where `t` ties.
+            #[test]
+            fn direct_loop_matches_the_bvh8(
+                tris in mesh(),
+                origin in (-8.0f32..8.0, -8.0f32..8.0, -8.0f32..8.0),
+                dir in vec3(),
+                target in (0usize..4, 0usize..3, 0.0f32..=1.0, 0u8..3),
+                t_max in prop_oneof![Just(f32::INFINITY), 0.5f32..20.0],
+            ) {
+                let mesh = MeshAccel::build(tris.clone()).unwrap();
+                prop_assert!(mesh.direct.is_some(), "{} triangles in one group", tris.len());
+                let origin = Vec3::new(origin.0, origin.1, origin.2);
+                let (tri, edge, s, aim) = target;
+                let [a, b, c] = tris[tri % tris.len()];
+                let (p, q) = [(a, b), (b, c), (c, a)][edge];
+                // Aim at a point of an edge (shared in quads and fans), at a vertex, or
+                // along a random direction.
+                let dir = match aim {
+                    0 => p + s * (q - p) - origin,
+                    1 => p - origin,
+                    _ => dir,
+                };
+                prop_assume!(dir.length_squared() > 1e-12);
+                let ray = Ray { t_max, ..Ray::new(origin, dir) };
+                prop_assert_eq!(bits(mesh.closest_hit(&ray)), bits(mesh.bvh.closest_hit(&ray)));
+                prop_assert_eq!(mesh.any_hit(&ray), mesh.bvh.any_hit(&ray));
+            }
+        }
+
+        #[test]
+        fn larger_meshes_keep_the_bvh8() {
+            let tris: Vec<[Vec3; 3]> = (0..5)
+                .map(|i| {
+                    let x = i as f32;
+                    [
+                        Vec3::new(x, 0.0, 0.0),
+                        Vec3::new(x + 1.0, 0.0, 0.0),
+                        Vec3::new(x, 1.0, 0.0),
+                    ]
+                })
+                .collect();
+            assert!(MeshAccel::build(tris).unwrap().direct.is_none());
+        }
+
+        #[test]
+        fn a_ray_down_the_quad_diagonal_takes_the_bvh8s_triangle() {
+            let c = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .map(|(x, z)| Vec3::new(x, 0.0, z));
+            let mesh = MeshAccel::build(vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]).unwrap();
+            for s in [-0.75f32, -0.3, 0.0, 0.2, 0.6] {
+                let ray = Ray::new(Vec3::new(s, 3.0, s), Vec3::NEG_Y);
+                let direct = mesh.closest_hit(&ray).expect("the diagonal is on the quad");
+                assert_eq!(bits(Some(direct)), bits(mesh.bvh.closest_hit(&ray)), "{s}");
+            }
+        }
+    }
 
     /// A sphere of radius 0.5 crossing 10 units along x over the shutter `[0, 1]`.
     fn fast_sphere(max_segments: u32) -> SceneAccel {
