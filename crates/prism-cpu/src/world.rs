@@ -233,3 +233,54 @@ impl InstanceShading {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use prism_core::{ShapeGeometry, UvTransform};
+
+    /// Two spheres, the first under a textured material, the second under a constant one.
+    #[test]
+    fn shape_uv_is_computed_for_textured_materials_only() {
+        let sphere = |x: f32, material| Shape {
+            geometry: ShapeGeometry::Sphere {
+                center: Vec3::new(x, 0.0, 0.0),
+                radius: 1.0,
+            },
+            material,
+        };
+        let textured = Albedo::Texture {
+            texture: 0,
+            factor: Rgb::new(1.0, 1.0, 1.0),
+            uv_transform: UvTransform::IDENTITY,
+            alpha: None,
+        };
+        let world = World {
+            shapes: vec![sphere(0.0, 0), sphere(5.0, 1)],
+            materials: vec![
+                Material::Diffuse { albedo: textured },
+                Material::Diffuse {
+                    albedo: Albedo::Constant(Rgb::new(0.5, 0.5, 0.5)),
+                },
+            ],
+            ..World::default()
+        };
+        for (index, x) in [(0u32, 0.3f32), (1, 5.3)] {
+            let ray = Ray::new(Vec3::new(x, 4.0, 0.2), Vec3::NEG_Y);
+            let geometry = &world.shapes[index as usize].geometry;
+            let t = shape::intersect(geometry, &ray).unwrap();
+            let hit = Hit {
+                t,
+                prim: index,
+                b1: 0.0,
+                b2: 0.0,
+            };
+            let surf = world.surface(&ray, &hit);
+            let full = shape::surface(geometry, &ray, t);
+            assert_eq!((surf.p, surf.ng), (full.p, full.n));
+            let expect = if index == 0 { full.uv } else { Vec2::ZERO };
+            assert_ne!(full.uv, Vec2::ZERO);
+            assert_eq!(surf.uv, expect, "shape {index}");
+        }
+    }
+}
