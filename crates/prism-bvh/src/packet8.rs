@@ -21,6 +21,15 @@
 //! one-ray SIMD triangle kernel. Every ray therefore tests, among others, every triangle its
 //! one-ray traversal tests, with the same kernel: it finds the same closest `t`, bit for bit,
 //! and the same triangle unless two are hit at exactly that `t`.
+//!
+//! **Incoherent packets give up.** The shared box test pays off only while many rays enter
+//! the leaves it reaches; a packet of scattered rays (shadow rays from scattered hit points,
+//! whose origin interval spans much of the scene) reaches far more leaves than any of its
+//! rays, each entered by one or two. [`Coherence`] keeps the running mean of the rays that
+//! enter each leaf the packet reaches; once it falls below [`MIN_ACTIVE`] (after
+//! [`WARMUP`] leaves), traversal stops and the caller finishes the unresolved rays one at a
+//! time, each from its closest hit so far (the one-ray query with `t_max` shortened to it
+//! finds exactly the nearer hits, if any: the result is still the one-ray answer).
 
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
@@ -314,15 +323,52 @@ impl Prepared {
     }
 }
 
+/// Leaves a packet visits before [`Coherence`] may judge it: its first leaves say little
+/// (near the root a few rays entering is normal), and giving up early wastes little.
+const WARMUP: u32 = 8;
+
+/// The least mean number of rays entering each leaf the packet visits for packet traversal
+/// to go on: below it, per-ray traversal (which visits only each ray's own leaves) is
+/// cheaper. About 4 of 16 from `prism bench rays --packet 16` on the bunny and Sponza.
+const MIN_ACTIVE: u32 = 4;
+
+/// The running count of the leaves a packet visited and of the rays that entered them.
+struct Coherence {
+    leaves: u32,
+    entered: u32,
+}
+
+impl Coherence {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            leaves: 0,
+            entered: 0,
+        }
+    }
+
+    /// Records a leaf entered by the rays in `mask`; true when the packet should give up:
+    /// past [`WARMUP`] leaves with fewer than [`MIN_ACTIVE`] rays per leaf on average.
+    #[inline(always)]
+    fn incoherent_after(&mut self, mask: u32) -> bool {
+        self.leaves += 1;
+        self.entered += mask.count_ones();
+        self.leaves >= WARMUP && self.entered < MIN_ACTIVE * self.leaves
+    }
+}
+
 /// The largest of `t`.
 #[inline(always)]
 fn max_of(t: &[f32; PACKET]) -> f32 {
     t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
 }
 
-/// The closest hit of each ray of the packet into `best` (all `None` on entry); false when
-/// the packet does not suit interval bounds (see [`Packet::new`]; `best` is then untouched).
-/// The tree's `stack_need` must be below [`crate::kernel8::STACK`].
+/// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
+/// rays (bit `i` for ray `i`) the caller must finish one at a time, each from its `best` so
+/// far: all of them when the packet does not suit interval bounds (see [`Packet::new`];
+/// `best` is then untouched), the unresolved ones when it turned out incoherent (see
+/// [`Coherence`]), none otherwise. The tree's `stack_need` must be below
+/// [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn closest(
@@ -330,17 +376,19 @@ pub(crate) fn closest(
     groups: &[Tri4],
     rays: &[Ray; PACKET],
     best: &mut [Option<GroupHit>; PACKET],
-) -> bool {
+) -> u32 {
+    let all = (1u32 << PACKET) - 1;
     let Some(packet) = Packet::new(rays) else {
-        return false;
+        return all;
     };
     let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return true;
+        return 0;
     }
     let mut prepared = Prepared::new();
+    let mut coherence = Coherence::new();
     let mut stack = Stack::new();
     stack.push_sorted(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
@@ -354,6 +402,10 @@ pub(crate) fn closest(
             continue;
         }
         let mut active = packet.rays_entering(node, lane, &t_max);
+        if coherence.incoherent_after(active) {
+            // Every ray may still have nearer hits in the nodes left on the stack.
+            return all;
+        }
         if active == 0 {
             continue;
         }
@@ -375,25 +427,29 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    true
+    0
 }
 
-/// Whether each ray of the packet hits anything (bit `i` for ray `i`), or `None` when the
-/// packet does not suit interval bounds. The tree's `stack_need` must be below
-/// [`crate::kernel8::STACK`].
+/// The rays of the packet found to hit something, and the rays the caller must finish one
+/// at a time (bit `i` for ray `i`, disjoint): all rays when the packet does not suit interval
+/// bounds, the rays not yet occluded when it turned out incoherent (see [`Coherence`]), none
+/// otherwise. The tree's `stack_need` must be below [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
-pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Option<u32> {
-    let packet = Packet::new(rays)?;
-    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
+pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u32, u32) {
     let all = (1u32 << PACKET) - 1;
+    let Some(packet) = Packet::new(rays) else {
+        return (0, all);
+    };
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
     let mut occluded = 0u32;
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return Some(0);
+        return (0, 0);
     }
     let mut prepared = Prepared::new();
+    let mut coherence = Coherence::new();
     let mut stack = Stack::new();
     stack.push_sorted(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
@@ -407,6 +463,9 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Opt
             continue;
         }
         let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
+        if coherence.incoherent_after(active) {
+            return (occluded, all & !occluded);
+        }
         let (first, count) = decode_leaf(child);
         let before = occluded;
         while active != 0 {
@@ -418,7 +477,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Opt
             }
         }
         if occluded == all {
-            return Some(all);
+            return (all, 0);
         }
         if occluded != before {
             // Occluded rays are done: they no longer widen the packet's reach.
@@ -430,7 +489,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> Opt
             packet_t = max_of(&t_max);
         }
     }
-    Some(occluded)
+    (occluded, 0)
 }
 
 #[cfg(test)]
@@ -467,9 +526,10 @@ mod tests {
         });
         // SAFETY: AVX2 was detected above.
         let mut got = [None; PACKET];
-        assert!(
+        assert_eq!(
             unsafe { closest(bvh.nodes(), bvh.groups(), &tile, &mut got) },
-            "a packet"
+            0,
+            "a packet to the end"
         );
         for (ray, g) in tile.iter().zip(got) {
             let want = bvh.closest_hit(ray).expect("the grid is hit");
@@ -478,11 +538,72 @@ mod tests {
         // SAFETY: as above.
         assert_eq!(
             unsafe { any(bvh.nodes(), bvh.groups(), &tile) },
-            Some(0xFFFF)
+            (0xFFFF, 0)
         );
         let mut mixed = tile;
         mixed[3].dir.x = -mixed[3].dir.x;
         // SAFETY: as above.
-        assert!(!unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) });
+        assert_eq!(
+            unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) },
+            0xFFFF
+        );
+    }
+
+    /// Shadow rays from scattered points of a fine grid toward one light (all directions of
+    /// one sign per axis, so interval bounds apply): the packet reaches many leaves each
+    /// entered by one ray, gives up, and the packet queries still answer as one ray would.
+    #[test]
+    fn scattered_shadow_packets_give_up() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Two layers of small triangles: 64 × 64 cells at z = 0 and z = 1 (the upper with
+        // holes), so rays from the lower layer up to the light are sometimes occluded.
+        let n = 64;
+        let grid: Vec<[Vec3; 3]> = (0..n * n)
+            .flat_map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let p = |dx: f32, dy: f32, z: f32| Vec3::new(x + dx, y + dy, z);
+                let mut tris = vec![[p(0.0, 0.0, 0.0), p(1.0, 0.0, 0.0), p(1.0, 1.0, 0.0)]];
+                if i % 3 != 0 {
+                    tris.push([p(0.0, 0.0, 1.0), p(1.0, 0.0, 1.0), p(1.0, 1.0, 1.0)]);
+                }
+                tris
+            })
+            .collect();
+        let bvh = TriangleBvh8::new(&grid, &TriangleBvh8::params()).unwrap();
+        let light = Vec3::new(80.0, 80.0, 40.0);
+        // Origins just above the lower layer, spread over the whole grid.
+        let mut seed = 12345u32;
+        let mut next = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (seed >> 8) as f32 / (1 << 24) as f32 * (n as f32 - 1.0)
+        };
+        let rays: [Ray; PACKET] = std::array::from_fn(|_| {
+            let o = Vec3::new(next(), next(), 0.01);
+            Ray::segment(o, (light - o).normalize(), (light - o).length())
+        });
+        let mut got = [None; PACKET];
+        // SAFETY: AVX2 was detected above.
+        let left = unsafe { closest(bvh.nodes(), bvh.groups(), &rays, &mut got) };
+        assert_ne!(left, 0, "a scattered packet gives up");
+        // SAFETY: as above.
+        let (occluded, left) = unsafe { any(bvh.nodes(), bvh.groups(), &rays) };
+        assert_ne!(left, 0, "a scattered packet gives up");
+        assert_eq!(occluded & left, 0);
+        let mut hits = [None; PACKET];
+        bvh.closest_hit_packet(&rays, &mut hits);
+        let occluded = bvh.any_hit_packet(&rays);
+        let mut blocked = 0;
+        for (i, (ray, hit)) in rays.iter().zip(hits).enumerate() {
+            let want = bvh.closest_hit(ray);
+            assert_eq!(hit.map(|h| h.t.to_bits()), want.map(|h| h.t.to_bits()));
+            assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {i}");
+            blocked += usize::from(want.is_some());
+        }
+        assert!(
+            0 < blocked && blocked < PACKET,
+            "{blocked} of the rays occluded"
+        );
     }
 }

@@ -436,7 +436,8 @@ pub const PACKET: usize = 16;
 /// rays toward one light). Hits are those of the one-ray queries, `t` bit for bit (the same
 /// triangle too, unless two are hit at exactly the same `t`). Packets that interval bounds do
 /// not suit (rays going different ways along an axis, a zero direction component), partial
-/// packets and CPUs without AVX2 are traced one ray at a time.
+/// packets and CPUs without AVX2 are traced one ray at a time; so are, from where the packet
+/// stopped, packets found incoherent during traversal (too few rays per leaf reached).
 impl TriangleBvh8 {
     /// The closest hit of each of `rays` (at most [`PACKET`]) into `hits` (as many).
     pub fn closest_hit_packet(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
@@ -448,13 +449,25 @@ impl TriangleBvh8 {
         {
             let mut found = [None; PACKET];
             // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2.
-            if unsafe { crate::packet8::closest(&self.nodes.nodes, &self.groups, full, &mut found) }
-            {
-                for ((h, f), ray) in hits.iter_mut().zip(found).zip(rays) {
-                    *h = f.map(|(g, lane, t)| self.finish_hit(ray, g as usize, lane as usize, t));
-                }
-                return;
+            let left = unsafe {
+                crate::packet8::closest(&self.nodes.nodes, &self.groups, full, &mut found)
+            };
+            for (i, ((h, f), ray)) in hits.iter_mut().zip(found).zip(rays).enumerate() {
+                let packet_hit =
+                    f.map(|(g, lane, t)| self.finish_hit(ray, g as usize, lane as usize, t));
+                *h = if left >> i & 1 == 0 {
+                    packet_hit
+                } else {
+                    // Finished alone, from the packet's closest hit so far: a one-ray query
+                    // to it (`t_max` is exclusive) finds only nearer hits.
+                    let mut rest = *ray;
+                    if let Some(found) = packet_hit {
+                        rest.t_max = found.t;
+                    }
+                    self.closest_hit(&rest).or(packet_hit)
+                };
             }
+            return;
         }
         for (h, r) in hits.iter_mut().zip(rays) {
             *h = self.closest_hit(r);
@@ -470,11 +483,15 @@ impl TriangleBvh8 {
             && self.nodes.stack_need < crate::kernel8::STACK
         {
             // SAFETY: as above.
-            if let Some(mask) =
-                unsafe { crate::packet8::any(&self.nodes.nodes, &self.groups, full) }
-            {
-                return mask;
-            }
+            let (occluded, left) =
+                unsafe { crate::packet8::any(&self.nodes.nodes, &self.groups, full) };
+            return occluded
+                | rays
+                    .iter()
+                    .enumerate()
+                    .filter(|&(i, _)| left >> i & 1 == 1)
+                    .map(|(i, r)| u32::from(self.any_hit(r)) << i)
+                    .sum::<u32>();
         }
         rays.iter()
             .enumerate()

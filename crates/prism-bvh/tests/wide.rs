@@ -152,9 +152,11 @@ proptest! {
                 let (x, y) = ((i % 4) as f32 - 1.5, (i / 4) as f32 - 1.5);
                 let d = (fwd + spread * (x * right + y * up)).normalize();
                 match k % 4 {
-                    // Shadow-like: scattered origins toward one point, tmax = its distance.
+                    // Shadow-like: scattered origins toward one point, tmax = its distance;
+                    // near the target or all over the scene (packets that give up).
                     3 => {
-                        let o = target + rng.vec(-1.0, 1.0);
+                        let r = [1.0, 4.0, 12.0][k % 3];
+                        let o = target + rng.vec(-r, r);
                         Ray::segment(o, (light - o).normalize(), (light - o).length())
                     }
                     2 => Ray::segment(eye, d, rng.range(0.0, 30.0)),
