@@ -23,13 +23,16 @@
 //! and the same triangle unless two are hit at exactly that `t`.
 //!
 //! **Incoherent packets give up.** The shared box test pays off only while many rays enter
-//! the leaves it reaches; a packet of scattered rays (shadow rays from scattered hit points,
+//! the leaves it reaches; a packet of rays from scattered origins (shadow rays from scattered hit points,
 //! whose origin interval spans much of the scene) reaches far more leaves than any of its
 //! rays, each entered by one or two. [`Coherence`] keeps the running mean of the rays that
 //! enter each leaf the packet reaches; once it falls below [`MIN_ACTIVE`] (after
 //! [`WARMUP`] leaves), traversal stops and the caller finishes the unresolved rays one at a
 //! time, each from its closest hit so far (the one-ray query with `t_max` shortened to it
-//! finds exactly the nearer hits, if any: the result is still the one-ray answer).
+//! finds exactly the nearer hits, if any: the result is still the one-ray answer). Packets
+//! from one origin (camera rays) never give up: their box test is loose only by the spread
+//! of directions, and they measured at least even with one-ray traversal even where few
+//! rays enter each leaf (the bunny subdivided twice: 0.6 per leaf).
 
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
@@ -60,6 +63,9 @@ struct Packet {
     flip: [__m256; 3],
     near: [usize; 3],
     far: [usize; 3],
+    /// Whether all rays start at one point (camera rays): then the shared box test is loose
+    /// only by the directions' spread, and the packet never gives up (see [`Coherence`]).
+    one_origin: bool,
 }
 
 impl Packet {
@@ -127,16 +133,20 @@ impl Packet {
             _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
         };
         let neg_i = neg.map(usize::from);
+        let (o_lo, o_hi) = (ov.map(hmin), ov.map(hmax));
+        let one_origin = (0..3)
+            .all(|k| _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(o_lo[k], o_hi[k])) == 0xFF);
         Some(Self {
             o: ov,
             inv: iv,
-            o_lo: ov.map(hmin),
-            o_hi: ov.map(hmax),
+            o_lo,
+            o_hi,
             inv_lo: iv.map(hmin),
             inv_hi: iv.map(hmax),
             flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
             near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
             far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
+            one_origin,
         })
     }
 
@@ -323,14 +333,17 @@ impl Prepared {
     }
 }
 
-/// Leaves a packet visits before [`Coherence`] may judge it: its first leaves say little
-/// (near the root a few rays entering is normal), and giving up early wastes little.
-const WARMUP: u32 = 8;
+/// Leaves a packet visits before [`Coherence`] may judge it: its first leaves say little,
+/// and giving up after a few wastes little.
+const WARMUP: u32 = 4;
 
 /// The least mean number of rays entering each leaf the packet visits for packet traversal
 /// to go on: below it, per-ray traversal (which visits only each ray's own leaves) is
-/// cheaper. About 4 of 16 from `prism bench rays --packet 16` on the bunny and Sponza.
-const MIN_ACTIVE: u32 = 4;
+/// cheaper. From `prism bench rays --packet 16` (mean rays entered per leaf reached, full
+/// packet traversal): Sponza interior primary 6.9 (packets 1.7× faster than one ray), bunny
+/// primary 2.4 (about even), bunny shadow 0.8, Sponza shadow 0.65 and bunny ×16 shadow
+/// 0.08 (packets 1.3× to 5× slower).
+const MIN_ACTIVE: u32 = 2;
 
 /// The running count of the leaves a packet visited and of the rays that entered them.
 struct Coherence {
@@ -402,7 +415,7 @@ pub(crate) fn closest(
             continue;
         }
         let mut active = packet.rays_entering(node, lane, &t_max);
-        if coherence.incoherent_after(active) {
+        if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
             return all;
         }
@@ -463,7 +476,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             continue;
         }
         let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
-        if coherence.incoherent_after(active) {
+        if !packet.one_origin && coherence.incoherent_after(active) {
             return (occluded, all & !occluded);
         }
         let (first, count) = decode_leaf(child);
