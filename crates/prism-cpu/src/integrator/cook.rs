@@ -271,15 +271,12 @@ impl<'a> Cook<'a> {
             if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
                 continue;
             }
-            stats.rays.shadow += 1;
-            let shadow = if ls.distance.is_finite() {
-                let to = surf.p + ls.distance * ls.wi - origin;
-                let d = to.length();
-                Ray::segment(origin, to / d, d)
-            } else {
-                Ray::new(origin, ls.wi)
+            let light = LightPoint {
+                wi: ls.wi,
+                distance: ls.distance,
+                on_surface: false,
             };
-            if !self.world.accel.any_hit(&shadow.at_time(ray.time)) {
+            if self.unoccluded(origin, surf.p, &light, ray.time, stats) {
                 e += ls.irradiance * cos;
             }
         }
@@ -294,20 +291,44 @@ impl<'a> Cook<'a> {
             if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
                 continue;
             }
-            stats.rays.shadow += 1;
-            let shadow = if ls.distance.is_finite() {
-                let to = surf.p + ls.distance * ls.wi - origin;
-                let d = to.length();
-                // Stop just short of the sampled point: an emissive triangle is in the BVH.
-                Ray::segment(origin, to / d, d * (1.0 - SHADOW_EPSILON))
-            } else {
-                Ray::new(origin, ls.wi)
+            let light = LightPoint {
+                wi: ls.wi,
+                distance: ls.distance,
+                on_surface: true,
             };
-            if !self.world.accel.any_hit(&shadow.at_time(ray.time)) {
+            if self.unoccluded(origin, surf.p, &light, ray.time, stats) {
                 e += ls.radiance_over_pdf * cos;
             }
         }
         rho * FRAC_1_PI * e
+    }
+
+    /// Whether the light point `light` is visible from `p` (shadow ray from the offset
+    /// `origin`, at instant `time`; counted in `stats`). A point sampled on a surface is
+    /// approached only to `1 − SHADOW_EPSILON` of its distance, since that surface (an
+    /// emissive triangle or shape) is in the BVH; a point light's segment ends at the light.
+    fn unoccluded(
+        &self,
+        origin: Vec3,
+        p: Vec3,
+        light: &LightPoint,
+        time: f32,
+        stats: &mut TraceStats,
+    ) -> bool {
+        stats.rays.shadow += 1;
+        let shadow = if light.distance.is_finite() {
+            let to = p + light.distance * light.wi - origin;
+            let d = to.length();
+            let reach = if light.on_surface {
+                d * (1.0 - SHADOW_EPSILON)
+            } else {
+                d
+            };
+            Ray::segment(origin, to / d, reach)
+        } else {
+            Ray::new(origin, light.wi)
+        };
+        !self.world.accel.any_hit(&shadow.at_time(time))
     }
 
     /// Whether a secondary ray of `weight` at `depth + 1` should be traced; counts the ones
@@ -412,16 +433,13 @@ impl<'a> Cook<'a> {
             let f_cos = ggx.d(h) * ggx.g2(wo, wi) / (4.0 * wo.z);
             Some((f_cos, ggx.reflection_pdf(wo, wi)))
         };
-        let visible = |wi: Vec3, distance: f32, stats: &mut TraceStats| {
-            stats.rays.shadow += 1;
-            let shadow = if distance.is_finite() {
-                let to = surf.p + distance * wi - origin;
-                let d = to.length();
-                Ray::segment(origin, to / d, d * (1.0 - SHADOW_EPSILON))
-            } else {
-                Ray::new(origin, wi)
+        let visible = |wi: Vec3, distance: f32, on_surface: bool, stats: &mut TraceStats| {
+            let light = LightPoint {
+                wi,
+                distance,
+                on_surface,
             };
-            !self.world.accel.any_hit(&shadow.at_time(time))
+            self.unoccluded(origin, surf.p, &light, time, stats)
         };
         let mut l = Rgb::BLACK;
         for light in self.world.lights.iter().filter(|l| !l.is_area()) {
@@ -434,7 +452,7 @@ impl<'a> Cook<'a> {
             let Some((f_cos, _)) = lobe(frame.to_local(ls.wi)) else {
                 continue;
             };
-            if f_cos > 0.0 && visible(ls.wi, ls.distance, stats) {
+            if f_cos > 0.0 && visible(ls.wi, ls.distance, false, stats) {
                 l += f_cos * ls.irradiance;
             }
         }
@@ -451,7 +469,7 @@ impl<'a> Cook<'a> {
             let Some((f_cos, lobe_pdf)) = lobe(frame.to_local(ls.wi)) else {
                 continue;
             };
-            if f_cos > 0.0 && visible(ls.wi, ls.distance, stats) {
+            if f_cos > 0.0 && visible(ls.wi, ls.distance, true, stats) {
                 let light_pdf = emitters.pdf(strategy, surf.p, frame.n, ls.wi);
                 l += (f_cos * power_heuristic(light_pdf, lobe_pdf)) * ls.radiance_over_pdf;
             }
@@ -573,6 +591,14 @@ impl<'a> Cook<'a> {
         let r = spawn(surf, dir, ray.time);
         lobe * self.trace(&r, depth + 1, weight, next_medium, None, sampler, stats)
     }
+}
+
+/// Where a shadow ray goes: toward `wi`, `distance` away (infinite for directional lights and
+/// the sky), onto a surface or to a point light.
+struct LightPoint {
+    wi: Vec3,
+    distance: f32,
+    on_surface: bool,
 }
 
 /// The parameters of a dielectric interface.
