@@ -122,7 +122,7 @@ pub fn sample_light(light: &Light, p: Vec3) -> Option<LightSample> {
 /// A flat one-sided emitter of `area` and unit `normal` at `center` seen from `p` as a point
 /// light of intensity `L·A·cos θ`.
 #[inline]
-fn lambertian_emitter(
+pub(crate) fn lambertian_emitter(
     center: Vec3,
     normal: Vec3,
     area: f32,

@@ -90,18 +90,14 @@ pub fn sample(light: &Light, p: Vec3, u: Vec2) -> Option<EmitterSample> {
 /// `L / pdf_ω = L·A·cos θ_l / d²`.
 #[inline]
 fn flat_sample(q: Vec3, n: Vec3, area: f32, radiance: Rgb, p: Vec3) -> Option<EmitterSample> {
-    let to = q - p;
-    let d2 = to.length_squared();
-    if d2 == 0.0 || radiance.is_black() {
+    if radiance.is_black() {
         return None;
     }
-    let distance = d2.sqrt();
-    let wi = to / distance;
-    let cos_l = -wi.dot(n);
-    (cos_l > 0.0).then(|| EmitterSample {
-        wi,
-        distance,
-        radiance_over_pdf: radiance * (area * cos_l / d2),
+    // The same quantity as the far-field intensity of a flat emitter seen from `p`.
+    crate::light::lambertian_emitter(q, n, area, radiance, p).map(|ls| EmitterSample {
+        wi: ls.wi,
+        distance: ls.distance,
+        radiance_over_pdf: ls.irradiance,
     })
 }
 
