@@ -23,6 +23,7 @@
 
 pub mod build;
 pub mod bvh;
+pub mod f32x4;
 #[cfg(target_arch = "x86_64")]
 mod kernel8;
 #[cfg(target_arch = "x86_64")]
@@ -38,6 +39,7 @@ pub mod wide;
 
 pub use build::{BuildError, BuildParams, MAX_PRIMITIVES};
 pub use bvh::{Bvh, BvhNode};
+pub use f32x4::{F32x4, Mask4};
 pub use tally::{Tally, TraversalCounts};
 pub use tri4::Tri4;
 pub use triangle::{TriangleHit, WatertightRay, intersect_triangle};

@@ -26,6 +26,7 @@
 //! renormalised, so `t` is the same parameter in both spaces).
 
 use crate::cutout::Cutout;
+use crate::flat_top::{FlatItem, FlatTop};
 use crate::motion_bounds::{MovingBounds, TimeSegment};
 use crate::shape;
 use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
@@ -231,6 +232,9 @@ pub struct SceneAccel {
     /// Whether anything moves (else the queries walk the static path only).
     moving: bool,
     triangle_count: u32,
+    /// For a still scene of few items, the flat loop that answers the queries in place of
+    /// `tlas` (which is kept for the `bvh-cost` view); see [`crate::flat_top`].
+    flat: Option<FlatTop>,
 }
 
 /// World bounds of an analytic shape, or `None` when it is unbounded.
@@ -431,6 +435,11 @@ impl SceneAccel {
             Some(Bvh::build(&boxes, &tlas_params())?)
         };
         let moving = motion_tlas.is_some() || !shape_motion.is_empty();
+        let flat = if moving {
+            None
+        } else {
+            flat_top(&shapes, &bounded_shapes, &items)
+        };
         Ok(Self {
             instance_starts: placed.iter().map(|p| p.first_prim).collect(),
             instances: placed,
@@ -444,6 +453,7 @@ impl SceneAccel {
             motion_tlas,
             segments,
             triangle_count: first_prim,
+            flat,
         })
     }
 
@@ -578,6 +588,9 @@ impl SceneAccel {
         if self.moving {
             return self.closest_hit_moving(ray);
         }
+        if let Some(flat) = &self.flat {
+            return self.closest_hit_flat(flat, ray);
+        }
         // Nothing moves: the static scene's walk, untouched (TLAS item i is instance i).
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
@@ -681,6 +694,9 @@ impl SceneAccel {
     pub fn any_hit(&self, ray: &Ray) -> bool {
         if self.moving {
             return self.any_hit_moving(ray);
+        }
+        if let Some(flat) = &self.flat {
+            return self.any_hit_flat(flat, ray);
         }
         // Nothing moves: the static scene's walk, untouched.
         let n_inst = self.instances.len() as u32;
@@ -822,6 +838,74 @@ impl SceneAccel {
     }
 }
 
+/// The flat top level of a still scene over the TLAS items `items` (the instances in order,
+/// then the shapes `bounded_shapes`), or `None` when they are too many for it
+/// ([`crate::flat_top::MAX_FLAT_ITEMS`]).
+fn flat_top(shapes: &[ShapeGeometry], bounded_shapes: &[u32], items: &[Aabb]) -> Option<FlatTop> {
+    let n_inst = items.len() - bounded_shapes.len();
+    let mut spheres = Vec::new();
+    let mut others: Vec<(FlatItem, Aabb)> = (0..n_inst)
+        .map(|i| (FlatItem::Instance(i as u32), items[i]))
+        .collect();
+    for (&s, &bounds) in bounded_shapes.iter().zip(&items[n_inst..]) {
+        match shapes[s as usize] {
+            ShapeGeometry::Sphere { center, radius } => spheres.push((s, center, radius)),
+            _ => others.push((FlatItem::Shape(s), bounds)),
+        }
+    }
+    FlatTop::new(&spheres, &others)
+}
+
+/// The queries of a still scene through its flat top level.
+impl SceneAccel {
+    /// [`SceneAccel::closest_hit`] through `flat`, then the unbounded shapes.
+    #[inline]
+    fn closest_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> Option<Hit> {
+        let mut best = flat.closest_hit(
+            ray,
+            |s, t| self.shape_hit(s, t),
+            |item, r| match item {
+                FlatItem::Instance(i) => {
+                    let placed = &self.instances[i as usize];
+                    let h = placed.closest(&self.to_object_still(i as usize, r))?;
+                    let hit = Hit {
+                        prim: placed.first_prim + h.prim,
+                        ..Hit::from(h)
+                    };
+                    Some((h.t, hit))
+                }
+                FlatItem::Shape(s) => {
+                    let t = shape::intersect(&self.shapes[s as usize], r)?;
+                    Some((t, self.shape_hit(s, t)))
+                }
+            },
+        );
+        let mut t_max = best.map_or(ray.t_max, |h| h.t);
+        for &s in &self.unbounded_shapes {
+            if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
+                t_max = t;
+                best = Some(self.shape_hit(s, t));
+            }
+        }
+        best
+    }
+
+    /// [`SceneAccel::any_hit`] through `flat`, then the unbounded shapes.
+    #[inline]
+    fn any_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> bool {
+        flat.any_hit(ray, |item, r| match item {
+            FlatItem::Instance(i) => {
+                let local = self.to_object_still(i as usize, r);
+                self.instances[i as usize].occluded(&local)
+            }
+            FlatItem::Shape(s) => shape::intersect(&self.shapes[s as usize], r).is_some(),
+        }) || self
+            .unbounded_shapes
+            .iter()
+            .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+}
+
 impl From<prism_bvh::Hit> for Hit {
     /// A BLAS hit, with the mesh's own primitive id.
     fn from(h: prism_bvh::Hit) -> Self {
@@ -923,6 +1007,124 @@ mod tests {
                 let direct = mesh.closest_hit(&ray).expect("the diagonal is on the quad");
                 assert_eq!(bits(Some(direct)), bits(mesh.bvh.closest_hit(&ray)), "{s}");
             }
+        }
+    }
+
+    mod flat_top {
+        use super::*;
+        use proptest::prelude::*;
+
+        /// A small still scene: spheres (one resting on the floor, two touching each other),
+        /// a floor quad given in world space, a rotated and scaled instance of it, a box, a
+        /// disk and, when `plane`, an infinite plane below everything.
+        fn scene(spheres: &[(Vec3, f32)], plane: bool) -> SceneAccel {
+            let c = [(-4.0, -4.0), (4.0, -4.0), (4.0, 4.0), (-4.0, 4.0)]
+                .map(|(x, z)| Vec3::new(x, 0.0, z));
+            let quad =
+                Arc::new(MeshAccel::build(vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]).unwrap());
+            let placed = Mat4::from_scale_rotation_translation(
+                Vec3::splat(0.5),
+                Quat::from_rotation_x(1.1),
+                Vec3::new(1.0, 2.0, -1.0),
+            );
+            let mut shapes: Vec<ShapeGeometry> = spheres
+                .iter()
+                .map(|&(center, radius)| ShapeGeometry::Sphere { center, radius })
+                .collect();
+            shapes.push(ShapeGeometry::Sphere {
+                center: Vec3::new(0.0, 1.0, 0.0),
+                radius: 1.0,
+            });
+            shapes.push(ShapeGeometry::Sphere {
+                center: Vec3::new(2.0, 1.0, 0.0),
+                radius: 1.0,
+            });
+            shapes.push(ShapeGeometry::Box {
+                min: Vec3::new(-3.0, 0.0, 1.0),
+                max: Vec3::new(-2.0, 1.5, 2.0),
+            });
+            shapes.push(ShapeGeometry::Disk {
+                center: Vec3::new(0.0, 3.0, -2.0),
+                normal: Vec3::new(0.0, 0.6, 0.8),
+                radius: 0.7,
+            });
+            if plane {
+                shapes.push(ShapeGeometry::Plane {
+                    point: Vec3::new(0.0, -0.5, 0.0),
+                    normal: Vec3::Y,
+                });
+            }
+            let instances = [(Arc::clone(&quad), Mat4::IDENTITY), (quad, placed)];
+            SceneAccel::build(&instances, shapes).unwrap()
+        }
+
+        fn vec3(r: f32) -> impl Strategy<Value = Vec3> {
+            (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+        }
+
+        fn bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
+            h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+        }
+
+        proptest! {
+            /// The flat top level finds what the BVH2 top level finds: the same primitive,
+            /// `t` and barycentrics bit for bit, and the same occlusion; where the primitives
+            /// differ, both hit at exactly the same `t` (an exact tie, which each breaks in
+            /// its own order).
+            #[test]
+            fn flat_top_level_matches_the_bvh2(
+                spheres in prop::collection::vec((vec3(3.0), 0.1f32..1.5), 0..9),
+                plane in any::<bool>(),
+                origin in vec3(8.0),
+                aim in vec3(4.0),
+                t_max in prop_oneof![Just(f32::INFINITY), 0.5f32..20.0],
+            ) {
+                let accel = scene(&spheres, plane);
+                prop_assert!(accel.flat.is_some());
+                let mut tlas = accel.clone();
+                tlas.flat = None;
+                let dir = aim - origin;
+                prop_assume!(dir.length_squared() > 1e-6);
+                for dir in [dir, dir.normalize()] {
+                    let ray = Ray { t_max, ..Ray::new(origin, dir) };
+                    let (flat, bvh) = (accel.closest_hit(&ray), tlas.closest_hit(&ray));
+                    match (flat, bvh) {
+                        (Some(a), Some(b)) if a.prim != b.prim => {
+                            prop_assert_eq!(a.t.to_bits(), b.t.to_bits())
+                        }
+                        _ => prop_assert_eq!(bits(flat), bits(bvh)),
+                    }
+                    prop_assert_eq!(accel.any_hit(&ray), tlas.any_hit(&ray));
+                }
+            }
+        }
+
+        #[test]
+        fn rays_at_the_contact_points_and_the_quad_diagonal_agree() {
+            let accel = scene(&[], false);
+            let mut tlas = accel.clone();
+            tlas.flat = None;
+            // Down onto the sphere resting on the floor, onto the point where the two
+            // spheres touch, along the floor's shared diagonal, and grazing.
+            let rays = [
+                Ray::new(Vec3::new(0.0, 5.0, 0.0), Vec3::NEG_Y),
+                Ray::new(Vec3::new(1.0, 1.0, 5.0), Vec3::NEG_Z),
+                Ray::new(Vec3::new(-3.0, 2.0, -3.0), Vec3::new(0.1, -1.0, 0.1)),
+                Ray::new(Vec3::new(-9.0, 0.0, 0.5), Vec3::X),
+                Ray::new(Vec3::new(0.0, 2.0, 9.0), Vec3::new(0.0, 0.0, -1.0)),
+            ];
+            for ray in rays {
+                assert_eq!(bits(accel.closest_hit(&ray)), bits(tlas.closest_hit(&ray)));
+                assert_eq!(accel.any_hit(&ray), tlas.any_hit(&ray));
+            }
+        }
+
+        #[test]
+        fn too_many_items_keep_the_bvh2() {
+            let spheres: Vec<(Vec3, f32)> = (0..20)
+                .map(|i| (Vec3::new(i as f32 * 3.0, 0.0, 0.0), 1.0))
+                .collect();
+            assert!(scene(&spheres, false).flat.is_none());
         }
     }
 

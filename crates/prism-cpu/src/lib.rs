@@ -8,6 +8,7 @@ pub mod cutout;
 pub mod emitters;
 pub mod environment;
 pub mod filter;
+pub mod flat_top;
 pub mod integrator;
 pub mod light;
 pub mod microfacet;

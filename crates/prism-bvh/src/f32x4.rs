@@ -1,0 +1,317 @@
+//! Four `f32` lanes: SSE2 on x86-64, plain arrays elsewhere; what the small-scene kernels
+//! of the CPU core need (`prism-cpu`'s flat top level tests four spheres at once).
+//!
+//! Every operation is the IEEE operation of each lane, as the scalar code would do it, so a
+//! lane computes the same bits as the scalar expression written the same way.
+//!
+//! Soundness of the `unsafe` here: the SSE2 intrinsics are `unsafe` only for their
+//! `#[target_feature(enable = "sse2")]`, and SSE2 is part of the x86-64 baseline (every
+//! x86-64 CPU has it, every x86-64 Rust target enables it); none of the intrinsics used reads
+//! or writes memory. The `sse!` macro wraps each call with that argument.
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Calls SSE2 intrinsics.
+#[cfg(target_arch = "x86_64")]
+macro_rules! sse {
+    ($($body:tt)*) => {
+        // SAFETY: SSE2 is always present on x86-64 and the intrinsics touch no memory (see
+        // the module docs).
+        unsafe { $($body)* }
+    };
+}
+
+/// Four `f32` lanes.
+#[derive(Clone, Copy, Debug)]
+pub struct F32x4(
+    #[cfg(target_arch = "x86_64")] __m128,
+    #[cfg(not(target_arch = "x86_64"))] [f32; 4],
+);
+
+/// A lane mask from a comparison: all bits set in a lane where it holds.
+#[derive(Clone, Copy, Debug)]
+pub struct Mask4(F32x4);
+
+#[cfg(target_arch = "x86_64")]
+impl F32x4 {
+    /// The lanes `v[0..4]`.
+    #[inline(always)]
+    pub fn new(v: [f32; 4]) -> Self {
+        sse!(Self(_mm_setr_ps(v[0], v[1], v[2], v[3])))
+    }
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: f32) -> Self {
+        sse!(Self(_mm_set1_ps(x)))
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; 4] {
+        sse!(
+            let lane = |v: __m128| _mm_cvtss_f32(v);
+            [
+                lane(self.0),
+                lane(_mm_shuffle_ps::<0b01>(self.0, self.0)),
+                lane(_mm_shuffle_ps::<0b10>(self.0, self.0)),
+                lane(_mm_shuffle_ps::<0b11>(self.0, self.0)),
+            ]
+        )
+    }
+    /// Lane-wise `a + b`.
+    #[inline(always)]
+    pub fn add(self, b: Self) -> Self {
+        sse!(Self(_mm_add_ps(self.0, b.0)))
+    }
+    /// Lane-wise `a − b`.
+    #[inline(always)]
+    pub fn sub(self, b: Self) -> Self {
+        sse!(Self(_mm_sub_ps(self.0, b.0)))
+    }
+    /// Lane-wise `a · b`.
+    #[inline(always)]
+    pub fn mul(self, b: Self) -> Self {
+        sse!(Self(_mm_mul_ps(self.0, b.0)))
+    }
+    /// Lane-wise `a / b`.
+    #[inline(always)]
+    pub fn div(self, b: Self) -> Self {
+        sse!(Self(_mm_div_ps(self.0, b.0)))
+    }
+    /// Lane-wise square root.
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        sse!(Self(_mm_sqrt_ps(self.0)))
+    }
+    /// Lane-wise `−a` (the sign bit flipped, as scalar negation).
+    #[inline(always)]
+    pub fn neg(self) -> Self {
+        sse!(Self(_mm_xor_ps(self.0, _mm_set1_ps(-0.0))))
+    }
+    /// Lane-wise `1.0` with the sign of `a`: [`f32::signum`] for every non-NaN lane.
+    #[inline(always)]
+    pub fn signum(self) -> Self {
+        sse!(
+            let sign = _mm_and_ps(self.0, _mm_set1_ps(-0.0));
+            Self(_mm_or_ps(sign, _mm_set1_ps(1.0)))
+        )
+    }
+    /// Lane-wise `a > b` (false where either is NaN).
+    #[inline(always)]
+    pub fn gt(self, b: Self) -> Mask4 {
+        sse!(Mask4(Self(_mm_cmpgt_ps(self.0, b.0))))
+    }
+    /// Lane-wise `a < b` (false where either is NaN).
+    #[inline(always)]
+    pub fn lt(self, b: Self) -> Mask4 {
+        sse!(Mask4(Self(_mm_cmplt_ps(self.0, b.0))))
+    }
+    /// Lane-wise `a ≥ b` (false where either is NaN).
+    #[inline(always)]
+    pub fn ge(self, b: Self) -> Mask4 {
+        sse!(Mask4(Self(_mm_cmpge_ps(self.0, b.0))))
+    }
+    /// The smallest lane and the first lane that holds it (no lane may be NaN).
+    #[inline(always)]
+    pub fn min_lane(self) -> (f32, usize) {
+        sse!(
+            let v = self.0;
+            let m = _mm_min_ps(v, _mm_shuffle_ps::<0b10_11_00_01>(v, v));
+            let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+            let first = _mm_movemask_ps(_mm_cmpeq_ps(v, m)).trailing_zeros() as usize;
+            (_mm_cvtss_f32(m), first.min(3))
+        )
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl Mask4 {
+    /// Lane-wise and.
+    #[inline(always)]
+    pub fn and(self, b: Self) -> Self {
+        sse!(Self(F32x4(_mm_and_ps(self.0.0, b.0.0))))
+    }
+    /// Lane-wise or.
+    #[inline(always)]
+    pub fn or(self, b: Self) -> Self {
+        sse!(Self(F32x4(_mm_or_ps(self.0.0, b.0.0))))
+    }
+    /// Per lane, `a` where the mask holds, else `b`.
+    #[inline(always)]
+    pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
+        sse!(
+            let m = self.0.0;
+            F32x4(_mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0)))
+        )
+    }
+    /// Whether the mask holds in some lane.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        sse!(_mm_movemask_ps(self.0.0) != 0)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl F32x4 {
+    /// The lanes `v[0..4]`.
+    #[inline(always)]
+    pub fn new(v: [f32; 4]) -> Self {
+        Self(v)
+    }
+    /// `x` in every lane.
+    #[inline(always)]
+    pub fn splat(x: f32) -> Self {
+        Self([x; 4])
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; 4] {
+        self.0
+    }
+    #[inline(always)]
+    fn map2(self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        Self(std::array::from_fn(|i| f(self.0[i], b.0[i])))
+    }
+    /// Lane-wise `a + b`.
+    #[inline(always)]
+    pub fn add(self, b: Self) -> Self {
+        self.map2(b, |x, y| x + y)
+    }
+    /// Lane-wise `a − b`.
+    #[inline(always)]
+    pub fn sub(self, b: Self) -> Self {
+        self.map2(b, |x, y| x - y)
+    }
+    /// Lane-wise `a · b`.
+    #[inline(always)]
+    pub fn mul(self, b: Self) -> Self {
+        self.map2(b, |x, y| x * y)
+    }
+    /// Lane-wise `a / b`.
+    #[inline(always)]
+    pub fn div(self, b: Self) -> Self {
+        self.map2(b, |x, y| x / y)
+    }
+    /// Lane-wise square root.
+    #[inline(always)]
+    pub fn sqrt(self) -> Self {
+        Self(self.0.map(f32::sqrt))
+    }
+    /// Lane-wise `−a`.
+    #[inline(always)]
+    pub fn neg(self) -> Self {
+        Self(self.0.map(|x| -x))
+    }
+    /// Lane-wise `1.0` with the sign of `a`: [`f32::signum`] for every non-NaN lane.
+    #[inline(always)]
+    pub fn signum(self) -> Self {
+        Self(self.0.map(|x| 1.0f32.copysign(x)))
+    }
+    #[inline(always)]
+    fn cmp(self, b: Self, f: impl Fn(f32, f32) -> bool) -> Mask4 {
+        Mask4(Self(std::array::from_fn(|i| {
+            f32::from_bits(if f(self.0[i], b.0[i]) { u32::MAX } else { 0 })
+        })))
+    }
+    /// Lane-wise `a > b` (false where either is NaN).
+    #[inline(always)]
+    pub fn gt(self, b: Self) -> Mask4 {
+        self.cmp(b, |x, y| x > y)
+    }
+    /// Lane-wise `a < b` (false where either is NaN).
+    #[inline(always)]
+    pub fn lt(self, b: Self) -> Mask4 {
+        self.cmp(b, |x, y| x < y)
+    }
+    /// Lane-wise `a ≥ b` (false where either is NaN).
+    #[inline(always)]
+    pub fn ge(self, b: Self) -> Mask4 {
+        self.cmp(b, |x, y| x >= y)
+    }
+    /// The smallest lane and the first lane that holds it (no lane may be NaN).
+    #[inline(always)]
+    pub fn min_lane(self) -> (f32, usize) {
+        let mut best = (self.0[0], 0);
+        for (i, &x) in self.0.iter().enumerate().skip(1) {
+            if x < best.0 {
+                best = (x, i);
+            }
+        }
+        best
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Mask4 {
+    #[inline(always)]
+    fn bits(self) -> [u32; 4] {
+        self.0.0.map(f32::to_bits)
+    }
+    #[inline(always)]
+    fn from_bits(b: [u32; 4]) -> Self {
+        Self(F32x4(b.map(f32::from_bits)))
+    }
+    /// Lane-wise and.
+    #[inline(always)]
+    pub fn and(self, b: Self) -> Self {
+        let (x, y) = (self.bits(), b.bits());
+        Self::from_bits(std::array::from_fn(|i| x[i] & y[i]))
+    }
+    /// Lane-wise or.
+    #[inline(always)]
+    pub fn or(self, b: Self) -> Self {
+        let (x, y) = (self.bits(), b.bits());
+        Self::from_bits(std::array::from_fn(|i| x[i] | y[i]))
+    }
+    /// Per lane, `a` where the mask holds, else `b`.
+    #[inline(always)]
+    pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
+        let m = self.bits();
+        F32x4(std::array::from_fn(
+            |i| if m[i] != 0 { a.0[i] } else { b.0[i] },
+        ))
+    }
+    /// Whether the mask holds in some lane.
+    #[inline(always)]
+    pub fn any(self) -> bool {
+        self.bits().iter().any(|&b| b != 0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Lane-wise results equal the scalar operations bit for bit, NaN and signed zeros
+    /// included where the operation is defined for them.
+    #[test]
+    fn lanes_compute_what_scalars_compute() {
+        let xs = [1.5f32, -0.0, 3.0e-39, -7.25];
+        let ys = [0.1f32, 2.0, -4.0, f32::INFINITY];
+        let (a, b) = (F32x4::new(xs), F32x4::new(ys));
+        let bits = |v: F32x4| v.to_array().map(f32::to_bits);
+        let each = |f: fn(f32, f32) -> f32| {
+            std::array::from_fn::<u32, 4, _>(|i| f(xs[i], ys[i]).to_bits())
+        };
+        assert_eq!(bits(a.add(b)), each(|x, y| x + y));
+        assert_eq!(bits(a.sub(b)), each(|x, y| x - y));
+        assert_eq!(bits(a.mul(b)), each(|x, y| x * y));
+        assert_eq!(bits(a.div(b)), each(|x, y| x / y));
+        assert_eq!(bits(b.sqrt()), ys.map(|y| y.sqrt().to_bits()));
+        assert_eq!(bits(a.neg()), xs.map(|x| (-x).to_bits()));
+        assert_eq!(bits(a.signum()), xs.map(|x| x.signum().to_bits()));
+        let m = a.gt(b).or(a.lt(F32x4::splat(-1.0)));
+        let picked = m.select(a, b).to_array();
+        for i in 0..4 {
+            let want = if xs[i] > ys[i] || xs[i] < -1.0 {
+                xs[i]
+            } else {
+                ys[i]
+            };
+            assert_eq!(picked[i].to_bits(), want.to_bits());
+        }
+        assert!(!a.ge(b).and(a.lt(b)).any());
+        assert_eq!(F32x4::new([3.0, 1.0, 2.0, 1.0]).min_lane(), (1.0, 1));
+        assert_eq!(F32x4::new([5.0, 5.0, 5.0, 4.0]).min_lane(), (4.0, 3));
+    }
+}

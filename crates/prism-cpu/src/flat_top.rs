@@ -1,0 +1,295 @@
+//! A flat top level for small scenes: every item is tested in one tight loop instead of a
+//! BVH2 traversal.
+//!
+//! With a handful of items (the default scene has three spheres and one floor mesh) a BVH2
+//! over them costs more than the items themselves: the last profile of the default scene had
+//! ~690 instructions per top-level query, 41 % of a frame. Here the spheres are tested four
+//! at a time from structure-of-arrays lanes (plain `[f32; 4]` arithmetic that the compiler
+//! turns into SSE; no `unsafe`), and every other item (mesh instances, boxes, disks) behind a
+//! slab test of its world bounds against the closest hit so far.
+//!
+//! The answers are those of the BVH2 top level, bit for bit, except the winner of an exact
+//! tie: each sphere lane repeats [`crate::shape::sphere::intersect`] operation for operation
+//! (the same `t`), the other items are tested by the caller's own code, and a box is culled
+//! only when its widened slab test misses (as the BVH2's, [`ROBUST_FAR`]), so no hit the
+//! BVH2 would accept is lost. Where two items meet the ray at exactly the same `t`, the BVH2
+//! keeps the first it visits (its near-child order); the flat loop keeps the first in its own
+//! order: the spheres in scene order, then the other items in scene order.
+
+use prism_bvh::F32x4;
+use prism_math::{Aabb, Ray, Vec3};
+
+/// The most top-level items (spheres and others together) for which the flat loop replaces
+/// the BVH2: past that the BVH2's culling wins. At 16 the loop tests at most four sphere
+/// groups and 16 boxes, about the cost of a BVH2 traversal that visits eight of its 31 nodes.
+pub const MAX_FLAT_ITEMS: usize = 16;
+
+/// Spheres per lane group.
+const LANES: usize = 4;
+
+/// The far slab distance widened by 16 ulps, as the BVH2's box test does
+/// (`prism_bvh::raybox`; Ize, "Robust BVH Ray Traversal", JCGT 2013, needs `1 + 2γ₃`): no box
+/// is culled that the exact ray enters before the closest hit, nor one whose content beats
+/// the closest hit only through the rounding of its own `t`.
+const ROBUST_FAR: f32 = 1.0 + 16.0 * f32::EPSILON;
+
+/// Four spheres, one per lane. Unused lanes have a NaN centre: every quantity derived from
+/// it is NaN, every comparison false, so such a lane never hits.
+#[derive(Clone, Debug)]
+struct SphereLanes {
+    cx: F32x4,
+    cy: F32x4,
+    cz: F32x4,
+    /// `radius²`, computed once (the scalar test computes the same product per call).
+    r2: F32x4,
+    /// The shape index of each lane (unused lanes: `u32::MAX`).
+    shape: [u32; LANES],
+}
+
+impl SphereLanes {
+    /// The lanes of up to four spheres `(shape index, centre, radius)`.
+    fn new(spheres: &[(u32, Vec3, f32)]) -> Self {
+        let lane = |f: &dyn Fn(&(u32, Vec3, f32)) -> f32| {
+            F32x4::new(std::array::from_fn(|i| spheres.get(i).map_or(f32::NAN, f)))
+        };
+        Self {
+            cx: lane(&|s| s.1.x),
+            cy: lane(&|s| s.1.y),
+            cz: lane(&|s| s.1.z),
+            r2: lane(&|s| s.2 * s.2),
+            shape: std::array::from_fn(|i| spheres.get(i).map_or(u32::MAX, |s| s.0)),
+        }
+    }
+
+    /// Per lane, the nearest `t ∈ (0, t_max)` of the ray on the lane's sphere, `+∞` where it
+    /// misses. Operation for operation [`crate::shape::sphere::intersect`] (Haines et al., Ray
+    /// Tracing Gems ch. 7), its branches as selects: the same `t` bit for bit.
+    #[inline(always)]
+    fn intersect(&self, r: &LaneRay, t_max: F32x4) -> F32x4 {
+        // f = origin − centre; b = f·d (half of the quadratic's b).
+        let fx = r.ox.sub(self.cx);
+        let fy = r.oy.sub(self.cy);
+        let fz = r.oz.sub(self.cz);
+        let b = fx.mul(r.dx).add(fy.mul(r.dy)).add(fz.mul(r.dz));
+        // l = f − (b/a)·d: the centre's offset from the ray line.
+        let k = b.div(r.a);
+        let lx = fx.sub(k.mul(r.dx));
+        let ly = fy.sub(k.mul(r.dy));
+        let lz = fz.sub(k.mul(r.dz));
+        let l2 = lx.mul(lx).add(ly.mul(ly)).add(lz.mul(lz));
+        let disc = self.r2.sub(l2);
+        let c = fx.mul(fx).add(fy.mul(fy)).add(fz.mul(fz)).sub(self.r2);
+        // q = −b − sign(b)·√(a·disc), t0 = c/q, t1 = q/a.
+        let q = b.neg().sub(b.signum().mul(r.a.mul(disc).sqrt()));
+        let t0 = c.div(q);
+        let t1 = q.div(r.a);
+        // The swap `if t0 > t1`, the range tests and the early return on `disc < 0`.
+        let swap = t0.gt(t1);
+        let (lo, hi) = (swap.select(t1, t0), swap.select(t0, t1));
+        let zero = F32x4::splat(0.0);
+        let near = lo.gt(zero).and(lo.lt(t_max));
+        let far = hi.gt(zero).and(hi.lt(t_max));
+        let t = near.select(lo, hi);
+        near.or(far)
+            .and(disc.ge(zero))
+            .select(t, F32x4::splat(f32::INFINITY))
+    }
+}
+
+/// A ray's origin, direction and `a = dir·dir` in every lane.
+struct LaneRay {
+    ox: F32x4,
+    oy: F32x4,
+    oz: F32x4,
+    dx: F32x4,
+    dy: F32x4,
+    dz: F32x4,
+    a: F32x4,
+}
+
+impl LaneRay {
+    #[inline(always)]
+    fn new(ray: &Ray) -> Self {
+        let (o, d) = (ray.origin, ray.dir);
+        Self {
+            ox: F32x4::splat(o.x),
+            oy: F32x4::splat(o.y),
+            oz: F32x4::splat(o.z),
+            dx: F32x4::splat(d.x),
+            dy: F32x4::splat(d.y),
+            dz: F32x4::splat(d.z),
+            a: F32x4::splat(d.length_squared()),
+        }
+    }
+}
+
+/// A top-level item other than a sphere, as the caller numbers it (an instance, a shape).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlatItem {
+    /// An instance index.
+    Instance(u32),
+    /// A shape index.
+    Shape(u32),
+}
+
+/// A non-sphere item and its world bounds.
+#[derive(Clone, Copy, Debug)]
+struct Boxed {
+    item: FlatItem,
+    min: [f32; 3],
+    max: [f32; 3],
+}
+
+/// The flat top level: spheres in lane groups, the other items behind their boxes.
+#[derive(Clone, Debug, Default)]
+pub struct FlatTop {
+    spheres: Vec<SphereLanes>,
+    others: Vec<Boxed>,
+}
+
+/// A ray prepared for the slab tests of [`FlatTop`] (octant form, as `prism_bvh::raybox`).
+struct SlabRay {
+    origin: [f32; 3],
+    inv_dir: [f32; 3],
+    neg: [bool; 3],
+}
+
+impl SlabRay {
+    #[inline(always)]
+    fn new(ray: &Ray) -> Self {
+        let d = ray.dir.to_array();
+        Self {
+            origin: ray.origin.to_array(),
+            inv_dir: d.map(|d| 1.0 / d),
+            neg: d.map(f32::is_sign_negative),
+        }
+    }
+
+    /// Whether the ray enters `[min, max]` before `t_max` (Kay & Kajiya's slab test, the far
+    /// distance widened by [`ROBUST_FAR`]). A NaN slab distance (a ray in a boundary plane,
+    /// `0·∞`) fails its comparison and is ignored: boundaries are inclusive.
+    #[inline(always)]
+    fn hits(&self, b: &Boxed, t_max: f32) -> bool {
+        let (mut t0, mut t1) = (0.0f32, t_max);
+        for k in 0..3 {
+            let (near, far) = if self.neg[k] {
+                (b.max[k], b.min[k])
+            } else {
+                (b.min[k], b.max[k])
+            };
+            let tn = (near - self.origin[k]) * self.inv_dir[k];
+            let tf = (far - self.origin[k]) * self.inv_dir[k];
+            if tn > t0 {
+                t0 = tn;
+            }
+            if tf < t1 {
+                t1 = tf;
+            }
+        }
+        t0 <= t1 * ROBUST_FAR
+    }
+}
+
+impl FlatTop {
+    /// The flat top level over `spheres` (`(shape index, centre, radius)`) and `others`
+    /// (items with their world bounds), each tested in the order given; `None` when they are
+    /// more than [`MAX_FLAT_ITEMS`].
+    pub fn new(spheres: &[(u32, Vec3, f32)], others: &[(FlatItem, Aabb)]) -> Option<Self> {
+        if spheres.len() + others.len() > MAX_FLAT_ITEMS {
+            return None;
+        }
+        let spheres = spheres.chunks(LANES).map(SphereLanes::new).collect();
+        let others = others
+            .iter()
+            .map(|&(item, b)| Boxed {
+                item,
+                min: b.min.to_array(),
+                max: b.max.to_array(),
+            })
+            .collect();
+        Some(Self { spheres, others })
+    }
+
+    /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `sphere(shape, t)`; every other
+    /// item whose box the ray enters before the closest hit so far is tested by
+    /// `other(item, ray)` with `ray.t_max` lowered to that hit, which returns the item's `t`
+    /// (below the given `t_max`) and its hit record. A later item wins only with a strictly
+    /// smaller `t` (see the [module docs](self) on ties).
+    #[inline]
+    pub fn closest_hit<H>(
+        &self,
+        ray: &Ray,
+        sphere: impl Fn(u32, f32) -> H,
+        mut other: impl FnMut(FlatItem, &Ray) -> Option<(f32, H)>,
+    ) -> Option<H> {
+        let mut t_max = ray.t_max;
+        let mut best = None;
+        if !self.spheres.is_empty() {
+            let lane_ray = LaneRay::new(ray);
+            let limit = F32x4::splat(ray.t_max);
+            let mut winner = None;
+            for group in &self.spheres {
+                // The first lane of the smallest `t`: what a lane-by-lane loop keeping only
+                // strictly smaller `t` picks.
+                let (t, lane) = group.intersect(&lane_ray, limit).min_lane();
+                if t < t_max {
+                    t_max = t;
+                    winner = Some(group.shape[lane]);
+                }
+            }
+            best = winner.map(|shape| sphere(shape, t_max));
+        }
+        if !self.others.is_empty() {
+            let slab = SlabRay::new(ray);
+            for b in &self.others {
+                if !slab.hits(b, t_max) {
+                    continue;
+                }
+                if let Some((t, h)) = other(b.item, &Ray { t_max, ..*ray })
+                    && t < t_max
+                {
+                    t_max = t;
+                    best = Some(h);
+                }
+            }
+        }
+        best
+    }
+
+    /// Whether anything lies on the ray in `(0, ray.t_max)`: any sphere, or any other item
+    /// whose box the ray enters and for which `occluded(item, ray)` is true. Stops at the
+    /// first.
+    #[inline]
+    pub fn any_hit(&self, ray: &Ray, mut occluded: impl FnMut(FlatItem, &Ray) -> bool) -> bool {
+        if !self.spheres.is_empty() {
+            let lane_ray = LaneRay::new(ray);
+            let limit = F32x4::splat(ray.t_max);
+            let inf = F32x4::splat(f32::INFINITY);
+            for group in &self.spheres {
+                if group.intersect(&lane_ray, limit).lt(inf).any() {
+                    return true;
+                }
+            }
+        }
+        if !self.others.is_empty() {
+            let slab = SlabRay::new(ray);
+            for b in &self.others {
+                if slab.hits(b, ray.t_max) && occluded(b.item, ray) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// The number of spheres and of other items (for the tally of the `bvh-cost` view).
+    pub fn counts(&self) -> (usize, usize) {
+        let spheres = self
+            .spheres
+            .iter()
+            .flat_map(|g| g.shape)
+            .filter(|&s| s != u32::MAX)
+            .count();
+        (spheres, self.others.len())
+    }
+}
