@@ -136,6 +136,11 @@ impl Mask4 {
     pub fn or(self, b: Self) -> Self {
         sse!(Self(F32x4(_mm_or_ps(self.0.0, b.0.0))))
     }
+    /// Lane-wise `a and not b`.
+    #[inline(always)]
+    pub fn and_not(self, b: Self) -> Self {
+        sse!(Self(F32x4(_mm_andnot_ps(b.0.0, self.0.0))))
+    }
     /// Per lane, `a` where the mask holds, else `b`.
     #[inline(always)]
     pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
@@ -263,6 +268,12 @@ impl Mask4 {
         let (x, y) = (self.bits(), b.bits());
         Self::from_bits(std::array::from_fn(|i| x[i] | y[i]))
     }
+    /// Lane-wise `a and not b`.
+    #[inline(always)]
+    pub fn and_not(self, b: Self) -> Self {
+        let (x, y) = (self.bits(), b.bits());
+        Self::from_bits(std::array::from_fn(|i| x[i] & !y[i]))
+    }
     /// Per lane, `a` where the mask holds, else `b`.
     #[inline(always)]
     pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
@@ -311,6 +322,8 @@ mod tests {
             assert_eq!(picked[i].to_bits(), want.to_bits());
         }
         assert!(!a.ge(b).and(a.lt(b)).any());
+        assert!(!a.gt(b).and_not(a.gt(b)).any());
+        assert!(a.gt(b).and_not(a.lt(b)).any());
         assert_eq!(F32x4::new([3.0, 1.0, 2.0, 1.0]).min_lane(), (1.0, 1));
         assert_eq!(F32x4::new([5.0, 5.0, 5.0, 4.0]).min_lane(), (4.0, 3));
     }

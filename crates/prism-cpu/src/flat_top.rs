@@ -64,13 +64,38 @@ impl SphereLanes {
     /// Per lane, the nearest `t ∈ (0, t_max)` of the ray on the lane's sphere, `+∞` where it
     /// misses. Operation for operation [`crate::shape::sphere::intersect`] (Haines et al., Ray
     /// Tracing Gems ch. 7), its branches as selects: the same `t` bit for bit.
+    ///
+    /// The divisions and the square root (most of the time: their latencies chain) are skipped
+    /// when no lane can hit, by two conservative tests on `b` and `c`, which the exact test
+    /// computes anyway:
+    /// - the sphere is behind the origin (`c > 0`: outside it; `b > 0`: moving away from the
+    ///   centre): then `q = −b − √(a·disc) < 0`, so `t1 = q/a < 0` and `t0 = c/q < 0` in any
+    ///   rounding (signs of products and quotients are exact);
+    /// - the line misses the sphere by more than rounding: `disc·a` equals `b² − a·c`
+    ///   algebraically (`|f − (b/a)·d|² = |f|² − b²/a`); the two forms, as computed, differ by
+    ///   less than about `24·u·S` with `S = b² + a·(|f|² + r²)` (`u = 2⁻²⁴`; the rounding of
+    ///   `b/a`, of `l`, of its square and of `b² − a·c`, each bounded by a few `u·S`), so a
+    ///   lane with `b² − a·c < −2⁻¹⁵·S` (512 `u·S`) has `disc < 0` in the exact test too.
     #[inline(always)]
     fn intersect(&self, r: &LaneRay, t_max: F32x4) -> F32x4 {
-        // f = origin − centre; b = f·d (half of the quadratic's b).
+        let zero = F32x4::splat(0.0);
+        let inf = F32x4::splat(f32::INFINITY);
+        // f = origin − centre; b = f·d (half of the quadratic's b); c = |f|² − r².
         let fx = r.ox.sub(self.cx);
         let fy = r.oy.sub(self.cy);
         let fz = r.oz.sub(self.cz);
         let b = fx.mul(r.dx).add(fy.mul(r.dy)).add(fz.mul(r.dz));
+        let ff = fx.mul(fx).add(fy.mul(fy)).add(fz.mul(fz));
+        let c = ff.sub(self.r2);
+        let behind = c.gt(zero).and(b.gt(zero));
+        let b2 = b.mul(b);
+        let scale = b2.add(r.a.mul(ff.add(self.r2)));
+        let near_line = b2
+            .sub(r.a.mul(c))
+            .ge(scale.mul(F32x4::splat(-1.0 / 32768.0)));
+        if !near_line.and_not(behind).any() {
+            return inf;
+        }
         // l = f − (b/a)·d: the centre's offset from the ray line.
         let k = b.div(r.a);
         let lx = fx.sub(k.mul(r.dx));
@@ -78,7 +103,6 @@ impl SphereLanes {
         let lz = fz.sub(k.mul(r.dz));
         let l2 = lx.mul(lx).add(ly.mul(ly)).add(lz.mul(lz));
         let disc = self.r2.sub(l2);
-        let c = fx.mul(fx).add(fy.mul(fy)).add(fz.mul(fz)).sub(self.r2);
         // q = −b − sign(b)·√(a·disc), t0 = c/q, t1 = q/a.
         let q = b.neg().sub(b.signum().mul(r.a.mul(disc).sqrt()));
         let t0 = c.div(q);
@@ -86,13 +110,10 @@ impl SphereLanes {
         // The swap `if t0 > t1`, the range tests and the early return on `disc < 0`.
         let swap = t0.gt(t1);
         let (lo, hi) = (swap.select(t1, t0), swap.select(t0, t1));
-        let zero = F32x4::splat(0.0);
         let near = lo.gt(zero).and(lo.lt(t_max));
         let far = hi.gt(zero).and(hi.lt(t_max));
         let t = near.select(lo, hi);
-        near.or(far)
-            .and(disc.ge(zero))
-            .select(t, F32x4::splat(f32::INFINITY))
+        near.or(far).and(disc.ge(zero)).select(t, inf)
     }
 }
 
