@@ -223,6 +223,53 @@ impl TriangleBvh8 {
             b2,
         }
     }
+
+    /// The closest hit of `ray` in `(0, t_max)` among the triangles of group `group` alone,
+    /// without traversal: for meshes of one group (a quad, a card), where the node test costs
+    /// more than the triangles. The group is tested as a leaf of [`RayQuery::closest_hit`]
+    /// tests it (the same kernel: SIMD where the CPU has AVX2, bit-identical to the scalar
+    /// one; ties to the lowest lane), so the answer is that of the traversal whenever the
+    /// traversal reaches the leaf.
+    #[inline]
+    pub fn group_closest_hit(&self, group: usize, ray: &WatertightRay, t_max: f32) -> Option<Hit> {
+        let g = &self.groups[group];
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 {
+            // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2 (`or_supported`,
+            // `detect`).
+            let h = unsafe { group_closest_avx2(g, ray, t_max) };
+            return h.map(|(lane, t, b1, b2)| self.hit_from(group, lane, t, b1, b2));
+        }
+        tri4::closest_scalar(g, ray, t_max)
+            .map(|(lane, t, b1, b2)| self.hit_from(group, lane, t, b1, b2))
+    }
+
+    /// Whether some triangle of group `group` lies on `ray` in `(0, t_max)`, without
+    /// traversal (see [`TriangleBvh8::group_closest_hit`]).
+    #[inline]
+    pub fn group_any_hit(&self, group: usize, ray: &WatertightRay, t_max: f32) -> bool {
+        let g = &self.groups[group];
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 {
+            // SAFETY: as in `group_closest_hit`.
+            return unsafe { group_any_avx2(g, ray, t_max) };
+        }
+        tri4::any_scalar(g, ray, t_max)
+    }
+}
+
+/// [`tri4::sse::closest`] for one ray prepared here.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn group_closest_avx2(g: &Tri4, ray: &WatertightRay, t_max: f32) -> Option<(usize, f32, f32, f32)> {
+    tri4::sse::closest(g, &tri4::sse::Ray4::new(ray), t_max)
+}
+
+/// [`tri4::sse::any`] for one ray prepared here.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn group_any_avx2(g: &Tri4, ray: &WatertightRay, t_max: f32) -> bool {
+    tri4::sse::any(g, &tri4::sse::Ray4::new(ray), t_max)
 }
 
 /// Lanes of a group that hold distinct triangles (the rest repeat the last one).

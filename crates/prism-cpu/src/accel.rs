@@ -56,30 +56,17 @@ pub struct MeshAccel {
     /// Object-space triangles, in the mesh's order.
     pub triangles: Vec<[Vec3; 3]>,
     bvh: TriangleBvh8,
-    /// For a mesh whose BVH holds a single group of at most four triangles (a floor quad, a
-    /// card): that group's triangles and mesh-local ids in lane order, tested directly
-    /// (the 8-wide kernel's set-up costs more than the tests); `None` otherwise.
-    direct: Option<Box<[DirectTriangle]>>,
+    /// Whether the BVH holds a single group of at most four triangles (a floor quad, a card):
+    /// that group is then tested directly (the 8-wide kernel's set-up and node test cost
+    /// more than the triangles).
+    direct: bool,
 }
-
-/// One triangle of [`MeshAccel::direct`]: the vertices as the BVH's group stores them and the
-/// mesh-local triangle id.
-type DirectTriangle = ([Vec3; 3], u32);
 
 impl MeshAccel {
     /// Builds the BVH over `triangles` (object space).
     pub fn build(triangles: Vec<[Vec3; 3]>) -> Result<Self, BuildError> {
         let bvh = TriangleBvh8::new(&triangles, &TriangleBvh8::params())?;
-        let direct = match (bvh.groups(), bvh.group_prims()) {
-            ([group], [ids]) => Some(
-                // Lanes past the group's triangles repeat the last one (`Tri4::pack`).
-                (0..4)
-                    .take_while(|&lane| lane == 0 || ids[lane] != ids[lane - 1])
-                    .map(|lane| (group.triangle(lane), ids[lane]))
-                    .collect(),
-            ),
-            _ => None,
-        };
+        let direct = bvh.groups().len() == 1;
         Ok(Self {
             triangles,
             bvh,
@@ -88,45 +75,28 @@ impl MeshAccel {
     }
 
     /// The closest hit of `ray` (object space): [`TriangleBvh8::closest_hit`], or for a
-    /// one-group mesh the same answer from a loop over the group's lanes. The kernel tests the
-    /// lanes of its single leaf in lane order and keeps a later lane only for a strictly
-    /// smaller `t` (`intersect_triangle` accepts `t < t_max`, the best `t` so far), with the
-    /// same triangle test bit for bit ([`prism_bvh::tri4`]), and its box test before them is
-    /// conservative: the loop below does exactly that, so ties (a ray through the shared edge
-    /// of a quad) go to the same triangle.
+    /// one-group mesh the same answer from the group alone
+    /// ([`TriangleBvh8::group_closest_hit`]: the kernel that tests the single leaf, whose box
+    /// test before it is conservative), ties (a ray through the shared edge of a quad) going
+    /// to the same triangle.
     #[inline]
     pub fn closest_hit(&self, ray: &Ray) -> Option<prism_bvh::Hit> {
-        let Some(direct) = &self.direct else {
+        if !self.direct {
             return self.bvh.closest_hit(ray);
-        };
-        let w = prism_bvh::WatertightRay::new(ray);
-        let mut best: Option<prism_bvh::Hit> = None;
-        let mut t_max = ray.t_max;
-        for &([v0, v1, v2], prim) in direct.iter() {
-            if let Some(h) = prism_bvh::intersect_triangle(&w, t_max, v0, v1, v2) {
-                t_max = h.t;
-                best = Some(prism_bvh::Hit {
-                    t: h.t,
-                    prim,
-                    b1: h.b1,
-                    b2: h.b2,
-                });
-            }
         }
-        best
+        let w = prism_bvh::WatertightRay::new(ray);
+        self.bvh.group_closest_hit(0, &w, ray.t_max)
     }
 
     /// Whether anything of the mesh lies on `ray` (object space): [`TriangleBvh8::any_hit`],
     /// directly for a one-group mesh (see [`MeshAccel::closest_hit`]).
     #[inline]
     pub fn any_hit(&self, ray: &Ray) -> bool {
-        let Some(direct) = &self.direct else {
+        if !self.direct {
             return self.bvh.any_hit(ray);
-        };
+        }
         let w = prism_bvh::WatertightRay::new(ray);
-        direct.iter().any(|&([v0, v1, v2], _)| {
-            prism_bvh::intersect_triangle(&w, ray.t_max, v0, v1, v2).is_some()
-        })
+        self.bvh.group_any_hit(0, &w, ray.t_max)
     }
 
     /// Object-space bounds.
@@ -963,7 +933,7 @@ mod tests {
                 t_max in prop_oneof![Just(f32::INFINITY), 0.5f32..20.0],
             ) {
                 let mesh = MeshAccel::build(tris.clone()).unwrap();
-                prop_assert!(mesh.direct.is_some(), "{} triangles in one group", tris.len());
+                prop_assert!(mesh.direct, "{} triangles in one group", tris.len());
                 let origin = Vec3::new(origin.0, origin.1, origin.2);
                 let (tri, edge, s, aim) = target;
                 let [a, b, c] = tris[tri % tris.len()];
@@ -994,7 +964,7 @@ mod tests {
                     ]
                 })
                 .collect();
-            assert!(MeshAccel::build(tris).unwrap().direct.is_none());
+            assert!(!MeshAccel::build(tris).unwrap().direct);
         }
 
         #[test]
