@@ -63,6 +63,14 @@ impl FrameBuffer {
         s[2] += sum[2];
     }
 
+    /// Every pixel's sums, row-major from the top row, for a renderer that adds a pass in
+    /// place (each pixel's sum of this pass added once, as [`FrameBuffer::add_to_pixel`] does;
+    /// then [`FrameBuffer::end_pass`]).
+    #[inline]
+    pub fn sums_mut(&mut self) -> &mut [[f64; 3]] {
+        &mut self.sums
+    }
+
     /// Closes a pass in which every pixel received `spp` samples.
     pub fn end_pass(&mut self, spp: u32) {
         self.samples_per_pixel += spp;

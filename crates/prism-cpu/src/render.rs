@@ -1,5 +1,6 @@
-//! The image loop: the frame is cut into tiles rendered in parallel; each pixel's samples
-//! are summed in a fixed order, so the image does not depend on the thread count.
+//! The image loop: the frame is cut into bands of rows rendered in parallel, each straight
+//! into its own rows of the frame buffer; each pixel's samples are summed in a fixed order and
+//! added to the pixel once per pass, so the image does not depend on the thread count.
 
 use crate::camera::Camera;
 use crate::filter::FilterSampler;
@@ -10,20 +11,18 @@ use prism_core::{FrameBuffer, RenderProgress, RenderSettings, View};
 use prism_math::{Ray, Vec2};
 use rayon::prelude::*;
 
-/// Edge length of a square tile, pixels.
-pub const TILE_SIZE: u32 = 16;
-
-/// A rectangle of pixels.
-#[derive(Clone, Copy, Debug)]
-struct Tile {
-    x0: u32,
-    y0: u32,
-    x1: u32,
-    y1: u32,
-}
+/// Rows per band, the unit of parallel work (and of progress). Two rows of an 800-pixel
+/// image make 256 bands per frame: fine enough that both threads stay busy to the end, large
+/// enough that scheduling costs nothing measurable.
+pub const BAND_ROWS: u32 = 2;
 
 /// Renders `settings.spp` samples per pixel of `world` seen through `view` into `frame`,
 /// on the current rayon pool. Returns what was traced.
+///
+/// Every band adds its pixels' sums to its own rows of `frame` in place (no per-band buffers:
+/// at 30 frames a second their allocation, page faults included, was a few percent of a
+/// frame). A pixel receives exactly one addition per pass, of the sum of its samples in
+/// sample order, so the result is the same bit for bit whatever the order of the bands.
 pub fn render_pass(
     world: &World,
     view: &View,
@@ -34,73 +33,58 @@ pub fn render_pass(
     let (width, height) = (frame.width(), frame.height());
     let camera = Camera::new(view, width, height).with_motion(world.camera_motion.clone());
     let first_sample = frame.samples_per_pixel() as u64;
-    let tiles: Vec<Tile> = (0..height.div_ceil(TILE_SIZE))
-        .flat_map(|ty| {
-            (0..width.div_ceil(TILE_SIZE)).map(move |tx| Tile {
-                x0: tx * TILE_SIZE,
-                y0: ty * TILE_SIZE,
-                x1: ((tx + 1) * TILE_SIZE).min(width),
-                y1: ((ty + 1) * TILE_SIZE).min(height),
-            })
-        })
-        .collect();
-    progress.begin(tiles.len() as u64);
+    progress.begin(height.div_ceil(BAND_ROWS) as u64);
     let integrator = Integrator::new(world, settings);
     let cook = match &integrator {
         Integrator::Cook(c) => Some((c, CookCamera::new(camera.clone(), view, settings))),
         _ => None,
     };
-    let results: Vec<(Tile, Vec<[f64; 3]>, TraceStats)> = tiles
-        .par_iter()
-        .map(|&tile| {
+    let band_pixels = (BAND_ROWS * width) as usize;
+    let total = frame
+        .sums_mut()
+        .par_chunks_mut(band_pixels)
+        .enumerate()
+        .map(|(band, sums)| {
             let mut stats = TraceStats::default();
-            let mut sums = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
-            for y in tile.y0..tile.y1 {
-                for x in tile.x0..tile.x1 {
-                    let pixel_index = y as u64 * width as u64 + x as u64;
-                    let mut sum = [0.0f64; 3];
-                    for s in 0..settings.spp as u64 {
-                        let l = match &cook {
-                            Some((cook, camera)) => {
-                                let mut sampler = camera.sampler(pixel_index, first_sample + s);
-                                let (ray, w) = camera.ray(x, y, &mut sampler);
-                                w * cook.radiance(&ray, &mut sampler, &mut stats)
-                            }
-                            None => {
-                                let ray = camera_ray(
-                                    &camera,
-                                    settings,
-                                    pixel_index,
-                                    x,
-                                    y,
-                                    first_sample + s,
-                                );
-                                integrator.radiance(&ray, &mut stats)
-                            }
-                        };
-                        sum[0] += l.r as f64;
-                        sum[1] += l.g as f64;
-                        sum[2] += l.b as f64;
-                    }
-                    sums.push(sum);
+            let y0 = band as u32 * BAND_ROWS;
+            let pixels = sums
+                .chunks_mut(width as usize)
+                .enumerate()
+                .flat_map(|(row, line)| {
+                    let y = y0 + row as u32;
+                    line.iter_mut()
+                        .enumerate()
+                        .map(move |(x, s)| (x as u32, y, s))
+                });
+            for (x, y, pixel_sum) in pixels {
+                let pixel_index = y as u64 * width as u64 + x as u64;
+                let mut sum = [0.0f64; 3];
+                for s in 0..settings.spp as u64 {
+                    let l = match &cook {
+                        Some((cook, camera)) => {
+                            let mut sampler = camera.sampler(pixel_index, first_sample + s);
+                            let (ray, w) = camera.ray(x, y, &mut sampler);
+                            w * cook.radiance(&ray, &mut sampler, &mut stats)
+                        }
+                        None => {
+                            let ray =
+                                camera_ray(&camera, settings, pixel_index, x, y, first_sample + s);
+                            integrator.radiance(&ray, &mut stats)
+                        }
+                    };
+                    sum[0] += l.r as f64;
+                    sum[1] += l.g as f64;
+                    sum[2] += l.b as f64;
                 }
+                // As `FrameBuffer::add_to_pixel`.
+                pixel_sum[0] += sum[0];
+                pixel_sum[1] += sum[1];
+                pixel_sum[2] += sum[2];
             }
             progress.advance(1);
-            (tile, sums, stats)
+            stats
         })
-        .collect();
-    let mut total = TraceStats::default();
-    for (tile, sums, stats) in results {
-        let mut it = sums.into_iter();
-        for y in tile.y0..tile.y1 {
-            for x in tile.x0..tile.x1 {
-                if let Some(s) = it.next() {
-                    frame.add_to_pixel(x, y, s);
-                }
-            }
-        }
-        total = total.merge(&stats);
-    }
+        .reduce(TraceStats::default, |a, b| a.merge(&b));
     frame.end_pass(settings.spp);
     progress.finish();
     total
