@@ -553,13 +553,21 @@ impl SceneAccel {
     }
 
     /// The nearest hit in `(0, ray.t_max)`, if any, with moving geometry where it is at
-    /// `ray.time`.
+    /// `ray.time`. Inlined for the flat top level of small scenes: the hit then stays in
+    /// registers (returned through memory, its 16 bytes were written as four floats and read
+    /// back as one vector, a store-forwarding stall the profile showed).
+    #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        match &self.flat {
+            Some(flat) => self.closest_hit_flat(flat, ray),
+            None => self.closest_hit_tree(ray),
+        }
+    }
+
+    /// [`SceneAccel::closest_hit`] through the top-level BVHs.
+    fn closest_hit_tree(&self, ray: &Ray) -> Option<Hit> {
         if self.moving {
             return self.closest_hit_moving(ray);
-        }
-        if let Some(flat) = &self.flat {
-            return self.closest_hit_flat(flat, ray);
         }
         // Nothing moves: the static scene's walk, untouched (TLAS item i is instance i).
         let mut best: Option<Hit> = None;
@@ -660,13 +668,20 @@ impl SceneAccel {
         best
     }
 
-    /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`.
+    /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`. Inlined for the
+    /// flat top level, as [`SceneAccel::closest_hit`].
+    #[inline]
     pub fn any_hit(&self, ray: &Ray) -> bool {
+        match &self.flat {
+            Some(flat) => self.any_hit_flat(flat, ray),
+            None => self.any_hit_tree(ray),
+        }
+    }
+
+    /// [`SceneAccel::any_hit`] through the top-level BVHs.
+    fn any_hit_tree(&self, ray: &Ray) -> bool {
         if self.moving {
             return self.any_hit_moving(ray);
-        }
-        if let Some(flat) = &self.flat {
-            return self.any_hit_flat(flat, ray);
         }
         // Nothing moves: the static scene's walk, untouched.
         let n_inst = self.instances.len() as u32;
@@ -829,7 +844,7 @@ fn flat_top(shapes: &[ShapeGeometry], bounded_shapes: &[u32], items: &[Aabb]) ->
 /// The queries of a still scene through its flat top level.
 impl SceneAccel {
     /// [`SceneAccel::closest_hit`] through `flat`, then the unbounded shapes.
-    #[inline]
+    #[inline(always)]
     fn closest_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> Option<Hit> {
         let mut best = flat.closest_hit(
             ray,

@@ -236,7 +236,7 @@ impl FlatTop {
     /// `other(item, ray)` with `ray.t_max` lowered to that hit, which returns the item's `t`
     /// (below the given `t_max`) and its hit record. A later item wins only with a strictly
     /// smaller `t` (see the [module docs](self) on ties).
-    #[inline]
+    #[inline(always)]
     pub fn closest_hit<H>(
         &self,
         ray: &Ray,
