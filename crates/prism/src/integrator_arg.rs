@@ -63,6 +63,15 @@ pub fn heat(t: f32) -> [f32; 3] {
     [0, 1, 2].map(|c| a[c] + f * (b[c] - a[c]))
 }
 
+/// Whether [`display`] shows `kind`'s pixels as they are (the images and the albedo view),
+/// so that they can be encoded straight from the frame buffer.
+pub fn displays_as_is(kind: IntegratorKind) -> bool {
+    matches!(
+        kind,
+        IntegratorKind::Whitted | IntegratorKind::Cook | IntegratorKind::Albedo
+    )
+}
+
 /// Linear pixels that show debug view `kind`'s raw `pixels` as described in the module docs;
 /// the Whitted image and the albedo view are returned as they are.
 pub fn display(kind: IntegratorKind, mut pixels: Vec<Rgb>) -> Vec<Rgb> {

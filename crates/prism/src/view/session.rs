@@ -16,6 +16,7 @@ use prism_cpu::integrator::explain::{
 };
 use prism_math::{Aabb, Vec2};
 use prism_render::{RenderSystem, Scene};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -484,9 +485,26 @@ impl Session {
     /// The image for the window: `0x00RRGGBB` pixels with overlay, key list and ray tree.
     pub fn display(&self, out: &mut [u32]) {
         let (w, h) = self.size();
-        let pixels = crate::integrator_arg::display(self.integrator(), self.frame.to_rgb());
-        for (o, p) in out.iter_mut().zip(&pixels) {
-            *o = self.table.pixel(*p);
+        // Every pixel, every frame: spread over the cores by rows, and for the images read
+        // straight from the frame buffer (no image-sized temporaries to allocate and fault
+        // in); the same pixels either way.
+        if crate::integrator_arg::displays_as_is(self.integrator()) {
+            out.par_chunks_mut(w as usize)
+                .enumerate()
+                .for_each(|(y, row)| {
+                    for (x, o) in row.iter_mut().enumerate() {
+                        *o = self.table.pixel(self.frame.pixel(x as u32, y as u32));
+                    }
+                });
+        } else {
+            let pixels = crate::integrator_arg::display(self.integrator(), self.frame.to_rgb());
+            out.par_chunks_mut(w as usize)
+                .zip(pixels.par_chunks(w as usize))
+                .for_each(|(o, p)| {
+                    for (o, p) in o.iter_mut().zip(p) {
+                        *o = self.table.pixel(*p);
+                    }
+                });
         }
         let mut canvas = Canvas {
             pixels: out,
