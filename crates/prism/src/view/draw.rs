@@ -12,8 +12,8 @@ use prism_render::output::to_srgb8;
 /// 1/64 of an octave) index the code at the bucket's lowest value, and the thresholds inside
 /// the bucket (at most [`IN_BUCKET`] over the sRGB curve, checked when the table is built)
 /// are counted by that many comparisons without branches. The window converts every pixel
-/// every frame: a binary search over the 255 thresholds took 17 ms of a frame at 800×512 on
-/// one core of the development machine, this takes about a third of that.
+/// every frame: with a binary search over the 255 thresholds that took 11–17 ms per 800×512
+/// frame on one core of the (shared) development machine, this takes 3.5–4 ms.
 pub struct SrgbTable {
     thresholds: [f32; 255],
     /// The thresholds followed by [`IN_BUCKET`] NaNs (never `≤ x`, not even for `x = +∞`).
