@@ -58,35 +58,10 @@ impl F32x4 {
             ]
         )
     }
-    /// Lane-wise `a + b`.
-    #[inline(always)]
-    pub fn add(self, b: Self) -> Self {
-        sse!(Self(_mm_add_ps(self.0, b.0)))
-    }
-    /// Lane-wise `a − b`.
-    #[inline(always)]
-    pub fn sub(self, b: Self) -> Self {
-        sse!(Self(_mm_sub_ps(self.0, b.0)))
-    }
-    /// Lane-wise `a · b`.
-    #[inline(always)]
-    pub fn mul(self, b: Self) -> Self {
-        sse!(Self(_mm_mul_ps(self.0, b.0)))
-    }
-    /// Lane-wise `a / b`.
-    #[inline(always)]
-    pub fn div(self, b: Self) -> Self {
-        sse!(Self(_mm_div_ps(self.0, b.0)))
-    }
     /// Lane-wise square root.
     #[inline(always)]
     pub fn sqrt(self) -> Self {
         sse!(Self(_mm_sqrt_ps(self.0)))
-    }
-    /// Lane-wise `−a` (the sign bit flipped, as scalar negation).
-    #[inline(always)]
-    pub fn neg(self) -> Self {
-        sse!(Self(_mm_xor_ps(self.0, _mm_set1_ps(-0.0))))
     }
     /// Lane-wise `1.0` with the sign of `a`: [`f32::signum`] for every non-NaN lane.
     #[inline(always)]
@@ -173,39 +148,10 @@ impl F32x4 {
     pub fn to_array(self) -> [f32; 4] {
         self.0
     }
-    #[inline(always)]
-    fn map2(self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
-        Self(std::array::from_fn(|i| f(self.0[i], b.0[i])))
-    }
-    /// Lane-wise `a + b`.
-    #[inline(always)]
-    pub fn add(self, b: Self) -> Self {
-        self.map2(b, |x, y| x + y)
-    }
-    /// Lane-wise `a − b`.
-    #[inline(always)]
-    pub fn sub(self, b: Self) -> Self {
-        self.map2(b, |x, y| x - y)
-    }
-    /// Lane-wise `a · b`.
-    #[inline(always)]
-    pub fn mul(self, b: Self) -> Self {
-        self.map2(b, |x, y| x * y)
-    }
-    /// Lane-wise `a / b`.
-    #[inline(always)]
-    pub fn div(self, b: Self) -> Self {
-        self.map2(b, |x, y| x / y)
-    }
     /// Lane-wise square root.
     #[inline(always)]
     pub fn sqrt(self) -> Self {
         Self(self.0.map(f32::sqrt))
-    }
-    /// Lane-wise `−a`.
-    #[inline(always)]
-    pub fn neg(self) -> Self {
-        Self(self.0.map(|x| -x))
     }
     /// Lane-wise `1.0` with the sign of `a`: [`f32::signum`] for every non-NaN lane.
     #[inline(always)]
@@ -289,6 +235,47 @@ impl Mask4 {
     }
 }
 
+/// Lane-wise IEEE arithmetic, `+ − · /` and negation.
+macro_rules! lane_op {
+    ($trait:ident, $method:ident, $intrinsic:ident, $op:tt) => {
+        impl std::ops::$trait for F32x4 {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, b: Self) -> Self {
+                #[cfg(target_arch = "x86_64")]
+                {
+                    sse!(Self($intrinsic(self.0, b.0)))
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                {
+                    Self(std::array::from_fn(|i| self.0[i] $op b.0[i]))
+                }
+            }
+        }
+    };
+}
+
+lane_op!(Add, add, _mm_add_ps, +);
+lane_op!(Sub, sub, _mm_sub_ps, -);
+lane_op!(Mul, mul, _mm_mul_ps, *);
+lane_op!(Div, div, _mm_div_ps, /);
+
+impl std::ops::Neg for F32x4 {
+    type Output = Self;
+    /// Lane-wise `−a` (the sign bit flipped, as scalar negation).
+    #[inline(always)]
+    fn neg(self) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            sse!(Self(_mm_xor_ps(self.0, _mm_set1_ps(-0.0))))
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Self(self.0.map(|x| -x))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -304,12 +291,12 @@ mod tests {
         let each = |f: fn(f32, f32) -> f32| {
             std::array::from_fn::<u32, 4, _>(|i| f(xs[i], ys[i]).to_bits())
         };
-        assert_eq!(bits(a.add(b)), each(|x, y| x + y));
-        assert_eq!(bits(a.sub(b)), each(|x, y| x - y));
-        assert_eq!(bits(a.mul(b)), each(|x, y| x * y));
-        assert_eq!(bits(a.div(b)), each(|x, y| x / y));
+        assert_eq!(bits(a + b), each(|x, y| x + y));
+        assert_eq!(bits(a - b), each(|x, y| x - y));
+        assert_eq!(bits(a * b), each(|x, y| x * y));
+        assert_eq!(bits(a / b), each(|x, y| x / y));
         assert_eq!(bits(b.sqrt()), ys.map(|y| y.sqrt().to_bits()));
-        assert_eq!(bits(a.neg()), xs.map(|x| (-x).to_bits()));
+        assert_eq!(bits(-a), xs.map(|x| (-x).to_bits()));
         assert_eq!(bits(a.signum()), xs.map(|x| x.signum().to_bits()));
         let m = a.gt(b).or(a.lt(F32x4::splat(-1.0)));
         let picked = m.select(a, b).to_array();

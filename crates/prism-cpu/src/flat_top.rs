@@ -81,32 +81,29 @@ impl SphereLanes {
         let zero = F32x4::splat(0.0);
         let inf = F32x4::splat(f32::INFINITY);
         // f = origin − centre; b = f·d (half of the quadratic's b); c = |f|² − r².
-        let fx = r.ox.sub(self.cx);
-        let fy = r.oy.sub(self.cy);
-        let fz = r.oz.sub(self.cz);
-        let b = fx.mul(r.dx).add(fy.mul(r.dy)).add(fz.mul(r.dz));
-        let ff = fx.mul(fx).add(fy.mul(fy)).add(fz.mul(fz));
-        let c = ff.sub(self.r2);
+        let fx = r.ox - self.cx;
+        let fy = r.oy - self.cy;
+        let fz = r.oz - self.cz;
+        let b = fx * r.dx + fy * r.dy + fz * r.dz;
+        let ff = fx * fx + fy * fy + fz * fz;
+        let c = ff - self.r2;
         let behind = c.gt(zero).and(b.gt(zero));
-        let b2 = b.mul(b);
-        let scale = b2.add(r.a.mul(ff.add(self.r2)));
-        let near_line = b2
-            .sub(r.a.mul(c))
-            .ge(scale.mul(F32x4::splat(-1.0 / 32768.0)));
+        let b2 = b * b;
+        let scale = b2 + r.a * (ff + self.r2);
+        let near_line = (b2 - r.a * c).ge(scale * F32x4::splat(-1.0 / 32768.0));
         if !near_line.and_not(behind).any() {
             return inf;
         }
         // l = f − (b/a)·d: the centre's offset from the ray line.
-        let k = b.div(r.a);
-        let lx = fx.sub(k.mul(r.dx));
-        let ly = fy.sub(k.mul(r.dy));
-        let lz = fz.sub(k.mul(r.dz));
-        let l2 = lx.mul(lx).add(ly.mul(ly)).add(lz.mul(lz));
-        let disc = self.r2.sub(l2);
+        let k = b / r.a;
+        let lx = fx - k * r.dx;
+        let ly = fy - k * r.dy;
+        let lz = fz - k * r.dz;
+        let disc = self.r2 - (lx * lx + ly * ly + lz * lz);
         // q = −b − sign(b)·√(a·disc), t0 = c/q, t1 = q/a.
-        let q = b.neg().sub(b.signum().mul(r.a.mul(disc).sqrt()));
-        let t0 = c.div(q);
-        let t1 = q.div(r.a);
+        let q = -b - b.signum() * (r.a * disc).sqrt();
+        let t0 = c / q;
+        let t1 = q / r.a;
         // The swap `if t0 > t1`, the range tests and the early return on `disc < 0`.
         let swap = t0.gt(t1);
         let (lo, hi) = (swap.select(t1, t0), swap.select(t0, t1));
