@@ -4,6 +4,8 @@
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_mesh [-- path/to/mesh.obj] [--build-only] [--reps N] [--subdivide N]
 //! ```
+//! Build times are the best of 5, in wall-clock time and in CPU time of all threads (which a
+//! busy shared machine disturbs less).
 //! Without an argument it loads the Stanford bunny from `../shared/scenes`. The checksum
 //! (hits, sum of t) is printed per accelerator: all of them must agree exactly.
 
@@ -58,15 +60,34 @@ fn trace(acc: &impl RayQuery, rays: &[Ray], reps: usize, any: bool) -> (f64, usi
     (rays.len() as f64 / best / 1e6, hits, sum_t)
 }
 
-fn time_build<T>(reps: usize, f: impl Fn() -> T) -> (T, f64) {
-    let mut best = f64::INFINITY;
+/// Nanoseconds all threads of this process have run on a CPU (the first field of each
+/// `/proc/self/task/*/schedstat`, Linux), so that a busy shared machine disturbs the build
+/// timings less than wall-clock time does; `None` where that is not readable.
+fn process_cpu_ns() -> Option<u64> {
+    let mut sum = 0;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("schedstat")).ok()?;
+        sum += stat.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(sum)
+}
+
+/// Best of `reps` builds: (result, wall-clock ms, CPU ms of all threads or NaN).
+fn time_build<T>(reps: usize, f: impl Fn() -> T) -> (T, f64, f64) {
+    let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
     let mut out = None;
     for _ in 0..reps {
+        let cpu = process_cpu_ns();
         let start = Instant::now();
         out = Some(f());
         best = best.min(start.elapsed().as_secs_f64() * 1e3);
+        let cpu = match (cpu, process_cpu_ns()) {
+            (Some(a), Some(b)) => (b - a) as f64 * 1e-6,
+            _ => f64::NAN,
+        };
+        best_cpu = best_cpu.min(cpu);
     }
-    (out.unwrap(), best)
+    (out.unwrap(), best, best_cpu)
 }
 
 fn main() {
@@ -122,22 +143,22 @@ fn main() {
         .num_threads(1)
         .build()
         .unwrap();
-    let (bvh2, ms2) = one.install(|| {
+    let (bvh2, ms2, cpu2) = one.install(|| {
         time_build(5, || {
             TriangleBvh::new(&tris, &BuildParams::default()).unwrap()
         })
     });
-    let (bvh8, ms8) = one.install(|| {
+    let (bvh8, ms8, cpu8) = one.install(|| {
         time_build(5, || {
             TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap()
         })
     });
-    let (_, ms8_par) = time_build(5, || {
+    let (_, ms8_par, _) = time_build(5, || {
         TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap()
     });
     let threads = rayon::current_num_threads();
     println!(
-        "build, 1 thread: BVH2 {ms2:.1} ms, BVH8 {ms8:.1} ms (BVH8 with {threads} threads: {ms8_par:.1} ms)"
+        "build, 1 thread: BVH2 {ms2:.1} ms (CPU {cpu2:.1} ms), BVH8 {ms8:.1} ms (CPU {cpu8:.1} ms); BVH8 with {threads} threads: {ms8_par:.1} ms"
     );
     println!(
         "memory: BVH2 {:.1} B/tri, BVH8 {:.1} B/tri ({} nodes, {} groups); BVH2 SAH cost {:.2}",

@@ -527,7 +527,11 @@ impl Builder {
         debug_assert_eq!(desc.len(), 2 * n - 2);
         let p = &self.params;
         let must_split = n as u32 > p.max_leaf_size;
-        let split = if n == 1 || depth >= p.max_sah_depth {
+        // A node of at most `leaf_block` primitives is one block as a leaf (cost `C_i·A`), and
+        // any split costs at least `C_t·A + C_i·(A_L + A_R)`: no cheaper when `C_t ≥ C_i` (and
+        // the SAH is often a tenth of the build's work at these nodes).
+        let never_cheaper = n as u32 <= p.leaf_block && p.traversal_cost >= p.intersection_cost;
+        let split = if n == 1 || depth >= p.max_sah_depth || (never_cheaper && !must_split) {
             None
         } else {
             self.find_split(refs, centroids)
