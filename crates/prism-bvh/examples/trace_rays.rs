@@ -4,12 +4,12 @@
 //!
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
-//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C]
+//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--high]
 //! ```
 //! Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
 //! disturbs them less than wall-clock time: the best of `--reps` (default 5) samples of at
 //! least 0.25 s each (`--reps 1`: one pass, for callgrind).
-//! `--scalar` forces the portable kernel. The tracing runs in `trace_all` (never inlined), so
+//! `--scalar` forces the portable kernel; `--high` builds with spatial splits (SBVH). The tracing runs in `trace_all` (never inlined), so
 //! `valgrind --tool=callgrind --toggle-collect='*trace_all*'` counts the traversal alone.
 //! Formats (little-endian `f32`, no header): `.tri` 9 per triangle; rays 8 per ray
 //! (`origin.xyz tmin dir.xyz tmax`); a ray is traced from `origin + tmin·dir` over
@@ -102,6 +102,9 @@ fn main() {
     }
     if let Some(c) = num("--traversal-cost") {
         params.traversal_cost = c;
+    }
+    if flag("--high") {
+        params.quality = prism_bvh::BuildQuality::High;
     }
     let mut bvh = TriangleBvh8::new(&tris, &params).expect("build");
     let build_ms = start.elapsed().as_secs_f64() * 1e3;

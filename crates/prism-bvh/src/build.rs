@@ -49,6 +49,23 @@ pub struct BuildParams {
     pub max_sah_depth: u32,
     /// Subtrees with at least this many primitives are built in parallel. Default 4096.
     pub parallel_threshold: usize,
+    /// Object splits only, or spatial splits too (triangle accelerators only). Default
+    /// [`BuildQuality::Fast`].
+    pub quality: BuildQuality,
+}
+
+/// Which splits the builder considers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BuildQuality {
+    /// Binned SAH over primitive centroids (object splits): every primitive in exactly one
+    /// leaf. Fast to build, and the only choice for boxes and instances.
+    #[default]
+    Fast,
+    /// The split BVH ([`crate::sbvh`], Stich et al. 2009): where object splits leave the
+    /// children overlapping, planes that cut triangles too, a triangle then appearing in
+    /// several leaves each with the box of its part. Slower to build, fewer nodes visited
+    /// on meshes of long or uneven triangles; triangle accelerators only ([`crate::TriangleBvh8`]).
+    High,
 }
 
 impl Default for BuildParams {
@@ -61,6 +78,7 @@ impl Default for BuildParams {
             leaf_block: 1,
             max_sah_depth: 64,
             parallel_threshold: 4096,
+            quality: BuildQuality::Fast,
         }
     }
 }
@@ -101,7 +119,7 @@ pub enum BuildError {
 const PARALLEL_BINNING: usize = 1 << 16;
 
 #[derive(Clone, Copy)]
-struct Bin {
+pub(crate) struct Bin {
     b: Box3,
     count: u32,
 }
@@ -150,7 +168,7 @@ impl Box3 {
     };
 
     #[inline]
-    fn union(self, o: Box3) -> Box3 {
+    pub fn union(self, o: Box3) -> Box3 {
         Box3 {
             min: self.min.min(o.min),
             max: self.max.max(o.max),
@@ -158,7 +176,7 @@ impl Box3 {
     }
 
     #[inline]
-    fn grow(self, p: Vec3A) -> Box3 {
+    pub fn grow(self, p: Vec3A) -> Box3 {
         Box3 {
             min: self.min.min(p),
             max: self.max.max(p),
@@ -167,7 +185,7 @@ impl Box3 {
 
     /// Half the surface area; 0 for an empty box (whose extent is negative).
     #[inline]
-    fn half_area(&self) -> f32 {
+    pub fn half_area(&self) -> f32 {
         let e = (self.max - self.min).max(Vec3A::ZERO);
         e.x * e.y + e.y * e.z + e.z * e.x
     }
@@ -205,7 +223,7 @@ fn trunc3(f: Vec3A) -> [i32; 3] {
 
 /// The binning frame of one node: centroid-bounds minimum and bins-per-unit scale per axis.
 #[derive(Clone, Copy)]
-struct Frame {
+pub(crate) struct Frame {
     origin: Vec3A,
     scale: Vec3A,
     /// Axes with a usable extent.
@@ -251,23 +269,26 @@ impl Frame {
     }
 }
 
-struct Split {
+pub(crate) struct Split {
     axis: usize,
     /// Primitives in bins `< bin` go left.
     bin: usize,
-    cost: f32,
-    left: Box3,
-    right: Box3,
+    /// `A_L·B(N_L) + A_R·B(N_R)`.
+    pub cost: f32,
+    /// The left child's box.
+    pub left: Box3,
+    /// The right child's box.
+    pub right: Box3,
 }
 
 /// The builder works on primitive boxes reordered along with the primitive indices (rather
 /// than through them), so binning and partitioning read memory in order.
 pub(crate) struct Builder {
-    params: BuildParams,
+    pub params: BuildParams,
 }
 
 #[inline]
-fn centroid(b: &Box3) -> Vec3A {
+pub(crate) fn centroid(b: &Box3) -> Vec3A {
     0.5 * (b.min + b.max)
 }
 
@@ -326,9 +347,7 @@ pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
     } else {
         prim_bounds.iter().map(to_box).collect()
     };
-    let mut params = params.clone();
-    params.bins = params.bins.clamp(2, MAX_BINS).next_power_of_two().max(4);
-    let builder = Builder { params };
+    let builder = Builder::new(params);
     let mut prims: Vec<u32> = (0..n as u32).collect();
     let (root_bounds, root_centroids) = bounds_of(&refs);
     let mut slots = vec![BvhNode::UNUSED; 2 * n - 1];
@@ -353,7 +372,7 @@ pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
 }
 
 /// Bounds and centroid bounds of a set of boxes.
-fn bounds_of(refs: &[Box3]) -> (Box3, Box3) {
+pub(crate) fn bounds_of(refs: &[Box3]) -> (Box3, Box3) {
     let fold = |(b, c): (Box3, Box3), r: &Box3| (b.union(*r), c.grow(centroid(r)));
     let merge = |(b0, c0): (Box3, Box3), (b1, c1): (Box3, Box3)| (b0.union(b1), c0.union(c1));
     let empty = (Box3::EMPTY, Box3::EMPTY);
@@ -367,8 +386,16 @@ fn bounds_of(refs: &[Box3]) -> (Box3, Box3) {
 }
 
 impl Builder {
+    /// A builder with `params` (which must have passed [`check`]), the bin count rounded as
+    /// [`BuildParams::bins`] documents.
+    pub fn new(params: &BuildParams) -> Self {
+        let mut params = params.clone();
+        params.bins = params.bins.clamp(2, MAX_BINS).next_power_of_two().max(4);
+        Self { params }
+    }
+
     #[inline]
-    fn blocks(&self, n: u32) -> f32 {
+    pub fn blocks(&self, n: u32) -> f32 {
         let b = self.params.leaf_block;
         if b.is_power_of_two() {
             ((n + b - 1) >> b.trailing_zeros()) as f32
@@ -405,7 +432,7 @@ impl Builder {
 
     /// The cheapest binned split, if any plane separates the primitives. Nodes of up to 4 (16)
     /// primitives use at most 4 (8) bins, larger ones `params.bins`.
-    fn find_split(&self, prims: &[Box3], centroids: Box3) -> Option<(Split, Frame)> {
+    pub fn find_split(&self, prims: &[Box3], centroids: Box3) -> Option<(Split, Frame)> {
         let n = prims.len();
         let k = if n <= 4 {
             4
@@ -483,7 +510,7 @@ impl Builder {
     }
 
     /// Partitions `prims` by `split`, returning the left count and both sides' centroid bounds.
-    fn partition(
+    pub fn partition(
         &self,
         refs: &mut [Box3],
         prims: &mut [u32],
@@ -597,7 +624,7 @@ impl Builder {
 
 /// Packs the reachable nodes of `slots` in depth-first order with siblings adjacent; returns
 /// them and the depth of the tree (a root leaf has depth 0).
-fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
+pub(crate) fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
     let mut nodes = Vec::with_capacity(slots.len());
     nodes.push(slots[0]);
     // (old index, new index, depth) of inner nodes whose children are still to be placed.

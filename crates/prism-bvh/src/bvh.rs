@@ -16,7 +16,7 @@
 
 use prism_math::{Aabb, Ray, Vec3};
 
-use crate::build::{self, BuildError, BuildParams};
+use crate::build::{self, BuildError, BuildParams, BuildQuality};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
 use crate::tally::Tally;
 use crate::validate::{self, ValidateError};
@@ -98,12 +98,22 @@ impl Bvh {
     /// number of rayon threads.
     pub fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Result<Self, BuildError> {
         build::check(params, prim_bounds.len())?;
-        let built = build::build(prim_bounds, params);
-        Ok(Self {
+        if params.quality != BuildQuality::Fast {
+            return Err(BuildError::InvalidParams(
+                "spatial splits (BuildQuality::High) need the triangles: build a TriangleBvh8",
+            ));
+        }
+        Ok(Self::from_built(build::build(prim_bounds, params)))
+    }
+
+    /// The tree of a build; with spatial splits ([`crate::sbvh`]) a primitive may appear in
+    /// several leaves, and node boxes bound the parts of primitives below them.
+    pub(crate) fn from_built(built: build::Built) -> Self {
+        Self {
             nodes: built.nodes,
             prim_indices: built.prims,
             depth: built.depth,
-        })
+        }
     }
 
     /// The nodes, root first (layout in the [module docs](self)).

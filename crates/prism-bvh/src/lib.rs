@@ -3,6 +3,8 @@
 //! - [`Bvh`]: a binary BVH over primitives given as boxes, built with the binned SAH
 //!   ([`build`]), traversed with a closure that intersects one primitive. Serves as a BLAS
 //!   over triangles or a TLAS over instances and analytic shapes. Refit for moving geometry.
+//! - [`sbvh`]: the high-quality build ([`BuildQuality::High`]): the binned SAH with spatial
+//!   splits (SBVH), for [`TriangleBvh8`].
 //! - [`TriangleBvh`]: a [`Bvh`] over a triangle mesh with the positions stored in BVH order;
 //!   the reference triangle accelerator.
 //! - [`TriangleBvh8`]: the fast one: the BVH2 collapsed into 8-wide nodes tested with AVX2
@@ -28,6 +30,7 @@ mod kernel8;
 #[cfg(target_arch = "x86_64")]
 mod packet8;
 mod raybox;
+pub mod sbvh;
 pub mod tally;
 pub mod tri4;
 pub mod triangle;
@@ -36,7 +39,7 @@ pub mod triangle_bvh8;
 pub mod validate;
 pub mod wide;
 
-pub use build::{BuildError, BuildParams, MAX_PRIMITIVES};
+pub use build::{BuildError, BuildParams, BuildQuality, MAX_PRIMITIVES};
 pub use bvh::{Bvh, BvhNode};
 pub use tally::{Tally, TraversalCounts};
 pub use tri4::Tri4;

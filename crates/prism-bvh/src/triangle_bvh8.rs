@@ -8,7 +8,7 @@
 
 use prism_math::{Aabb, Ray, Vec3};
 
-use crate::build::{BuildError, BuildParams};
+use crate::build::{BuildError, BuildParams, BuildQuality};
 use crate::bvh::Bvh;
 #[cfg(target_arch = "x86_64")]
 use crate::tally::Lanes;
@@ -31,6 +31,11 @@ pub struct TriangleBvh8 {
     /// The caller's triangle index of each lane of each group.
     group_prims: Vec<[u32; 4]>,
     kernel: Kernel,
+    /// Triangles built over (references may outnumber them with spatial splits).
+    triangles: usize,
+    /// Built with spatial splits: a triangle may sit in several leaves, each lane box bounding
+    /// the part of it below.
+    spatial: bool,
 }
 
 impl TriangleBvh8 {
@@ -53,9 +58,16 @@ impl TriangleBvh8 {
             ));
         }
         crate::build::check(params, triangles.len())?;
-        let bounds: Vec<Aabb> = triangles.iter().map(triangle_bounds).collect();
-        let bvh2 = Bvh::build(&bounds, params)?;
-        Ok(Self::from_bvh2(&bvh2, triangles))
+        let bvh2 = match params.quality {
+            BuildQuality::Fast => {
+                let bounds: Vec<Aabb> = triangles.iter().map(triangle_bounds).collect();
+                Bvh::build(&bounds, params)?
+            }
+            BuildQuality::High => Bvh::from_built(crate::sbvh::build(triangles, params)),
+        };
+        let mut bvh = Self::from_bvh2(&bvh2, triangles);
+        bvh.spatial = params.quality == BuildQuality::High;
+        Ok(bvh)
     }
 
     /// Builds over an indexed mesh; `Hit::prim` is an index into `indices`.
@@ -67,7 +79,8 @@ impl TriangleBvh8 {
         Self::new(&gather_triangles(positions, indices)?, params)
     }
 
-    /// Collapses a BVH2 built over `triangles` (leaves of at most 32).
+    /// Collapses a BVH2 built over `triangles` (leaves of at most 32, no triangle twice in
+    /// one leaf).
     fn from_bvh2(bvh2: &Bvh, triangles: &[Triangle]) -> Self {
         let mut groups = Vec::with_capacity(triangles.len() / 3 + 1);
         let mut group_prims = Vec::with_capacity(triangles.len() / 3 + 1);
@@ -90,6 +103,8 @@ impl TriangleBvh8 {
             groups,
             group_prims,
             kernel: Kernel::detect(),
+            triangles: triangles.len(),
+            spatial: false,
         }
     }
 
@@ -126,12 +141,25 @@ impl TriangleBvh8 {
         &self.group_prims
     }
 
+    /// Whether the tree was built with spatial splits ([`BuildQuality::High`]).
+    pub fn has_spatial_splits(&self) -> bool {
+        self.spatial
+    }
+
+    /// Triangle references in the leaves: [`Self::triangle_count`] for the fast build, more
+    /// where spatial splits put a triangle into several leaves.
+    pub fn reference_count(&self) -> usize {
+        self.group_prims.iter().map(real_lanes).sum()
+    }
+
     /// Bytes of nodes and triangle data (not counting the struct itself).
     pub fn memory_bytes(&self) -> usize {
         self.nodes.nodes.len() * size_of::<Node8>() + self.groups.len() * (size_of::<Tri4>() + 16)
     }
 
     /// Moves the triangles (same count and order as at build) and refits: same topology.
+    /// After spatial splits, lane boxes become the boxes of whole triangles (still correct,
+    /// no longer clipped).
     pub fn refit(&mut self, triangles: &[Triangle]) -> Result<(), BuildError> {
         let count = self.triangle_count();
         if triangles.len() != count {
@@ -154,16 +182,24 @@ impl TriangleBvh8 {
         Ok(())
     }
 
-    /// Number of triangles (distinct lanes).
+    /// Number of triangles built over.
     pub fn triangle_count(&self) -> usize {
-        self.group_prims.iter().map(real_lanes).sum()
+        self.triangles
     }
 
     /// Checks every invariant ([`ValidateError`]) against `triangles` in the caller's order:
     /// node structure, lane boxes containing child boxes and triangle boxes, each triangle
     /// stored once (spare lanes repeat the lane before them), stored copies equal to the input.
+    ///
+    /// With spatial splits a triangle is stored at least once, at most once per leaf, and each
+    /// lane box holds a part of it: the box meets the triangle's box, and the lane boxes of
+    /// its leaves together contain its vertices, edge midpoints and centroid
+    /// ([`ValidateError::TriangleNotCovered`] otherwise).
     pub fn validate(&self, triangles: &[Triangle]) -> Result<(), ValidateError> {
         let mut seen = Seen::new(triangles.len());
+        // With spatial splits: which of the seven sample points of each triangle some lane
+        // box holding it contains.
+        let mut covered = vec![0u8; if self.spatial { triangles.len() } else { 0 }];
         let mut groups_seen = vec![false; self.groups.len()];
         self.nodes.validate(|node, lane_box, first, count| {
             let (first, end) = (first as usize, (first + count) as usize);
@@ -189,7 +225,14 @@ impl TriangleBvh8 {
                     let p = ids[lane];
                     let tri = g.triangle(lane);
                     if lane < real_lanes(ids) {
-                        seen.mark(4 * gi + lane, p)?;
+                        if self.spatial {
+                            seen.mark_again(4 * gi + lane, p)?;
+                            if ids[..lane].contains(&p) {
+                                return Err(ValidateError::PrimitiveReferencedTwice { prim: p });
+                            }
+                        } else {
+                            seen.mark(4 * gi + lane, p)?;
+                        }
                     } else if tri != g.triangle(lane - 1) {
                         return Err(ValidateError::TriangleMismatch { prim: p });
                     }
@@ -204,14 +247,37 @@ impl TriangleBvh8 {
                     if tri != *want {
                         return Err(ValidateError::TriangleMismatch { prim: p });
                     }
-                    if !lane_box.contains_box(&triangle_bounds(&tri)) {
+                    let tri_box = triangle_bounds(&tri);
+                    if self.spatial {
+                        let meet =
+                            Aabb::new(lane_box.min.max(tri_box.min), lane_box.max.min(tri_box.max));
+                        if meet.is_empty() && !tri_box.is_empty() {
+                            return Err(ValidateError::PrimitiveNotContained { node, prim: p });
+                        }
+                        for (k, point) in sample_points(&tri).into_iter().enumerate() {
+                            // The points are rounded: within 2⁻²¹ of their magnitude counts
+                            // (clipped boxes are widened by 2⁻²⁰, see `sbvh::split_box`).
+                            let tol = point.abs() * (1.0 / (1 << 21) as f32);
+                            let grown = Aabb::new(lane_box.min - tol, lane_box.max + tol);
+                            if grown.contains(point) {
+                                covered[p as usize] |= 1 << k;
+                            }
+                        }
+                    } else if !lane_box.contains_box(&tri_box) {
                         return Err(ValidateError::PrimitiveNotContained { node, prim: p });
                     }
                 }
             }
             Ok(())
         })?;
-        seen.finish()
+        seen.finish()?;
+        for (p, (&c, t)) in covered.iter().zip(triangles).enumerate() {
+            // A triangle with a NaN corner has an empty box and is never hit: nothing to cover.
+            if c != 0x7F && !triangle_bounds(t).is_empty() && !t.iter().any(|v| v.is_nan()) {
+                return Err(ValidateError::TriangleNotCovered { prim: p as u32 });
+            }
+        }
+        Ok(())
     }
 
     #[inline]
@@ -223,6 +289,22 @@ impl TriangleBvh8 {
             b2,
         }
     }
+}
+
+/// A triangle's vertices, edge midpoints and centroid: the points [`TriangleBvh8::validate`]
+/// finds in the lane boxes of a triangle's leaves after spatial splits.
+fn sample_points(t: &Triangle) -> [Vec3; 7] {
+    let [a, b, c] = *t;
+    [
+        a,
+        b,
+        c,
+        0.5 * (a + b),
+        0.5 * (b + c),
+        0.5 * (c + a),
+        // Exact in a coordinate the three vertices share (flat triangles).
+        a + (b - a) / 3.0 + (c - a) / 3.0,
+    ]
 }
 
 /// Lanes of a group that hold distinct triangles (the rest repeat the last one).
@@ -619,5 +701,47 @@ mod tests {
                 assert_eq!(generic_any, fast_any);
             }
         }
+    }
+
+    /// After spatial splits, `validate` finds a leaf box shrunk off part of its triangles.
+    #[test]
+    fn validate_finds_an_uncovered_triangle_after_spatial_splits() {
+        // Diagonal planks: their boxes are large squares around thin strips.
+        let (d, w) = (Vec3::new(1.0, 1.0, 0.0), Vec3::new(1.0, -1.0, 0.0));
+        let tris: Vec<Triangle> = (0..40)
+            .map(|i| {
+                let o = (i as f32 * 0.2 - 4.0) * w;
+                [o - 10.0 * d, o + 10.0 * d, o + 10.0 * d + 0.1 * w]
+            })
+            .collect();
+        let params = BuildParams {
+            quality: crate::BuildQuality::High,
+            ..TriangleBvh8::params()
+        };
+        let bvh = TriangleBvh8::new(&tris, &params).unwrap();
+        bvh.validate(&tris).unwrap();
+        assert!(bvh.reference_count() > tris.len());
+        let (node, lane) = bvh
+            .nodes()
+            .iter()
+            .enumerate()
+            .find_map(|(i, n)| {
+                (0..8)
+                    .find(|&l| {
+                        n.children[l] != crate::wide::EMPTY_LANE
+                            && n.children[l] & crate::wide::LEAF_BIT != 0
+                    })
+                    .map(|l| (i, l))
+            })
+            .unwrap();
+        let mut broken = bvh.clone();
+        let b = broken.nodes.nodes[node].lane_bounds(lane);
+        let shrunk = Aabb::new(b.min, b.min + 1e-3 * (b.max - b.min));
+        broken.nodes.nodes[node].set_lane_bounds(lane, shrunk);
+        assert!(matches!(
+            broken.validate(&tris),
+            Err(ValidateError::TriangleNotCovered { .. }
+                | ValidateError::PrimitiveNotContained { .. })
+        ));
     }
 }

@@ -9,7 +9,8 @@
 //!   the root leaf of a tree over no primitives;
 //! - every leaf range lies inside the primitive (or triangle-group) array;
 //! - every node's box contains its children's boxes and the boxes of its primitives;
-//! - every primitive is referenced exactly once.
+//! - every primitive is referenced exactly once (with spatial splits: at least once, and the
+//!   boxes of its leaves cover it).
 
 use prism_math::Aabb;
 use thiserror::Error;
@@ -116,6 +117,13 @@ pub enum ValidateError {
         /// Count in the tree.
         found: usize,
     },
+    /// After spatial splits, a point of a triangle lies in none of the boxes of the leaves
+    /// holding it.
+    #[error("the leaves holding triangle {prim} do not cover it")]
+    TriangleNotCovered {
+        /// The triangle.
+        prim: u32,
+    },
     /// The triangle data stored beside the tree is not the triangle it claims to be.
     #[error("stored triangle for primitive {prim} differs from the input")]
     TriangleMismatch {
@@ -153,7 +161,21 @@ impl Seen {
         Ok(())
     }
 
-    pub fn finish(self) -> Result<(), ValidateError> {
+    /// Like [`Seen::mark`], but a primitive may be referenced again (spatial splits).
+    pub fn mark_again(&mut self, position: usize, prim: u32) -> Result<(), ValidateError> {
+        let count = self.seen.len();
+        *self
+            .seen
+            .get_mut(prim as usize)
+            .ok_or(ValidateError::PrimitiveOutOfRange {
+                position,
+                prim,
+                count,
+            })? = true;
+        Ok(())
+    }
+
+    pub fn finish(&self) -> Result<(), ValidateError> {
         match self.seen.iter().position(|&s| !s) {
             Some(p) => Err(ValidateError::PrimitiveUnreferenced { prim: p as u32 }),
             None => Ok(()),

@@ -4,8 +4,8 @@ mod common;
 
 use common::*;
 use prism_bvh::{
-    BuildParams, Bvh, Bvh8, Kernel, RayQuery, TraversalCounts, Triangle, TriangleBvh, TriangleBvh8,
-    WatertightRay, intersect_triangle,
+    BuildParams, BuildQuality, Bvh, Bvh8, Kernel, RayQuery, TraversalCounts, Triangle, TriangleBvh,
+    TriangleBvh8, WatertightRay, intersect_triangle,
 };
 use prism_math::{Aabb, Ray, Vec3};
 use proptest::prelude::*;
@@ -29,7 +29,25 @@ fn params_variants() -> Vec<BuildParams> {
             parallel_threshold: 2,
             ..TriangleBvh8::params()
         },
+        high(),
+        // Spatial splits down to one triangle per leaf, subtrees in parallel.
+        BuildParams {
+            max_leaf_size: 1,
+            leaf_block: 1,
+            bins: 4,
+            parallel_threshold: 2,
+            quality: BuildQuality::High,
+            ..Default::default()
+        },
     ]
+}
+
+/// The default wide build with spatial splits (SBVH).
+fn high() -> BuildParams {
+    BuildParams {
+        quality: BuildQuality::High,
+        ..TriangleBvh8::params()
+    }
 }
 
 /// Both kernels of the wide BVH (the SIMD one where the CPU has it).
@@ -43,7 +61,7 @@ proptest! {
 
     /// Closest (triangle, exact t) and any hit equal brute force, for both kernels.
     #[test]
-    fn wide_equals_brute_force(seed in any::<u64>(), n in 0usize..400, p in 0usize..4) {
+    fn wide_equals_brute_force(seed in any::<u64>(), n in 0usize..400, p in 0usize..6) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 64);
@@ -79,7 +97,7 @@ proptest! {
     /// The counting query finds exactly the plain query's hit, and counts the same work with
     /// both kernels; a ray tests at least one node, and a hit at least one triangle.
     #[test]
-    fn tallied_query_equals_the_plain_one(seed in any::<u64>(), n in 1usize..400, p in 0usize..4) {
+    fn tallied_query_equals_the_plain_one(seed in any::<u64>(), n in 1usize..400, p in 0usize..6) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 48);
@@ -101,7 +119,7 @@ proptest! {
     /// filter on the primitive and on the barycentrics (a cut-out across each triangle), with
     /// both kernels; an accept-all filter gives exactly the plain query's hit.
     #[test]
-    fn filtered_queries_equal_brute_force(seed in any::<u64>(), n in 1usize..300, p in 0usize..4) {
+    fn filtered_queries_equal_brute_force(seed in any::<u64>(), n in 1usize..300, p in 0usize..6) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 48);
@@ -135,7 +153,7 @@ proptest! {
     /// coherent camera tiles, shadow-like packets (scattered origins, one target), random
     /// packets (mostly traced one ray at a time) and partial packets, with finite segments.
     #[test]
-    fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..4) {
+    fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..6) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let bvh = TriangleBvh8::new(&tris, &params_variants()[p]).unwrap();
@@ -198,7 +216,9 @@ proptest! {
             [t[0] + s, t[1] + s + scale * rng.vec(-0.3, 0.3), t[2] + s]
         }).collect();
         let rays = rays(&mut rng, &moved, 48);
-        for mut bvh in both_kernels(&tris, &TriangleBvh8::params()) {
+        let [a, b] = both_kernels(&tris, &TriangleBvh8::params());
+        let [c, d] = both_kernels(&tris, &high());
+        for mut bvh in [a, b, c, d] {
             bvh.refit(&moved).unwrap();
             bvh.validate(&moved).unwrap();
             check_queries(&bvh, &moved, &rays, "bvh8 refit");
@@ -358,7 +378,9 @@ fn wide_degenerate_inputs() {
 #[test]
 fn wide_flat_grid_is_watertight_on_shared_edges() {
     let tris = flat_grid(16, 16);
-    for bvh in both_kernels(&tris, &TriangleBvh8::params()) {
+    let [a, b] = both_kernels(&tris, &TriangleBvh8::params());
+    let [c, d] = both_kernels(&tris, &high());
+    for bvh in [a, b, c, d] {
         for j in 1..32 {
             for i in 1..32 {
                 let target = Vec3::new(i as f32 * 0.5, j as f32 * 0.5, 0.0);
@@ -401,7 +423,10 @@ fn wide_bunny_equals_bvh2_and_brute_force() {
             Ray::new(o, (target - o).normalize())
         })
         .collect();
-    for bvh8 in both_kernels(&tris, &TriangleBvh8::params()) {
+    let [w0, w1] = both_kernels(&tris, &TriangleBvh8::params());
+    let [w2, w3] = both_kernels(&tris, &high());
+    assert!(w2.has_spatial_splits() && w2.reference_count() > tris.len());
+    for bvh8 in [w0, w1, w2, w3] {
         bvh8.validate(&tris).unwrap();
         assert_eq!(bvh8.bounds(), b);
         assert_eq!(bvh2.bounds(), b);
@@ -461,7 +486,8 @@ proptest! {
         let tris = closed_sphere(3);
         let mut rng = Rng(seed);
         let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
-        let wide = both_kernels(&tris, &TriangleBvh8::params());
+        let mut wide = both_kernels(&tris, &TriangleBvh8::params()).to_vec();
+        wide.extend(both_kernels(&tris, &high()));
         for _ in 0..64 {
             let o = 0.5 * rng.vec(-1.0, 1.0);
             let t = tris[rng.below(tris.len() as u64) as usize];
@@ -476,4 +502,75 @@ proptest! {
             }
         }
     }
+}
+
+/// A stack of long diagonal planks, whose boxes are large squares around thin strips: spatial
+/// splits duplicate references, the tree validates, answers as brute force, is the same for any
+/// thread count, and costs fewer node visits and triangle tests than the object-split tree.
+#[test]
+fn spatial_splits_cut_long_triangles() {
+    let tris = diagonal_planks(150);
+    let build = |threads: usize, params: &BuildParams| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| TriangleBvh8::new(&tris, params).unwrap())
+    };
+    let parallel = BuildParams {
+        parallel_threshold: 8,
+        ..high()
+    };
+    let (one, four) = (build(1, &parallel), build(4, &parallel));
+    assert_eq!(one.nodes(), four.nodes());
+    assert_eq!(one.group_prims(), four.group_prims());
+    let fast = build(1, &TriangleBvh8::params());
+    let high = build(1, &high());
+    assert_eq!(high.triangle_count(), tris.len());
+    assert!(
+        high.reference_count() > tris.len() && high.reference_count() <= 2 * tris.len(),
+        "{} references",
+        high.reference_count()
+    );
+    let mut rng = Rng(11);
+    let rays = rays(&mut rng, &tris, 400);
+    let (mut visits_fast, mut visits_high) = (0, 0);
+    for bvh in [&one, &high] {
+        bvh.validate(&tris).unwrap();
+        check_queries(bvh, &tris, &rays, "sbvh");
+    }
+    for ray in &rays {
+        let mut c = TraversalCounts::default();
+        fast.closest_hit_tallied(ray, &mut c);
+        visits_fast += c.nodes + c.prims;
+        let mut c = TraversalCounts::default();
+        high.closest_hit_tallied(ray, &mut c);
+        visits_high += c.nodes + c.prims;
+    }
+    assert!(
+        visits_high < visits_fast,
+        "high {visits_high}, fast {visits_fast}"
+    );
+}
+
+/// Boxes and the BVH2 over triangles have no spatial splits: asking for them is an error.
+#[test]
+fn spatial_splits_need_triangles() {
+    let boxes = [Aabb::new(Vec3::ZERO, Vec3::ONE)];
+    assert!(Bvh::build(&boxes, &high()).is_err());
+    assert!(TriangleBvh::new(&[[Vec3::ZERO, Vec3::X, Vec3::Y]], &high()).is_err());
+}
+
+/// `n` planks (two triangles each), 40 long, 0.1 wide, along the diagonal (1, 1, 0), side by
+/// side along (1, −1, 0) in five layers of z.
+fn diagonal_planks(n: usize) -> Vec<Triangle> {
+    let d = Vec3::new(1.0, 1.0, 0.0).normalize();
+    let w = Vec3::new(1.0, -1.0, 0.0).normalize();
+    let mut tris: Vec<Triangle> = Vec::new();
+    for i in 0..n {
+        let o = (i as f32 * 0.2 - 15.0) * w + Vec3::new(0.0, 0.0, (i % 5) as f32 * 0.3);
+        tris.push([o - 20.0 * d, o + 20.0 * d, o + 20.0 * d + 0.1 * w]);
+        tris.push([o - 20.0 * d, o + 20.0 * d + 0.1 * w, o - 20.0 * d + 0.1 * w]);
+    }
+    tris
 }

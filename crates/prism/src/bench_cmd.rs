@@ -4,7 +4,7 @@
 use crate::bench_rays::{self, FileRay};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use prism_bvh::{RayQuery, Triangle, TriangleBvh8};
+use prism_bvh::{BuildParams, BuildQuality, RayQuery, Triangle, TriangleBvh8};
 use prism_math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -47,6 +47,15 @@ pub enum RaySet {
     Diffuse,
     /// From each primary hit toward a point light above the mesh, tmax = its distance.
     Shadow,
+}
+
+/// The BVH build of `prism bench rays --quality`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Quality {
+    /// Binned SAH, object splits only (what rendering uses).
+    Fast,
+    /// Binned SAH with spatial splits (SBVH): slower build, triangles in several leaves.
+    High,
 }
 
 /// Arguments of `prism bench rays`.
@@ -94,6 +103,10 @@ pub struct BenchRaysArgs {
     /// Also write the (subdivided) triangles as a `.tri` soup to FILE, for other engines.
     #[arg(long, value_name = "FILE")]
     pub write_tri: Option<PathBuf>,
+
+    /// The BVH build.
+    #[arg(long, value_enum, default_value_t = Quality::Fast)]
+    pub quality: Quality,
 
     /// Worker threads for build and traversal; 0 = one per core.
     #[arg(long, value_name = "N", default_value_t = 1)]
@@ -186,11 +199,18 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
         bench_rays::write_tri(path, &triangles)?;
     }
 
+    let params = BuildParams {
+        quality: match args.quality {
+            Quality::Fast => BuildQuality::Fast,
+            Quality::High => BuildQuality::High,
+        },
+        ..TriangleBvh8::params()
+    };
     let mut build_s = f64::INFINITY;
     let mut bvh = None;
     for _ in 0..args.reps {
         let start = Instant::now();
-        let built = pool.install(|| TriangleBvh8::new(&triangles, &TriangleBvh8::params()))?;
+        let built = pool.install(|| TriangleBvh8::new(&triangles, &params))?;
         build_s = build_s.min(start.elapsed().as_secs_f64());
         bvh = Some(built);
     }
@@ -283,6 +303,8 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
             "hits": hits,
             "sum_t": sum_t,
             "bytes_per_triangle": bytes_per_triangle,
+            "quality": format!("{:?}", args.quality).to_lowercase(),
+            "references": bvh.reference_count(),
             "accelerator": "TriangleBvh8",
             "packet": args.packet,
             "reps": args.reps,
@@ -307,6 +329,12 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
         );
         println!("  hits         {hits}, sum of t {sum_t:.6}");
         println!("  memory       {bytes_per_triangle:.1} bytes/triangle (BVH + triangles)");
+        println!(
+            "  build        {:?} quality, {} references ({:.3} per triangle)",
+            args.quality,
+            bvh.reference_count(),
+            bvh.reference_count() as f64 / triangles.len() as f64
+        );
     }
     Ok(())
 }
