@@ -34,8 +34,12 @@ use crate::triangle_bvh::Triangle;
 /// Spatial splits are tried where the best object split's children overlap by more than this
 /// fraction of the root's surface area (Stich et al. 2009 recommend 10⁻⁵).
 pub const OVERLAP_ALPHA: f32 = 1e-5;
-/// Slabs per axis of the spatial-split search.
+/// Slabs per axis of the spatial-split search; nodes of at most [`SMALL_NODE`] references use
+/// half as many (their triangles span many slabs, and each slab spanned is one clipping: at
+/// 16 slabs, clipping in small nodes was most of the build's time on the bunny).
 pub const SPATIAL_BINS: usize = 16;
+/// See [`SPATIAL_BINS`].
+pub const SMALL_NODE: usize = 32;
 /// The most extra references per triangle (the split budget): at most twice as many
 /// references as triangles.
 pub const MAX_DUPLICATES: f64 = 1.0;
@@ -285,7 +289,15 @@ impl Sbvh<'_> {
     /// The cheapest spatial split of `r` (whose box is `bounds`), if one has references on
     /// both sides.
     fn find_spatial(&self, r: &Refs, bounds: Box3) -> Option<Spatial> {
-        const K: usize = SPATIAL_BINS;
+        if r.len() <= SMALL_NODE {
+            self.find_spatial_k::<{ SPATIAL_BINS / 2 }>(r, bounds)
+        } else {
+            self.find_spatial_k::<SPATIAL_BINS>(r, bounds)
+        }
+    }
+
+    /// [`Self::find_spatial`] over `K` slabs per axis.
+    fn find_spatial_k<const K: usize>(&self, r: &Refs, bounds: Box3) -> Option<Spatial> {
         let mut best: Option<Spatial> = None;
         for axis in 0..3 {
             let lo = bounds.min[axis];
