@@ -6,7 +6,8 @@
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
 //!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--high]
 //! ```
-//! Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
+//! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
+//! one). Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
 //! disturbs them less than wall-clock time: the best of `--reps` (default 5) samples of at
 //! least 0.25 s each (`--reps 1`: one pass, for callgrind).
 //! `--scalar` forces the portable kernel; `--high` builds with spatial splits (SBVH). The tracing runs in `trace_all` (never inlined), so
@@ -28,6 +29,18 @@ fn cpu_seconds(wall: &Instant) -> f64 {
         .ok()
         .and_then(|s| s.split_whitespace().next()?.parse::<u64>().ok())
         .map_or_else(|| wall.elapsed().as_secs_f64(), |ns| ns as f64 * 1e-9)
+}
+
+/// Nanoseconds all threads of this process have run on a CPU (the first field of each
+/// `/proc/self/task/*/schedstat`), for the build time; 0 where that is not readable.
+fn process_cpu_ns() -> u64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("schedstat")).ok())
+        .filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok())
+        .sum()
 }
 
 fn read_f32s(path: &str, per: usize) -> Vec<f32> {
@@ -106,8 +119,10 @@ fn main() {
     if flag("--high") {
         params.quality = prism_bvh::BuildQuality::High;
     }
+    let cpu = process_cpu_ns();
     let mut bvh = TriangleBvh8::new(&tris, &params).expect("build");
     let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let build_cpu_ms = (process_cpu_ns() - cpu) as f64 * 1e-6;
     if flag("--scalar") {
         bvh = bvh.with_kernel(Kernel::Scalar);
     }
@@ -132,11 +147,12 @@ fn main() {
     }
     println!(
         "{{\"engine\":\"prism-bvh\",\"mode\":\"single\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
-         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
+         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
         bvh.kernel(),
         tris.len(),
         rays.len(),
         if any { "any" } else { "closest" },
+        bvh.reference_count(),
         rays.len() as f64 / best / 1e6,
         result.0,
         result.1
