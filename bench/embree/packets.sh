@@ -3,7 +3,8 @@
 # best of 3, in one sitting, on the bunny, the Sponza interior and the bunny subdivided twice
 # (issue 3). Prints one line per case: Mrays/s of each and the packet/one-ray ratio.
 # Set PRISM_BEFORE to another prism binary to add its packet16 column (e.g. a build of the
-# previous commit). Needs Embree 3 (see run.sh).
+# previous commit). Set PRISM_QUALITY=high to trace Prism's SBVH (`--quality high`) instead of
+# its default build. Needs Embree 3 (see run.sh).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=target/bench-embree
@@ -35,7 +36,8 @@ printf '%-10s %-8s %8s %8s %8s %8s %8s  %s\n' mesh set one-ray before packet16 e
 for name in bunny-s0 sponza-in bunny-s2; do
   for set in primary diffuse shadow; do
     q=closest; [ $set = shadow ] && q=any
-    args=(bench rays --mesh "$out/$name.tri" --rays "$out/$name.$set" --query $q --threads 1 --json)
+    args=(bench rays --mesh "$out/$name.tri" --rays "$out/$name.$set" --query $q --threads 1 --json
+          --quality "${PRISM_QUALITY:-fast}")
     one=$("$prism" "${args[@]}" | mrays)
     pk=$("$prism" "${args[@]}" --packet 16 | mrays)
     before=-
