@@ -113,6 +113,23 @@ pub enum Material {
         /// Perceptual roughness in `[0, 1]`; 0 is smooth glass.
         roughness: f32,
     },
+    /// A thin-walled dielectric: a slab of glass of refractive index `ior` so thin that a ray
+    /// leaves it where it entered (glTF KHR_materials_transmission without
+    /// KHR_materials_volume; a soap bubble, a lamp shade, a window pane modelled as one sheet).
+    /// From the single-interface Fresnel reflectance `R` (both interfaces have the same one),
+    /// summing the rays bounced between the two faces, the slab reflects
+    /// `R_slab = R + T²R/(1 − R²)` with `T = 1 − R` and transmits `1 − R_slab`, times `tint`,
+    /// straight through (no bending). Shadow rays through it are attenuated, not blocked.
+    /// With roughness > 0 (in the `cook` integrator) both lobes are blurred by GGX with
+    /// `α = roughness²` (an approximation, `docs/materials.md`).
+    ThinDielectric {
+        /// Index of refraction of the slab, ≥ 1.
+        ior: f32,
+        /// Colour of the transmitted light per channel, `[0, 1]` (glTF's base colour).
+        tint: Rgb,
+        /// Perceptual roughness in `[0, 1]`; 0 is smooth.
+        roughness: f32,
+    },
 }
 
 impl Material {
@@ -122,7 +139,8 @@ impl Material {
             Material::Diffuse { .. } => 0.0,
             Material::Mirror { roughness, .. }
             | Material::PartialSpecular { roughness, .. }
-            | Material::Dielectric { roughness, .. } => roughness,
+            | Material::Dielectric { roughness, .. }
+            | Material::ThinDielectric { roughness, .. } => roughness,
         }
     }
 }

@@ -70,7 +70,8 @@ pub trait RenderCore: Send {
 
     /// Sets the radiance (W/(m²·sr)) each material emits from both sides of its surfaces, by
     /// material index; empty (the default) when nothing emits. Emissive triangles are lights
-    /// for integrators that sample areas (`cook`); the `whitted` integrator ignores emission.
+    /// for integrators that sample areas (`cook`); the `whitted` integrator sees each as a
+    /// point emitter at its centroid.
     /// A core that cannot render emission refuses a non-black set (the default).
     fn set_emission(&mut self, emission: &[Rgb]) -> Result<(), CoreError> {
         if emission.iter().all(|e| e.is_black()) {
@@ -78,6 +79,23 @@ pub trait RenderCore: Send {
         } else {
             Err(CoreError::InvalidSettings(format!(
                 "the {} core does not render emissive materials",
+                self.name()
+            )))
+        }
+    }
+
+    /// Sets glTF `alphaMode: BLEND` coverage per material, by material index: `Some(α)` makes
+    /// the material's surfaces partially covering, with coverage `α × texel alpha` of its
+    /// base colour texture (α alone without one); `None`, or an index past the end, is opaque.
+    /// A covering fraction `c` shows `c × surface + (1 − c) × what lies behind` and passes
+    /// `1 − c` of the light to shadow rays. Empty (the default) when nothing blends. A core
+    /// that cannot blend refuses a set with any `Some` (the default).
+    fn set_blend(&mut self, blend: &[Option<f32>]) -> Result<(), CoreError> {
+        if blend.iter().all(Option::is_none) {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidSettings(format!(
+                "the {} core does not blend partially covering materials",
                 self.name()
             )))
         }

@@ -14,8 +14,10 @@ pub mod microfacet;
 pub mod motion_bounds;
 pub mod normal_map;
 pub mod optics;
+pub mod point_emitters;
 pub mod render;
 pub mod sampler;
+pub mod see_through;
 pub mod shape;
 pub mod sobol;
 pub mod texture;
@@ -55,6 +57,8 @@ pub struct CpuCore {
     lights: Vec<Light>,
     /// Emitted radiance per material (empty: nothing emits).
     emission: Vec<Rgb>,
+    /// BLEND coverage factor per material (empty: everything is opaque).
+    blend: Vec<Option<f32>>,
     environment: Environment,
     view: Option<View>,
     motion: Vec<Motion>,
@@ -81,6 +85,7 @@ impl CpuCore {
             normal_maps: Vec::new(),
             lights: Vec::new(),
             emission: Vec::new(),
+            blend: Vec::new(),
             environment: Environment::default(),
             view: None,
             motion: Vec::new(),
@@ -165,6 +170,8 @@ impl CpuCore {
                 &self.environment,
                 &self.textures,
             );
+            let point_emitters =
+                point_emitters::build(self.emissive_triangles(), &self.emission, &self.shapes);
             self.world = Some(World {
                 accel,
                 instances,
@@ -182,6 +189,9 @@ impl CpuCore {
                     .find(|m| m.target == MotionTarget::Camera)
                     .cloned(),
                 normal_maps: self.normal_maps.clone(),
+                blend: self.blend.clone(),
+                see_through: see_through::any_see_through(&self.materials, &self.blend),
+                point_emitters,
             });
         }
         Ok(self.world.as_ref().expect("assembled above"))
@@ -371,6 +381,26 @@ impl RenderCore for CpuCore {
             });
         }
         self.emission = emission.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_blend(&mut self, blend: &[Option<f32>]) -> Result<(), CoreError> {
+        if let Some((m, a)) = blend
+            .iter()
+            .enumerate()
+            .find_map(|(m, a)| a.filter(|a| !(0.0..=1.0).contains(a)).map(|a| (m, a)))
+        {
+            return Err(CoreError::InvalidMaterial {
+                material: m,
+                reason: format!("a BLEND coverage factor must be in [0, 1], got {a}"),
+            });
+        }
+        self.blend = if blend.iter().all(Option::is_none) {
+            Vec::new()
+        } else {
+            blend.to_vec()
+        };
         self.world = None;
         Ok(())
     }

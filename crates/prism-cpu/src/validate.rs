@@ -150,6 +150,9 @@ pub fn material(index: usize, m: &Material) -> Result<(), CoreError> {
                     && absorption.is_finite()
                     && absorption.to_array().iter().all(|s| *s >= 0.0)
             }
+            Material::ThinDielectric { ior, tint, .. } => {
+                ior.is_finite() && *ior >= 1.0 && reflectance(*tint)
+            }
         };
     if ok {
         Ok(())

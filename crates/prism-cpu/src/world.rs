@@ -3,6 +3,7 @@
 
 use crate::accel::{Hit, SceneAccel};
 use crate::emitters::Emitters;
+use crate::point_emitters::PointEmitter;
 use crate::shape;
 use prism_core::{
     Albedo, CoreTri, Environment, Light, Material, Motion, NormalMap, Shape, Texture,
@@ -80,6 +81,14 @@ pub struct World {
     pub camera_motion: Option<Motion>,
     /// The normal map of each material, by material index (shorter when the last have none).
     pub normal_maps: Vec<Option<NormalMap>>,
+    /// BLEND coverage factor of each material, by material index (shorter, or empty, where
+    /// materials are opaque): [`crate::see_through::coverage`].
+    pub blend: Vec<Option<f32>>,
+    /// Whether some material lets light straight through (thin-walled dielectric, BLEND
+    /// coverage), so that shadow rays need their transmittance, not just an occlusion test.
+    pub see_through: bool,
+    /// The emissive triangles and shapes as point emitters, for the Whitted integrator.
+    pub point_emitters: Vec<PointEmitter>,
 }
 
 impl World {

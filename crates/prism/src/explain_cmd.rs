@@ -182,6 +182,7 @@ fn material_kind(m: &Material) -> &'static str {
         Material::Mirror { .. } => "mirror",
         Material::PartialSpecular { .. } => "partial-specular",
         Material::Dielectric { .. } => "dielectric",
+        Material::ThinDielectric { .. } => "thin-walled dielectric",
     }
 }
 

@@ -61,6 +61,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             Material::Mirror { .. } => "mirror",
             Material::PartialSpecular { .. } => "partial specular",
             Material::Dielectric { .. } => "dielectric",
+            Material::ThinDielectric { .. } => "thin-walled dielectric",
         };
         *kinds.entry(kind).or_default() += 1;
     }
@@ -68,7 +69,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let emissive = scene.emission.iter().filter(|e| !e.is_black()).count();
     if emissive > 0 {
         println!(
-            "  emissive materials: {emissive} (lights for the cook integrator; not shown by whitted)"
+            "  emissive materials: {emissive} (lights: area-sampled by cook, point emitters in whitted)"
         );
     }
     let mut lights: BTreeMap<&str, usize> = BTreeMap::new();

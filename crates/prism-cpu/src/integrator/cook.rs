@@ -30,6 +30,8 @@
 //! With the pixel centre, aperture 0, a closed shutter, roughness 0 and point lights, every
 //! branch here is the Whitted integrator's, so `cook` reduces to `whitted`.
 
+mod straight;
+
 use super::TraceStats;
 use crate::accel::Hit;
 use crate::microfacet::Ggx;
@@ -149,7 +151,10 @@ impl<'a> Cook<'a> {
         } else {
             emitted * self.emitter_weight(&from, &hit, &surf, ray)
         };
+        let coverage = self.coverage(&surf);
         let l = match self.world.materials[surf.material as usize] {
+            // Not there at all (BLEND coverage 0): only what lies behind shows.
+            _ if coverage == 0.0 => Rgb::BLACK,
             Material::Diffuse { albedo } => {
                 let rho = self.world.albedo(&albedo, &surf);
                 self.direct_diffuse(&surf, ray, rho, sampler, stats)
@@ -212,7 +217,34 @@ impl<'a> Cook<'a> {
                     )
                 }
             }
+            Material::ThinDielectric {
+                ior,
+                tint,
+                roughness,
+            } => {
+                let wall = straight::ThinWall {
+                    ior,
+                    tint,
+                    roughness,
+                };
+                self.thin_dielectric(ray, &surf, &wall, depth, weight, medium, sampler, stats)
+            }
         };
+        if coverage < 1.0 {
+            let emitted = if coverage == 0.0 { Rgb::BLACK } else { emitted };
+            let l = self.behind(
+                ray,
+                &surf,
+                emitted + l,
+                coverage,
+                depth,
+                weight,
+                medium,
+                sampler,
+                stats,
+            );
+            return transmittance * l;
+        }
         transmittance * (emitted + l)
     }
 
@@ -276,8 +308,9 @@ impl<'a> Cook<'a> {
                 distance: ls.distance,
                 on_surface: false,
             };
-            if self.unoccluded(origin, surf.p, &light, ray.time, stats) {
-                e += ls.irradiance * cos;
+            let v = self.unoccluded(origin, surf.p, &light, ray.time, stats);
+            if !v.is_black() {
+                e += v * ls.irradiance * cos;
             }
         }
         let emitters = &self.world.emitters;
@@ -296,15 +329,17 @@ impl<'a> Cook<'a> {
                 distance: ls.distance,
                 on_surface: true,
             };
-            if self.unoccluded(origin, surf.p, &light, ray.time, stats) {
-                e += ls.radiance_over_pdf * cos;
+            let v = self.unoccluded(origin, surf.p, &light, ray.time, stats);
+            if !v.is_black() {
+                e += v * ls.radiance_over_pdf * cos;
             }
         }
         rho * FRAC_1_PI * e
     }
 
-    /// Whether the light point `light` is visible from `p` (shadow ray from the offset
-    /// `origin`, at instant `time`; counted in `stats`). A point sampled on a surface is
+    /// How much of the light point `light` is visible from `p` (shadow ray from the offset
+    /// `origin`, at instant `time`; counted in `stats`): 0 or 1, or what surfaces that let
+    /// light straight through pass ([`Cook::visibility`]). A point sampled on a surface is
     /// approached only to `1 − SHADOW_EPSILON` of its distance, since that surface (an
     /// emissive triangle or shape) is in the BVH; a point light's segment ends at the light.
     fn unoccluded(
@@ -314,7 +349,7 @@ impl<'a> Cook<'a> {
         light: &LightPoint,
         time: f32,
         stats: &mut TraceStats,
-    ) -> bool {
+    ) -> Rgb {
         stats.rays.shadow += 1;
         let shadow = if light.distance.is_finite() {
             let to = p + light.distance * light.wi - origin;
@@ -328,7 +363,7 @@ impl<'a> Cook<'a> {
         } else {
             Ray::new(origin, light.wi)
         };
-        !self.world.accel.any_hit(&shadow.at_time(time))
+        self.visibility(&shadow.at_time(time))
     }
 
     /// Whether a secondary ray of `weight` at `depth + 1` should be traced; counts the ones
@@ -452,8 +487,11 @@ impl<'a> Cook<'a> {
             let Some((f_cos, _)) = lobe(frame.to_local(ls.wi)) else {
                 continue;
             };
-            if f_cos > 0.0 && visible(ls.wi, ls.distance, false, stats) {
-                l += f_cos * ls.irradiance;
+            if f_cos > 0.0 {
+                let v = visible(ls.wi, ls.distance, false, stats);
+                if !v.is_black() {
+                    l += f_cos * (v * ls.irradiance);
+                }
             }
         }
         let emitters = &self.world.emitters;
@@ -469,9 +507,13 @@ impl<'a> Cook<'a> {
             let Some((f_cos, lobe_pdf)) = lobe(frame.to_local(ls.wi)) else {
                 continue;
             };
-            if f_cos > 0.0 && visible(ls.wi, ls.distance, true, stats) {
-                let light_pdf = emitters.pdf(strategy, surf.p, frame.n, ls.wi);
-                l += (f_cos * power_heuristic(light_pdf, lobe_pdf)) * ls.radiance_over_pdf;
+            if f_cos > 0.0 {
+                let v = visible(ls.wi, ls.distance, true, stats);
+                if !v.is_black() {
+                    let light_pdf = emitters.pdf(strategy, surf.p, frame.n, ls.wi);
+                    l +=
+                        (f_cos * power_heuristic(light_pdf, lobe_pdf)) * (v * ls.radiance_over_pdf);
+                }
             }
         }
         l

@@ -92,6 +92,7 @@ impl<'a> DebugView<'a> {
             }
             Material::Mirror { tint, .. } => tint,
             Material::Dielectric { .. } => Rgb::WHITE,
+            Material::ThinDielectric { tint, .. } => tint,
         }
     }
 }

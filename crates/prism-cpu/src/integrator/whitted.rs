@@ -7,10 +7,13 @@
 //! - partially specular (specularity s): `L = s · ρ · L(reflected) + (1 − s) · L_diffuse`;
 //! - dielectric: `L = Fr · L(reflected) + (1 − Fr) · L(transmitted)` with exact Fresnel, total
 //!   internal reflection when Snell has no solution;
-//! - a ray travelling inside a dielectric is attenuated by Beer's law over its length.
+//! - a ray travelling inside a dielectric is attenuated by Beer's law over its length;
+//! - thin-walled dielectrics, BLEND coverage and emissive surfaces: the `straight` submodule.
 //!
 //! Recursion stops at the depth limit or when a ray's weight (the largest channel of the
 //! product of the factors along its path) falls below the threshold (lecture, question 5).
+
+mod straight;
 
 use super::TraceStats;
 use super::recorder::{Cut, NoRecorder, Recorder, Term};
@@ -82,7 +85,10 @@ impl<'a> Whitted<'a> {
         let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
         rec.hit(&hit, &surf, transmittance);
+        let coverage = self.coverage(&surf);
         let l = match self.world.materials[surf.material as usize] {
+            // Not there at all (BLEND coverage 0): only what lies behind shows.
+            _ if coverage == 0.0 => Rgb::BLACK,
             Material::Diffuse { albedo } => {
                 let rho = self.world.albedo(&albedo, &surf);
                 let l = self.direct_diffuse(&surf, ray, rho, stats, rec);
@@ -120,7 +126,13 @@ impl<'a> Whitted<'a> {
             } => self.dielectric(
                 ray, &surf, depth, weight, medium, ior, absorption, stats, rec,
             ),
+            Material::ThinDielectric { ior, tint, .. } => {
+                self.thin_dielectric(ray, &surf, depth, weight, medium, ior, tint, stats, rec)
+            }
         };
+        let l = self.emitted_and_behind(
+            ray, &surf, l, coverage, kind, depth, weight, medium, stats, rec,
+        );
         let l = transmittance * l;
         rec.end(l);
         l
@@ -169,11 +181,14 @@ impl<'a> Whitted<'a> {
                 Ray::new(origin, ls.wi)
             };
             let shadow = shadow.at_time(ray.time);
-            let blocked = self.world.accel.any_hit(&shadow);
+            let (ls, blocked) = self.shadow(&shadow, ls);
             rec.shadow(index, &shadow, &ls, cos, blocked);
             if !blocked {
                 e += ls.irradiance * cos;
             }
+        }
+        if !self.world.point_emitters.is_empty() {
+            e += self.emitters_direct(surf.p, origin, ng, ns, ray.time, stats, rec);
         }
         let l = rho * FRAC_1_PI * e;
         rec.direct_done(l);
