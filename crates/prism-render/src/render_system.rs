@@ -42,6 +42,7 @@ impl RenderSystem {
         core.set_emission(&scene.emission)?;
         core.set_textures(&scene.textures)?;
         core.set_normal_maps(&scene.normal_maps)?;
+        core.set_blend(&scene.blend)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
             core.set_mesh(index as u32, &vertices, &triangles)?;
@@ -161,6 +162,7 @@ mod tests {
             emission: vec![Rgb::BLACK, Rgb::new(1.0, 2.0, 3.0)],
             motion: Vec::new(),
             normal_maps: Vec::new(),
+            blend: Vec::new(),
         };
         let mut core = Recorder::default();
         RenderSystem::upload_scene(&scene, &mut core).unwrap();

@@ -110,6 +110,11 @@ struct MappedMaterial {
     uv_set: u32,
     /// Its normal map (glTF `normalTexture`).
     normal_map: Option<NormalMap>,
+    /// Its `alphaMode: BLEND` coverage factor (base colour alpha), if it blends.
+    blend: Option<f32>,
+    /// It emits without an emissive texture: a light source (a lamp's bulb, a Cornell box's
+    /// ceiling) rather than a glowing detail, so the scene gets no default light.
+    lamp: bool,
 }
 
 impl<'p> Loader<'p> {
@@ -311,6 +316,8 @@ impl<'p> Loader<'p> {
             invisible: false,
             uv_set: 0,
             normal_map: None,
+            blend: None,
+            lamp: false,
         });
 
         // Meshes: one Scene mesh per glTF mesh (all its primitives).
@@ -526,16 +533,16 @@ impl<'p> Loader<'p> {
             emission: Vec::new(),
             motion,
             normal_maps: Vec::new(),
+            blend: Vec::new(),
         };
+        if mapped.iter().any(|m| m.blend.is_some()) {
+            scene.blend = mapped.iter().map(|m| m.blend).collect();
+        }
         if mapped.iter().any(|m| m.normal_map.is_some()) {
             scene.normal_maps = mapped.iter().map(|m| m.normal_map).collect();
         }
         if mapped.iter().any(|m| !m.emission.is_black()) {
             scene.emission = mapped.iter().map(|m| m.emission).collect();
-            self.ignore(
-                "emissive materials are carried but the Whitted integrator does not show \
-                 their light",
-            );
         }
         if view.is_none() {
             scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
@@ -546,7 +553,14 @@ impl<'p> Loader<'p> {
                 self.path.display()
             ));
         }
-        if scene.lights.is_empty() {
+        if scene.lights.is_empty() && mapped.iter().any(|m| m.lamp) {
+            self.warnings.push(format!(
+                "{}: no lights: the scene is lit by its emissive materials (the `whitted` \
+                 integrator sees each emissive triangle, or group of triangles, as a point \
+                 emitter at its centre); no default light",
+                self.path.display()
+            ));
+        } else if scene.lights.is_empty() {
             scene.lights.push(framing::default_light(&scene.camera));
             report.default_light = true;
             self.warnings.push(format!(
@@ -1519,9 +1533,24 @@ impl<'p> Loader<'p> {
         } else {
             Rgb::BLACK
         };
-        if m.emissive_texture().is_some() {
-            self.ignore("emissive textures are reduced to the emissive factor");
-        }
+        let emission = match m.emissive_texture() {
+            Some(info) if !emission.is_black() => {
+                self.ignore("emissive textures are reduced to their mean colour");
+                match self.decode_texture(&info.texture(), true) {
+                    Ok(t) => emission * image_texture::mean_rgb(&t),
+                    Err(e) => {
+                        self.warnings.push(format!(
+                            "{}: textures[{}]: {e}; the emissive texture is left out",
+                            self.path.display(),
+                            info.texture().index()
+                        ));
+                        emission
+                    }
+                }
+            }
+            _ => emission,
+        };
+        let lamp = !emission.is_black() && m.emissive_texture().is_none();
         let transmission = m.transmission().map_or(0.0, |t| {
             let f = finite01(t.transmission_factor());
             if t.transmission_texture().is_some() {
@@ -1534,6 +1563,7 @@ impl<'p> Loader<'p> {
         let alpha_mode = m.alpha_mode();
         let mut invisible = false;
         let mut alpha = None;
+        let mut blend = None;
         match alpha_mode {
             gltf::material::AlphaMode::Mask => {
                 let cutoff = m.alpha_cutoff().unwrap_or(0.5);
@@ -1549,9 +1579,7 @@ impl<'p> Loader<'p> {
                     invisible = true;
                 }
             }
-            gltf::material::AlphaMode::Blend => {
-                self.ignore("alphaMode BLEND is rendered opaque (Prism has no blending)");
-            }
+            gltf::material::AlphaMode::Blend => blend = Some(base[3]),
             gltf::material::AlphaMode::Opaque => {}
         }
         let albedo = match base_texture {
@@ -1572,11 +1600,16 @@ impl<'p> Loader<'p> {
             if transmission < 1.0 {
                 self.ignore("partial transmission (factor < 1) is rendered as full transmission");
             }
-            if factor != Rgb::WHITE {
-                self.ignore("the base colour tint of transmissive materials is ignored (only volume absorption colours them)");
+            let thin = !m.volume().is_some_and(|v| v.thickness_factor() > 0.0);
+            if factor != Rgb::WHITE && !thin {
+                self.ignore("the base colour tint of transmissive materials with a volume is ignored (only volume absorption colours them)");
+            }
+            if alpha.is_some() {
+                self.ignore("alpha masks on transmissive materials are ignored");
             }
             let absorption = match m.volume() {
-                Some(v) if v.thickness_factor() > 0.0 => {
+                _ if thin => Rgb::BLACK,
+                Some(v) => {
                     let d = v.attenuation_distance();
                     let c = v.attenuation_color();
                     if d.is_finite() && d > 0.0 {
@@ -1589,21 +1622,27 @@ impl<'p> Loader<'p> {
                         Rgb::BLACK
                     }
                 }
-                _ => {
-                    self.ignore(
-                        "thin-walled transmissive materials (no KHR_materials_volume) are \
-                         rendered as solid clear glass",
-                    );
-                    Rgb::BLACK
-                }
+                None => Rgb::BLACK,
             };
-            if alpha.is_some() {
-                self.ignore("alpha masks on transmissive materials are ignored");
-            }
-            Material::Dielectric {
-                ior,
-                absorption,
-                roughness: rough,
+            if thin {
+                let tint = match base_texture {
+                    Some((t, _)) => {
+                        self.ignore("the base colour texture of thin-walled transmissive materials is reduced to its mean colour");
+                        factor * mean_of(self, t)
+                    }
+                    None => factor,
+                };
+                Material::ThinDielectric {
+                    ior,
+                    tint,
+                    roughness: rough,
+                }
+            } else {
+                Material::Dielectric {
+                    ior,
+                    absorption,
+                    roughness: rough,
+                }
             }
         } else {
             let s = metal * (1.0 - rough) * (1.0 - rough);
@@ -1635,6 +1674,8 @@ impl<'p> Loader<'p> {
             invisible,
             uv_set,
             normal_map,
+            blend,
+            lamp,
         })
     }
 }

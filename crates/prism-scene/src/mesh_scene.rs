@@ -68,18 +68,32 @@ pub fn single_mesh_scene(
         emission: m.emission,
         motion: Vec::new(),
         normal_maps: Vec::new(),
+        blend: Vec::new(),
     };
     scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
-    scene.lights.push(framing::default_light(&scene.camera));
-    warnings.push(format!(
-        "{}: the format has no camera or lights: the camera frames the bounds and the \
-         default light is used",
-        path.display()
-    ));
+    // A scene whose materials emit is lit by them (a Cornell box's ceiling), not by the
+    // default light.
+    let default_light = scene.emission.is_empty();
+    if default_light {
+        scene.lights.push(framing::default_light(&scene.camera));
+        warnings.push(format!(
+            "{}: the format has no camera or lights: the camera frames the bounds and the \
+             default light is used",
+            path.display()
+        ));
+    } else {
+        warnings.push(format!(
+            "{}: the format has no camera or lights: the camera frames the bounds; the scene \
+             is lit by its emissive materials (`Ke`; the `whitted` integrator sees each \
+             emissive triangle, or group of triangles, as a point emitter at its centre), \
+             with no default light",
+            path.display()
+        ));
+    }
     let report = LoadReport {
         warnings,
         camera_generated: true,
-        default_light: true,
+        default_light,
         ..LoadReport::default()
     };
     (scene, report)

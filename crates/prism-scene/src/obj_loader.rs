@@ -152,10 +152,6 @@ pub fn load_obj(path: &Path, bytes: &[u8]) -> Result<(Scene, LoadReport), SceneE
     out.emission.push(Rgb::BLACK);
     if out.emission.iter().all(|e| e.is_black()) {
         out.emission.clear();
-    } else {
-        *notes
-            .entry("emissive materials (Ke) are carried but the Whitted integrator does not show their light")
-            .or_default() += 1;
     }
     let mut notes: Vec<_> = notes.into_iter().collect();
     notes.sort();

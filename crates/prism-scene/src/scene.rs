@@ -43,8 +43,8 @@ pub struct Scene {
     /// Image textures; textured albedos refer to them by index.
     pub textures: Vec<Texture>,
     /// Emitted radiance of each material, W/(m²·sr) (glTF `emissiveFactor` × strength, OBJ
-    /// `Ke`): empty when nothing emits, else one per material. Carried for integrators that
-    /// use it; the Whitted integrator does not.
+    /// `Ke`): empty when nothing emits, else one per material. Seen by both integrators; lights
+    /// for both (area-sampled by `cook`, point emitters in `whitted`).
     pub emission: Vec<Rgb>,
     /// Keyframed motion of the camera, instances and shapes over the shutter
     /// (`camera.shutter_open ..= camera.shutter_close`); empty when nothing moves.
@@ -52,4 +52,8 @@ pub struct Scene {
     /// The normal map of each material (glTF `normalTexture`): empty when no material has
     /// one, else one entry per material.
     pub normal_maps: Vec<Option<NormalMap>>,
+    /// glTF `alphaMode: BLEND` coverage of each material (its alpha factor; the texel alpha
+    /// of its base colour texture multiplies it, [`prism_core::RenderCore::set_blend`]):
+    /// empty when no material blends, else one entry per material, `None` for opaque ones.
+    pub blend: Vec<Option<f32>>,
 }

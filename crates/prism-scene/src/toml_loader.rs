@@ -150,6 +150,8 @@ struct Builder {
     motion: Vec<Motion>,
     /// Normal maps of included materials (index, map); TOML materials have none.
     normal_maps: Vec<(u32, NormalMap)>,
+    /// BLEND coverage of included materials (index, alpha factor); TOML materials have none.
+    blend: Vec<(u32, f32)>,
     warnings: Vec<Problem>,
     /// The folder `[[include]]` paths are relative to.
     base_dir: PathBuf,
@@ -260,11 +262,18 @@ impl Builder {
                 None,
                 "the scene has no lights: diffuse surfaces will be black",
             ));
-        } else if self.lights.is_empty() {
+        } else if self.lights.is_empty() && self.emission.is_empty() {
             self.warnings.push(problem(
                 None,
                 "the scene has no [[lights]]: only the `cook` integrator lights it (by its \
-                 emissive materials and environment); under `whitted` diffuse surfaces are black",
+                 environment); under `whitted` diffuse surfaces are black",
+            ));
+        } else if self.lights.is_empty() {
+            self.warnings.push(problem(
+                None,
+                "the scene has no [[lights]]: it is lit by its emissive materials (the `whitted` \
+                 integrator sees each emissive triangle or sphere or disk shape as a point \
+                 emitter at its centre) and, under `cook` only, by its environment",
             ));
         }
         let emission = if self.emission.is_empty() {
@@ -285,6 +294,15 @@ impl Builder {
             }
             n
         };
+        let blend = if self.blend.is_empty() {
+            Vec::new()
+        } else {
+            let mut b = vec![None; self.materials.len()];
+            for &(i, alpha) in &self.blend {
+                b[i as usize] = Some(alpha);
+            }
+            b
+        };
         Scene {
             camera,
             materials: std::mem::take(&mut self.materials),
@@ -298,6 +316,7 @@ impl Builder {
             emission,
             motion: std::mem::take(&mut self.motion),
             normal_maps,
+            blend,
         }
     }
 
@@ -359,6 +378,11 @@ impl Builder {
                         ..*map
                     };
                     self.normal_maps.push((material_base + i as u32, map));
+                }
+            }
+            for (i, alpha) in scene.blend.iter().enumerate() {
+                if let Some(alpha) = alpha {
+                    self.blend.push((material_base + i as u32, *alpha));
                 }
             }
         }
