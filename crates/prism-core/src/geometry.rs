@@ -14,6 +14,10 @@ pub struct CoreTri {
     pub uvs: [[f32; 2]; 3],
     /// Index into the materials given to [`crate::RenderCore::set_materials`].
     pub material: u32,
+    /// Tangents at the three vertices for normal maps (object space; `xyz` the unit
+    /// direction of increasing `u`, `w` = ±1 the bitangent's sign, glTF's `TANGENT`): all
+    /// zero when the mesh has none, and the core derives the triangle's from its uvs.
+    pub tangents: [[f32; 4]; 3],
 }
 
 /// One placement of a mesh in the world.

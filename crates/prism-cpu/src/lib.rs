@@ -482,6 +482,7 @@ mod tests {
 
     fn tri(material: u32) -> CoreTri {
         CoreTri {
+            tangents: [[0.0; 4]; 3],
             normals: [[0.0, 0.0, 1.0]; 3],
             uvs: [[0.0; 2]; 3],
             material,

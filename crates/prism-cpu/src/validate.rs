@@ -37,9 +37,12 @@ pub fn mesh(mesh: u32, vertices: &[[f32; 4]], triangles: &[CoreTri]) -> Result<(
             .iter()
             .flatten()
             .chain(tri.uvs.iter().flatten())
+            .chain(tri.tangents.iter().flatten())
             .all(|c| c.is_finite());
         if !finite {
-            return Err(bad(format!("triangle {t} has a non-finite normal or uv")));
+            return Err(bad(format!(
+                "triangle {t} has a non-finite normal, uv or tangent"
+            )));
         }
     }
     Ok(())

@@ -20,9 +20,11 @@ pub struct TriShading {
     pub uvs: [Vec2; 3],
     /// Material index.
     pub material: u32,
-    /// Unit tangent along increasing `u` and handedness in `w`, for normal maps (zero where
-    /// the uv mapping is degenerate): [`crate::normal_map::triangle_tangent`].
-    pub tangent: Vec4,
+    /// Tangents at the vertices for normal maps (unit `xyz` along increasing `u`, handedness
+    /// in `w`): the mesh's own (glTF `TANGENT`) when it gives them, else three copies of the
+    /// triangle's [`crate::normal_map::triangle_tangent`] (zero where the uv mapping is
+    /// degenerate).
+    pub tangents: [Vec4; 3],
 }
 
 /// The surface at a hit, computed once for the winning primitive (shading phase).
@@ -178,7 +180,7 @@ impl World {
                     &self.textures,
                     ns,
                     ng,
-                    inst.tangent_to_world(sh.tangent),
+                    inst.tangent_to_world(sh.tangent_at(b0, hit.b1, hit.b2)),
                     uv,
                 ),
                 _ => ns,
@@ -219,7 +221,26 @@ pub fn tri_shading(tri: &CoreTri, p: [Vec3; 3]) -> TriShading {
         normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
         uvs,
         material: tri.material,
-        tangent: crate::normal_map::triangle_tangent(p, uvs),
+        tangents: match tri.tangents.map(Vec4::from) {
+            given if given.iter().any(|t| t.truncate() != Vec3::ZERO) => given,
+            _ => [crate::normal_map::triangle_tangent(p, uvs); 3],
+        },
+    }
+}
+
+impl TriShading {
+    /// The tangent at barycentric coordinates `(b0, b1, b2)`: the vertices' tangents
+    /// interpolated (their common value when all three are the same, so that a derived
+    /// per-triangle tangent is exact), with the first vertex's handedness. Not normalised:
+    /// [`crate::normal_map::perturb`] orthonormalises it against the shading normal.
+    #[inline]
+    pub fn tangent_at(&self, b0: f32, b1: f32, b2: f32) -> Vec4 {
+        let [t0, t1, t2] = self.tangents;
+        if t0 == t1 && t1 == t2 {
+            return t0;
+        }
+        let xyz = b0 * t0.truncate() + b1 * t1.truncate() + b2 * t2.truncate();
+        xyz.extend(if t0.w < 0.0 { -1.0 } else { 1.0 })
     }
 }
 

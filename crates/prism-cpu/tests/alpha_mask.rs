@@ -37,6 +37,7 @@ fn quad() -> (Vec<[f32; 4]>, Vec<CoreTri>) {
             .unzip();
         verts.extend(v);
         tris.push(CoreTri {
+            tangents: [[0.0; 4]; 3],
             normals: [[0.0, 1.0, 0.0]; 3],
             uvs: [t[0], t[1], t[2]],
             material: 1,

@@ -115,6 +115,7 @@ pub fn icosphere(subdivisions: u32, radius: f32, center: Vec3) -> (Vec<[f32; 4]>
             verts.push((center + radius * v[i]).extend(1.0).to_array());
         }
         tris.push(CoreTri {
+            tangents: [[0.0; 4]; 3],
             normals: n,
             uvs: [[0.0; 2]; 3],
             material: 0,

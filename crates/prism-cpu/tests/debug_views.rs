@@ -146,6 +146,7 @@ fn bvh_cost_of_meshes() {
         fb
     };
     let tri = CoreTri {
+        tangents: [[0.0; 4]; 3],
         normals: [[0.0, 0.0, 1.0]; 3],
         uvs: [[0.0; 2]; 3],
         material: 0,

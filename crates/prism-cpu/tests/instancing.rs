@@ -97,6 +97,7 @@ fn instances_render_like_the_same_geometry_baked_into_world_space() {
         let t: Vec<CoreTri> = tris
             .iter()
             .map(|t| CoreTri {
+                tangents: [[0.0; 4]; 3],
                 normals: t
                     .normals
                     .map(|n| (normal_m(m) * Vec3::from(n)).normalize().to_array()),

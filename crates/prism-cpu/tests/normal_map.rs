@@ -25,6 +25,7 @@ fn quad(n: Vec3, right: Vec3) -> (Vec<[f32; 4]>, Vec<CoreTri>) {
     for t in [[0, 1, 2], [0, 2, 3]] {
         vertices.extend(t.map(|i| p[i].extend(1.0).to_array()));
         tris.push(CoreTri {
+            tangents: [[0.0; 4]; 3],
             normals: [n.to_array(); 3],
             uvs: t.map(|i| uv[i]),
             material: 0,

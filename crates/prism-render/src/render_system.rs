@@ -85,10 +85,15 @@ pub fn mesh_to_core(mesh: &Mesh) -> (Vec<[f32; 4]>, Vec<CoreTri>) {
             Some(uv) => tri.map(|i| uv[i as usize].to_array()),
             None => [[0.0; 2]; 3],
         };
+        let tangents = match &mesh.tangents {
+            Some(tg) => tri.map(|i| tg[i as usize].to_array()),
+            None => [[0.0; 4]; 3],
+        };
         triangles.push(CoreTri {
             normals,
             uvs,
             material: mesh.materials[t],
+            tangents,
         });
     }
     (vertices, triangles)

@@ -116,3 +116,40 @@ fn alpha_mode_blend_becomes_partial_coverage() {
     assert!(a.iter().all(|c| c.is_finite()));
     assert_ne!(a, b);
 }
+
+#[test]
+fn gltf_tangents_are_read_and_agree_with_the_derived_ones() {
+    let (scene, _) = prism_scene::load(&shared("WaterBottle/glTF/WaterBottle.gltf")).unwrap();
+    let mesh = scene
+        .meshes
+        .iter()
+        .find(|m| m.tangents.is_some())
+        .expect("WaterBottle has TANGENT");
+    let (tangents, uvs) = (mesh.tangents.as_ref().unwrap(), mesh.uvs.as_ref().unwrap());
+    assert_eq!(tangents.len(), mesh.positions.len());
+    // Where the uv mapping is regular, the file's tangent points along the triangle's ∂p/∂u
+    // and has its handedness: the file's and Prism's conventions agree.
+    let (mut agree, mut compared) = (0, 0);
+    for t in &mesh.triangles {
+        let p = t.map(|i| mesh.positions[i as usize]);
+        let derived = prism_cpu::normal_map::triangle_tangent(p, t.map(|i| uvs[i as usize]));
+        if derived == prism_math::Vec4::ZERO {
+            continue;
+        }
+        let given = tangents[t[0] as usize];
+        compared += 1;
+        if given.truncate().dot(derived.truncate()) > 0.7 && given.w == derived.w {
+            agree += 1;
+        }
+    }
+    assert!(compared > 1000, "{compared}");
+    assert!(agree * 10 > compared * 9, "{agree} of {compared}");
+    // They reach the core: a render with them differs from one with derived tangents.
+    let mut derived = scene.clone();
+    for m in &mut derived.meshes {
+        m.tangents = None;
+    }
+    let a = render(scene, IntegratorKind::Whitted, 32, 32);
+    let b = render(derived, IntegratorKind::Whitted, 32, 32);
+    assert_ne!(a, b);
+}

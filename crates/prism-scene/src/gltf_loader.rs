@@ -1096,6 +1096,50 @@ impl<'p> Loader<'p> {
                 }
                 None => None,
             };
+            let tangents = match prim.get(&gltf::Semantic::Tangents) {
+                Some(acc) if normals.is_some() => {
+                    // A broken TANGENT only loses the file's tangents (the core derives its
+                    // own): a warning, not an error.
+                    let t = match self.attribute(&acc, 4, "TANGENT") {
+                        Ok(t) if t.len() == 4 * vcount => t,
+                        Ok(t) => {
+                            self.warnings.push(format!(
+                                "{}: {at}: TANGENT has {} elements for {vcount} positions; \
+                                 tangents are derived from the uvs instead",
+                                self.path.display(),
+                                t.len() / 4
+                            ));
+                            Vec::new()
+                        }
+                        Err(e) => {
+                            self.warnings
+                                .push(format!("{e}; tangents are derived from the uvs instead"));
+                            Vec::new()
+                        }
+                    };
+                    let mut bad = false;
+                    let tangents: Vec<Vec4> = t
+                        .chunks_exact(4)
+                        .map(|c| {
+                            let v = Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32);
+                            match v.try_normalize() {
+                                Some(v) => v.extend(if c[3] < 0.0 { -1.0 } else { 1.0 }),
+                                None => {
+                                    bad = true;
+                                    Vec4::ZERO
+                                }
+                            }
+                        })
+                        .collect();
+                    if bad {
+                        self.ignore(
+                            "zero or non-finite tangents are replaced by the triangle's own",
+                        );
+                    }
+                    (!tangents.is_empty()).then_some(tangents)
+                }
+                _ => None,
+            };
             let uvs = match prim.get(&gltf::Semantic::TexCoords(mm.uv_set)) {
                 Some(acc) => {
                     let t = self.attribute(&acc, 2, "TEXCOORD")?;
@@ -1159,13 +1203,14 @@ impl<'p> Loader<'p> {
             if tris.is_empty() {
                 continue;
             }
-            parts.push((positions, normals, uvs, tris, material));
+            parts.push((positions, normals, uvs, tangents, tris, material));
         }
         if parts.is_empty() {
             return Ok(None);
         }
         let any_normals = parts.iter().any(|p| p.1.is_some());
         let any_uvs = parts.iter().any(|p| p.2.is_some());
+        let any_tangents = parts.iter().any(|p| p.3.is_some());
         let mut out = Mesh {
             name: mesh
                 .name()
@@ -1173,9 +1218,10 @@ impl<'p> Loader<'p> {
                 .unwrap_or_else(|| format!("mesh {mi}")),
             normals: any_normals.then(Vec::new),
             uvs: any_uvs.then(Vec::new),
+            tangents: any_tangents.then(Vec::new),
             ..Mesh::default()
         };
-        for (positions, normals, uvs, tris, material) in parts {
+        for (positions, normals, uvs, tangents, tris, material) in parts {
             let base = out.positions.len() as u32;
             if any_normals && normals.is_none() {
                 // glTF: without normals, flat shading. Give each triangle its own vertices.
@@ -1193,6 +1239,9 @@ impl<'p> Loader<'p> {
                             None => u.extend([Vec2::ZERO; 3]),
                         }
                     }
+                    if let Some(tg) = out.tangents.as_mut() {
+                        tg.extend([Vec4::ZERO; 3]);
+                    }
                     out.triangles.push([b, b + 1, b + 2]);
                     out.materials.push(material);
                 }
@@ -1207,6 +1256,12 @@ impl<'p> Loader<'p> {
                 match uvs {
                     Some(u) => all.extend(u),
                     None => all.extend(std::iter::repeat_n(Vec2::ZERO, count)),
+                }
+            }
+            if let Some(all) = out.tangents.as_mut() {
+                match tangents {
+                    Some(t) => all.extend(t),
+                    None => all.extend(std::iter::repeat_n(Vec4::ZERO, count)),
                 }
             }
             out.triangles

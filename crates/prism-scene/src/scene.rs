@@ -2,7 +2,7 @@
 //! file it came from, and independent of any core's layout.
 
 use prism_core::{Environment, Instance, Light, Material, Motion, NormalMap, Shape, Texture, View};
-use prism_math::{Rgb, Vec2, Vec3};
+use prism_math::{Rgb, Vec2, Vec3, Vec4};
 
 /// An indexed triangle mesh in object space.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -15,6 +15,10 @@ pub struct Mesh {
     pub normals: Option<Vec<Vec3>>,
     /// Texture coordinates, one per position.
     pub uvs: Option<Vec<Vec2>>,
+    /// Tangents for normal maps, one per position (glTF `TANGENT`: unit `xyz` along
+    /// increasing `u`, `w = ±1` the bitangent's sign; zero where a vertex has none); `None`
+    /// when the file gives none (the core derives them from the uvs).
+    pub tangents: Option<Vec<Vec4>>,
     /// Vertex indices, three per triangle, counter-clockwise seen from the front.
     pub triangles: Vec<[u32; 3]>,
     /// Material index of each triangle (same length as `triangles`).

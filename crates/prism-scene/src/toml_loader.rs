@@ -1074,6 +1074,7 @@ impl Builder {
             positions,
             normals,
             uvs,
+            tangents: None,
             triangles,
             materials: vec![material; triangle_count],
         });
