@@ -16,7 +16,7 @@ use prism_math::Vec3;
 /// into this many runs of consecutive triangles, each one point emitter: at the run's
 /// area-weighted centroid, with its total area, its area-weighted radiance and the
 /// direction of its summed area-weighted normals (oriented along its first triangle's).
-pub const MAX_TRIANGLE_EMITTERS: usize = 64;
+pub const MAX_TRIANGLE_EMITTERS: usize = 16;
 
 /// How a point emitter radiates.
 #[derive(Clone, Copy, Debug, PartialEq)]
