@@ -330,6 +330,16 @@ fn node_json(n: &RayNode, scene: &Scene) -> Value {
                 })
                 .collect();
             hit["terms"] = json!(terms);
+            if let Some(e) = h.emitted {
+                hit["emitted"] = rgb(e);
+            }
+            if let Some(c) = h.coverage {
+                hit["coverage"] = json!(c);
+                hit["behind"] = match h.behind.as_ref().map(|t| &t.source) {
+                    Some(TermSource::Ray(child)) => node_json(child, scene),
+                    _ => Value::Null,
+                };
+            }
             v["hit"] = hit;
         }
     }
@@ -498,13 +508,22 @@ fn node_text(s: &mut String, n: &RayNode, scene: &Scene, ind: &str) {
             } else {
                 format!("{} × ", fc(h.transmittance))
             };
-            let sum = if sum.is_empty() {
+            let mut sum = if sum.is_empty() {
                 "0".to_string()
             } else {
                 sum.join(" + ")
             };
+            if let Some(e) = h.emitted {
+                sum = format!("L_emitted {} + {sum}", fc(e));
+            }
+            if let Some(c) = h.coverage {
+                sum = format!(
+                    "{c:.6} × ({sum}) + {:.6} × L_behind (BLEND coverage {c:.6})",
+                    1.0 - c
+                );
+            }
             let _ = writeln!(s, "{ind2}L = {t}({sum}) = {}", fc(n.radiance));
-            for term in &h.terms {
+            for term in h.terms.iter().chain(&h.behind) {
                 match &term.source {
                     TermSource::Ray(child) => node_text(s, child, scene, &format!("{ind2}│ ")),
                     TermSource::Cut {

@@ -94,6 +94,58 @@ fn explained_radiance_equals_the_rendered_pixel_bit_for_bit() {
 }
 
 #[test]
+fn emission_blend_coverage_and_thin_walls_are_explained_bit_for_bit() {
+    // The built-in scene with every material half covering, the glass made thin-walled and
+    // the floor emitting: the tree still adds up to the rendered pixel exactly.
+    let scene = prism_scene::builtin_default();
+    let n = scene.materials.len();
+    let mut core = core();
+    let materials: Vec<Material> = scene
+        .materials
+        .iter()
+        .map(|m| match *m {
+            Material::Dielectric { ior, .. } => Material::ThinDielectric {
+                ior,
+                tint: prism_core::Rgb::new(0.9, 0.6, 0.3),
+                roughness: 0.0,
+            },
+            m => m,
+        })
+        .collect();
+    core.set_materials(&materials).unwrap();
+    core.set_blend(&vec![Some(0.5); n]).unwrap();
+    let mut emission = vec![prism_core::Rgb::BLACK; n];
+    emission[0] = prism_core::Rgb::new(0.1, 0.2, 0.3);
+    core.set_emission(&emission).unwrap();
+    let settings = RenderSettings::default();
+    let mut fb = FrameBuffer::new(W, H).unwrap();
+    core.render(&settings, &mut fb, &NoProgress).unwrap();
+    let (mut covered, mut emitted) = (0, 0);
+    for y in (0..H).step_by(4) {
+        for x in (0..W).step_by(4) {
+            let e = core.explain_pixel(&settings, W, H, x, y, 0).unwrap();
+            let px = fb.pixel(x, y);
+            assert_eq!(
+                e.root.evaluate().to_array().map(f32::to_bits),
+                px.to_array().map(f32::to_bits),
+                "pixel ({x}, {y})"
+            );
+            for n in e.root.walk() {
+                assert_eq!(n.evaluate(), n.radiance);
+                if let Some(h) = n.hit() {
+                    covered += h.coverage.is_some() as u32;
+                    emitted += h.emitted.is_some() as u32;
+                }
+            }
+        }
+    }
+    assert!(
+        covered > 100 && emitted > 10,
+        "{covered} covered, {emitted} emitting"
+    );
+}
+
+#[test]
 fn jittered_samples_are_explained_too() {
     let mut core = core();
     let settings = RenderSettings {

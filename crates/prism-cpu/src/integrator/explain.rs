@@ -96,6 +96,13 @@ pub struct HitNode {
     pub dielectric: Option<DielectricSplit>,
     /// The terms of the radiance, in the order the renderer added them.
     pub terms: Vec<TermNode>,
+    /// What the surface emits, added after the terms.
+    pub emitted: Option<Rgb>,
+    /// BLEND coverage `c` below 1: the hit sends back `c × (emitted + Σ terms) + (1 − c) ×
+    /// L_behind`.
+    pub coverage: Option<f32>,
+    /// The ray that went on through a partially covering surface (factor `1 − c`).
+    pub behind: Option<TermNode>,
 }
 
 /// Beer absorption along a segment inside a dielectric.
@@ -266,6 +273,16 @@ impl RayNode {
                         l += f * term.source.evaluate();
                     }
                 }
+                if let Some(e) = h.emitted {
+                    l = e + l;
+                }
+                if let Some(c) = h.coverage {
+                    let behind = h
+                        .behind
+                        .as_ref()
+                        .map_or(Rgb::BLACK, |t| t.source.evaluate());
+                    l = c * l + (1.0 - c) * behind;
+                }
                 h.transmittance * l
             }
         }
@@ -275,7 +292,7 @@ impl RayNode {
     pub fn walk(&self) -> Vec<&RayNode> {
         let mut out = vec![self];
         if let Outcome::Hit(h) = &self.outcome {
-            for t in &h.terms {
+            for t in h.terms.iter().chain(&h.behind) {
                 if let TermSource::Ray(child) = &t.source {
                     out.extend(child.walk());
                 }
@@ -300,6 +317,8 @@ struct Open {
     /// Finished children and cuts not yet claimed by a term.
     pending: Vec<TermSource>,
     direct: Option<DirectLight>,
+    /// The next secondary term is the ray behind a partially covering surface.
+    behind_next: bool,
 }
 
 /// Builds the [`RayNode`] tree from the Whitted integrator's events.
@@ -347,6 +366,7 @@ impl Recorder for TreeRecorder<'_> {
             hit: None,
             pending: Vec::new(),
             direct: None,
+            behind_next: false,
         });
     }
 
@@ -391,6 +411,9 @@ impl Recorder for TreeRecorder<'_> {
             transmittance,
             dielectric: None,
             terms: Vec::new(),
+            emitted: None,
+            coverage: None,
+            behind: None,
         });
     }
 
@@ -460,11 +483,31 @@ impl Recorder for TreeRecorder<'_> {
             Term::Secondary => open.pending.pop().expect("a term without its ray"),
             Term::Direct => TermSource::Direct(open.direct.take().expect("a term without light")),
         };
+        let behind = term == Term::Secondary && std::mem::take(&mut open.behind_next);
         if let Some(h) = &mut open.hit {
-            h.terms.push(TermNode {
+            let node = TermNode {
                 factor: Some(factor),
                 source,
-            });
+            };
+            if behind {
+                h.behind = Some(node);
+            } else {
+                h.terms.push(node);
+            }
+        }
+    }
+
+    fn emitted(&mut self, radiance: Rgb) {
+        if let Some(h) = &mut self.top().hit {
+            h.emitted = Some(radiance);
+        }
+    }
+
+    fn coverage(&mut self, coverage: f32) {
+        let open = self.top();
+        open.behind_next = true;
+        if let Some(h) = &mut open.hit {
+            h.coverage = Some(coverage);
         }
     }
 

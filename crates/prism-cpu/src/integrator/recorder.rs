@@ -84,6 +84,14 @@ pub trait Recorder {
     /// A secondary ray of `kind` and `weight` was not traced, for `reason`.
     #[inline(always)]
     fn cut(&mut self, _kind: RayKind, _reason: Cut, _weight: Rgb) {}
+    /// The current hit's surface emits `radiance`, added to its terms.
+    #[inline(always)]
+    fn emitted(&mut self, _radiance: Rgb) {}
+    /// The current hit's surface covers only the fraction `coverage` (BLEND): the next
+    /// secondary term is the ray that goes on through it, and the hit's radiance is
+    /// `coverage × (emitted + terms) + (1 − coverage) × L_behind`.
+    #[inline(always)]
+    fn coverage(&mut self, _coverage: f32) {}
     /// `factor ×` (the secondary ray or the direct light just done) was added to the radiance
     /// of the current hit.
     #[inline(always)]

@@ -105,11 +105,14 @@ impl Whitted<'_> {
         let l = if self.world.emission.is_empty() || c == 0.0 {
             l
         } else {
-            self.world.emission(surf.material) + l
+            let e = self.world.emission(surf.material);
+            rec.emitted(e);
+            e + l
         };
         if c >= 1.0 {
             return l;
         }
+        rec.coverage(c);
         let pass = 1.0 - c;
         let mut behind = Rgb::BLACK;
         if self.admit(kind, depth, weight * pass, stats, rec) {
