@@ -18,8 +18,8 @@ const MAX_CROSSINGS: u32 = 64;
 /// the angle of incidence, `[0, 1]`): with `R` the single-interface Fresnel reflectance
 /// ([`fresnel_dielectric`]; the far face has the same one, since the ray inside meets it at
 /// the refracted angle and Fresnel is reciprocal) and `T = 1 − R`, the rays bounced between
-/// the two faces sum to `R_slab = R + T²R/(1 − R²)` (a geometric series; pbrt-v4
-/// `ThinDielectricBxDF`, §9.5.1); the slab transmits `1 − R_slab` (it absorbs nothing).
+/// the two faces sum to `R_slab = R + T²R/(1 − R²)` (a geometric series, as pbrt-v4's
+/// `ThinDielectricBxDF`); the slab transmits `1 − R_slab` (it absorbs nothing).
 #[inline]
 pub fn slab_reflectance(cos_i: f32, ior: f32) -> f32 {
     let r = fresnel_dielectric(cos_i, 1.0 / ior);
