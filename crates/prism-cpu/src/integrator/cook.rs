@@ -27,6 +27,9 @@
 //!   the density with which the lights would have sampled its direction. Point, spot and
 //!   directional lights give glossy highlights by light sampling alone.
 //!
+//! - thin-walled dielectrics and BLEND coverage let light straight through (camera rays and
+//!   shadow rays alike): the `straight` submodule.
+//!
 //! With the pixel centre, aperture 0, a closed shutter, roughness 0 and point lights, every
 //! branch here is the Whitted integrator's, so `cook` reduces to `whitted`.
 
