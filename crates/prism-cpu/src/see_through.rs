@@ -100,8 +100,13 @@ pub fn pass_through(world: &World, surf: &SurfaceHit, dir: Vec3) -> Option<Rgb> 
 /// black when an opaque surface (or a solid dielectric) lies on it, else the product of what
 /// every thin-walled or partially covering surface on it passes ([`pass_through`]). Each
 /// crossing continues from just past the surface toward the same end point. Exact for thin
-/// walls and coverage, which do not bend the rays they pass.
+/// walls and coverage, which do not bend the rays they pass. A segment that meets nothing
+/// costs one occlusion test.
 pub fn shadow_transmittance(world: &World, ray: &Ray) -> Rgb {
+    // Most shadow rays meet nothing: one occlusion test answers them at its usual cost.
+    if !world.accel.any_hit(ray) {
+        return Rgb::WHITE;
+    }
     let end = ray.t_max.is_finite().then(|| ray.at(ray.t_max));
     let mut segment = *ray;
     let mut transmittance = Rgb::WHITE;
