@@ -37,9 +37,12 @@ pub fn mesh(mesh: u32, vertices: &[[f32; 4]], triangles: &[CoreTri]) -> Result<(
             .iter()
             .flatten()
             .chain(tri.uvs.iter().flatten())
+            .chain(tri.tangents.iter().flatten())
             .all(|c| c.is_finite());
         if !finite {
-            return Err(bad(format!("triangle {t} has a non-finite normal or uv")));
+            return Err(bad(format!(
+                "triangle {t} has a non-finite normal, uv or tangent"
+            )));
         }
     }
     Ok(())
@@ -149,6 +152,9 @@ pub fn material(index: usize, m: &Material) -> Result<(), CoreError> {
                     && *ior >= 1.0
                     && absorption.is_finite()
                     && absorption.to_array().iter().all(|s| *s >= 0.0)
+            }
+            Material::ThinDielectric { ior, tint, .. } => {
+                ior.is_finite() && *ior >= 1.0 && reflectance(*tint)
             }
         };
     if ok {

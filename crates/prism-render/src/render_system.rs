@@ -42,6 +42,7 @@ impl RenderSystem {
         core.set_emission(&scene.emission)?;
         core.set_textures(&scene.textures)?;
         core.set_normal_maps(&scene.normal_maps)?;
+        core.set_blend(&scene.blend)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
             core.set_mesh(index as u32, &vertices, &triangles)?;
@@ -84,10 +85,15 @@ pub fn mesh_to_core(mesh: &Mesh) -> (Vec<[f32; 4]>, Vec<CoreTri>) {
             Some(uv) => tri.map(|i| uv[i as usize].to_array()),
             None => [[0.0; 2]; 3],
         };
+        let tangents = match &mesh.tangents {
+            Some(tg) => tri.map(|i| tg[i as usize].to_array()),
+            None => [[0.0; 4]; 3],
+        };
         triangles.push(CoreTri {
             normals,
             uvs,
             material: mesh.materials[t],
+            tangents,
         });
     }
     (vertices, triangles)
@@ -161,6 +167,7 @@ mod tests {
             emission: vec![Rgb::BLACK, Rgb::new(1.0, 2.0, 3.0)],
             motion: Vec::new(),
             normal_maps: Vec::new(),
+            blend: Vec::new(),
         };
         let mut core = Recorder::default();
         RenderSystem::upload_scene(&scene, &mut core).unwrap();

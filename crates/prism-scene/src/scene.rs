@@ -2,7 +2,7 @@
 //! file it came from, and independent of any core's layout.
 
 use prism_core::{Environment, Instance, Light, Material, Motion, NormalMap, Shape, Texture, View};
-use prism_math::{Rgb, Vec2, Vec3};
+use prism_math::{Rgb, Vec2, Vec3, Vec4};
 
 /// An indexed triangle mesh in object space.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -15,6 +15,10 @@ pub struct Mesh {
     pub normals: Option<Vec<Vec3>>,
     /// Texture coordinates, one per position.
     pub uvs: Option<Vec<Vec2>>,
+    /// Tangents for normal maps, one per position (glTF `TANGENT`: unit `xyz` along
+    /// increasing `u`, `w = ±1` the bitangent's sign; zero where a vertex has none); `None`
+    /// when the file gives none (the core derives them from the uvs).
+    pub tangents: Option<Vec<Vec4>>,
     /// Vertex indices, three per triangle, counter-clockwise seen from the front.
     pub triangles: Vec<[u32; 3]>,
     /// Material index of each triangle (same length as `triangles`).
@@ -43,8 +47,8 @@ pub struct Scene {
     /// Image textures; textured albedos refer to them by index.
     pub textures: Vec<Texture>,
     /// Emitted radiance of each material, W/(m²·sr) (glTF `emissiveFactor` × strength, OBJ
-    /// `Ke`): empty when nothing emits, else one per material. Carried for integrators that
-    /// use it; the Whitted integrator does not.
+    /// `Ke`): empty when nothing emits, else one per material. Seen by both integrators; lights
+    /// for both (area-sampled by `cook`, point emitters in `whitted`).
     pub emission: Vec<Rgb>,
     /// Keyframed motion of the camera, instances and shapes over the shutter
     /// (`camera.shutter_open ..= camera.shutter_close`); empty when nothing moves.
@@ -52,4 +56,8 @@ pub struct Scene {
     /// The normal map of each material (glTF `normalTexture`): empty when no material has
     /// one, else one entry per material.
     pub normal_maps: Vec<Option<NormalMap>>,
+    /// glTF `alphaMode: BLEND` coverage of each material (its alpha factor; the texel alpha
+    /// of its base colour texture multiplies it, [`prism_core::RenderCore::set_blend`]):
+    /// empty when no material blends, else one entry per material, `None` for opaque ones.
+    pub blend: Vec<Option<f32>>,
 }
