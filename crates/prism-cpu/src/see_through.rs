@@ -7,7 +7,7 @@
 use crate::optics::fresnel_dielectric;
 use crate::world::{SurfaceHit, World};
 use prism_core::{Albedo, Material};
-use prism_math::{Ray, Rgb, Vec3, offset_ray_origin};
+use prism_math::{Ray, Rgb, Vec3};
 
 /// The most surfaces a shadow segment is followed through before it counts as blocked: a
 /// guard against pathological stacks of coplanar sheets (each crossing moves the origin past
@@ -127,7 +127,7 @@ pub fn shadow_transmittance(world: &World, ray: &Ray) -> Rgb {
         } else {
             -surf.ng
         };
-        let origin = offset_ray_origin(surf.p, side);
+        let origin = surf.origin(side);
         segment = match end {
             Some(end) => {
                 let to = end - origin;

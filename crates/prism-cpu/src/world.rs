@@ -8,7 +8,7 @@ use crate::shape;
 use prism_core::{
     Albedo, CoreTri, Environment, Light, Material, Motion, NormalMap, Shape, Texture,
 };
-use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4};
+use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4, offset_ray_origin};
 use std::sync::Arc;
 
 /// Per-triangle shading data in object space.
@@ -40,6 +40,43 @@ pub struct SurfaceHit {
     pub uv: Vec2,
     /// Material index.
     pub material: u32,
+    /// A bound on the absolute rounding error of `p` per coordinate that the relative offset of
+    /// [`offset_ray_origin`] does not cover: zero for geometry given in world space; for a
+    /// placed instance, what its transform adds ([`transformed_point_error`]).
+    pub p_error: Vec3,
+}
+
+impl SurfaceHit {
+    /// The origin of a ray leaving the surface to the side of the unit geometric normal `n`
+    /// (the side it goes to): [`offset_ray_origin`], pushed on along `n` past the error box of
+    /// `p` (by `|n|·p_error`, as pbrt-v4's `OffsetRayOrigin`, §6.8.6) when the point came
+    /// through a transform.
+    #[inline]
+    pub fn origin(&self, n: Vec3) -> Vec3 {
+        let origin = offset_ray_origin(self.p, n);
+        if self.p_error == Vec3::ZERO {
+            return origin;
+        }
+        origin + n.abs().dot(self.p_error) * n
+    }
+}
+
+/// A bound on the absolute error of `m · p` computed in `f32`, per world coordinate, for a
+/// point `p` that is itself a rounded barycentric combination: `γ₁₀ · (|M|·|p| + |t|)` with
+/// `γₙ = n·u/(1 − n·u)`, `u = 2⁻²⁴` — γ₃ for the transform's three products and sums (pbrt-v4
+/// §6.8.3), the rest for the object-space point (barycentric interpolation, §6.8.5) carried
+/// through. The relative offset of [`offset_ray_origin`] assumes an error relative to the
+/// *world* coordinate; a translation makes a world coordinate near 0 carry the error of the
+/// object coordinate it came from (a Cornell box built around (−278, 274, −280): its walls at
+/// world x ≈ 0 shadowed themselves in speckles).
+pub fn transformed_point_error(m: &Mat4, p: Vec3) -> Vec3 {
+    const U: f32 = f32::EPSILON * 0.5;
+    const GAMMA_10: f32 = 10.0 * U / (1.0 - 10.0 * U);
+    let a = p.abs();
+    let linear = m.x_axis.truncate().abs() * a.x
+        + m.y_axis.truncate().abs() * a.y
+        + m.z_axis.truncate().abs() * a.z;
+    GAMMA_10 * (linear + m.w_axis.truncate().abs())
 }
 
 /// How an instance's shading data reaches world space.
@@ -146,7 +183,7 @@ impl World {
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
             let ng = (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
-            let (p, ng, ns) = match (
+            let (p, ng, ns, p_error) = match (
                 self.accel
                     .moves()
                     .then(|| self.accel.instance_motion(instance))
@@ -161,13 +198,15 @@ impl World {
                         m.transform_point3(p),
                         normal_from_object * ng,
                         normal_from_object * ns,
+                        transformed_point_error(&m, p),
                     )
                 }
-                (None, None) => (p, ng, ns),
+                (None, None) => (p, ng, ns, Vec3::ZERO),
                 (None, Some(m)) => (
                     m.transform_point3(p),
                     inst.normal_from_object * ng,
                     inst.normal_from_object * ns,
+                    transformed_point_error(m, p),
                 ),
             };
             let ng = ng.normalize_or_zero();
@@ -191,6 +230,7 @@ impl World {
                 ns,
                 uv,
                 material: sh.material,
+                p_error,
             }
         } else {
             let index = (hit.prim - self.accel.triangle_count()) as usize;
@@ -208,6 +248,7 @@ impl World {
                 ns: surf.n,
                 uv: surf.uv,
                 material: s.material,
+                p_error: Vec3::ZERO,
             }
         }
     }

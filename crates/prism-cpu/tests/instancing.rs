@@ -148,3 +148,63 @@ fn moving_an_instance_keeps_its_mesh_and_moves_its_image() {
     core.set_mesh(0, &small, &small_tris).unwrap();
     assert!(differing(&render(&mut core, 96, 64, 1, 0), &left, 1e-3) > 0.01);
 }
+
+/// A floor modelled far from its own origin and translated back to world y = 0 (as the
+/// glTF Cornell box of `shared/scenes/CornellBox-bevy`, built around (−278, 274, −280)):
+/// its hit points carry the rounding error of the object coordinates (~ulp(300) ≈ 3e-5),
+/// which the relative offset near world 0 (1.5e-5) does not cover. Shadow rays must still
+/// leave the floor: every floor pixel is lit.
+#[test]
+fn a_translated_floor_near_world_zero_does_not_shadow_itself() {
+    const LIFT: f32 = 300.0;
+    let quad = [
+        [-LIFT, LIFT, -LIFT],
+        [-LIFT, LIFT, LIFT],
+        [LIFT, LIFT, LIFT],
+        [LIFT, LIFT, -LIFT],
+    ];
+    let verts: Vec<[f32; 4]> = [0, 1, 2, 0, 2, 3]
+        .iter()
+        .map(|&i: &usize| {
+            let [x, y, z] = quad[i];
+            [x, y, z, 0.0]
+        })
+        .collect();
+    let tri = CoreTri {
+        normals: [[0.0, 1.0, 0.0]; 3],
+        uvs: [[0.0; 2]; 3],
+        material: 0,
+        tangents: [[0.0; 4]; 3],
+    };
+    let mut core = core_with(
+        &[diffuse(Rgb::splat(0.8))],
+        &[],
+        &[Light::Point {
+            position: Vec3::new(40.0, 60.0, -30.0),
+            intensity: Rgb::splat(4000.0),
+        }],
+        Rgb::BLACK,
+        View::look_at(
+            Vec3::new(0.0, 30.0, 60.0),
+            Vec3::new(0.0, 0.0, 20.0),
+            Vec3::Y,
+            0.9,
+        )
+        .unwrap(),
+    );
+    core.set_mesh(0, &verts, &[tri, tri]).unwrap();
+    core.set_instances(&[Instance {
+        mesh: 0,
+        world_from_object: Mat4::from_translation(Vec3::new(0.0, -LIFT, 0.0)),
+    }])
+    .unwrap();
+    let image = render(&mut core, 160, 100, 1, 0).to_rgb();
+    // The camera sees only floor (it looks down, the floor reaches past the image edges).
+    let dark = image.iter().filter(|c| c.r <= 0.0).count();
+    assert_eq!(
+        dark,
+        0,
+        "{dark} of {} floor pixels shadow themselves",
+        image.len()
+    );
+}

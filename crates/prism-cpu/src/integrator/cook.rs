@@ -42,7 +42,7 @@ use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::sampler::Sampler;
 use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind, RenderSettings};
-use prism_math::{Frame, Ray, Rgb, Vec3, offset_ray_origin};
+use prism_math::{Frame, Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
 /// How far short of a sampled light point a shadow ray stops, relative to its length, so that
@@ -296,7 +296,7 @@ impl<'a> Cook<'a> {
             1.0
         };
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
-        let origin = offset_ray_origin(surf.p, ng);
+        let origin = surf.origin(ng);
         let mut e = Rgb::BLACK;
         for light in self.world.lights.iter().filter(|l| !l.is_area()) {
             let Some(ls) = crate::light::sample_light(light, surf.p) else {
@@ -460,7 +460,7 @@ impl<'a> Cook<'a> {
         sampler: &mut S,
         stats: &mut TraceStats,
     ) -> Rgb {
-        let origin = offset_ray_origin(surf.p, ng);
+        let origin = surf.origin(ng);
         // f·cos θi for light arriving from unit local direction wi (microfacet BRDF with the
         // tint as its reflectance), and the lobe's density of wi.
         let lobe = |wi: Vec3| -> Option<(f32, f32)> {
@@ -666,7 +666,7 @@ fn shading_frame(ns: Vec3, ng: Vec3, dir: Vec3) -> Frame {
 }
 
 /// A ray leaving `surf` in direction `dir` at instant `time`, its origin offset to the side
-/// `dir` goes (Wächter & Binder, [`offset_ray_origin`]).
+/// `dir` goes ([`SurfaceHit::origin`]).
 #[inline]
 fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     let n = if dir.dot(surf.ng) >= 0.0 {
@@ -674,5 +674,5 @@ fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     } else {
         -surf.ng
     };
-    Ray::new(offset_ray_origin(surf.p, n), dir).at_time(time)
+    Ray::new(surf.origin(n), dir).at_time(time)
 }

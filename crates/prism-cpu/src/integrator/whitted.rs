@@ -20,7 +20,7 @@ use super::recorder::{Cut, NoRecorder, Recorder, Term};
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind, RenderSettings};
-use prism_math::{Ray, Rgb, Vec3, offset_ray_origin};
+use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
 /// The Whitted integrator over a world, with its recursion limits.
@@ -160,7 +160,7 @@ impl<'a> Whitted<'a> {
             1.0
         };
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
-        let origin = offset_ray_origin(surf.p, ng);
+        let origin = surf.origin(ng);
         let mut e = Rgb::BLACK;
         for (index, light) in self.world.lights.iter().enumerate() {
             let Some(ls) = crate::light::sample_light(light, surf.p) else {
@@ -315,7 +315,7 @@ impl<'a> Whitted<'a> {
 }
 
 /// A ray leaving `surf` in direction `dir` at instant `time` (that of the ray that arrived),
-/// its origin offset to the side `dir` goes (Wächter & Binder, [`offset_ray_origin`]).
+/// its origin offset to the side `dir` goes ([`SurfaceHit::origin`]).
 #[inline]
 fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     let n = if dir.dot(surf.ng) >= 0.0 {
@@ -323,5 +323,5 @@ fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     } else {
         -surf.ng
     };
-    Ray::new(offset_ray_origin(surf.p, n), dir).at_time(time)
+    Ray::new(surf.origin(n), dir).at_time(time)
 }
