@@ -28,7 +28,7 @@ pub use material::{Albedo, Environment, Material};
 pub use motion::{Motion, MotionTarget, TransformKey};
 pub use prism_math::{Mat4, Rgb, Vec2, Vec3};
 pub use render_core::{NoProgress, RenderCore, RenderProgress};
-pub use settings::{IntegratorKind, PixelFilter, RenderSettings, SampleSequence};
+pub use settings::{GlassShadows, IntegratorKind, PixelFilter, RenderSettings, SampleSequence};
 pub use stats::{CoreStats, RayCounts, RayKind};
 pub use texture::{AlphaMask, MAX_TEXTURE_SIDE, NormalMap, Texture, UvTransform, Wrap};
 pub use view::View;

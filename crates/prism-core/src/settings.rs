@@ -221,6 +221,32 @@ pub enum SampleSequence {
     Independent,
 }
 
+/// What a shadow ray does where it meets a solid dielectric (glass, water: a surface that
+/// bends the rays it passes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum GlassShadows {
+    /// It is blocked: Whitted's rule, and that of the `shared/refs` scenes. Light reaching a
+    /// surface through curved glass is a caustic, which neither integrator traces.
+    #[default]
+    Block,
+    /// It goes on in a straight line, passing `1 − F` at every interface it crosses (the
+    /// exact Fresnel reflectance at the angle it meets the surface, seen from outside) and
+    /// Beer's `exp(−σa·d)` over the chord `d` inside: the "transparent shadow" approximation.
+    /// Right for a pane or a cube (parallel faces leave a ray's direction as it was), an
+    /// approximation for curved glass (it ignores the focusing into caustics).
+    Transmit,
+}
+
+impl GlassShadows {
+    /// The name on command lines: `block` or `transmit`.
+    pub fn name(self) -> &'static str {
+        match self {
+            GlassShadows::Block => "block",
+            GlassShadows::Transmit => "transmit",
+        }
+    }
+}
+
 /// Parameters of one [`crate::RenderCore::render`] call.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RenderSettings {
@@ -244,6 +270,8 @@ pub struct RenderSettings {
     pub filter: PixelFilter,
     /// The sample sequence of the `cook` integrator.
     pub sequence: SampleSequence,
+    /// Whether shadow rays pass through solid dielectrics (both integrators).
+    pub glass_shadows: GlassShadows,
 }
 
 impl Default for RenderSettings {
@@ -258,6 +286,7 @@ impl Default for RenderSettings {
             integrator: IntegratorKind::Whitted,
             filter: PixelFilter::default(),
             sequence: SampleSequence::default(),
+            glass_shadows: GlassShadows::default(),
         }
     }
 }

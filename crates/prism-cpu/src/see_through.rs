@@ -2,11 +2,12 @@
 //! glass too thin to displace a ray) and partially covering surfaces (glTF `alphaMode:
 //! BLEND`). Their optics (the slab's Fresnel, a surface's coverage), and the transmittance of
 //! a shadow segment that crosses them. Solid dielectrics bend rays and are not among them:
-//! they block shadow rays, as in Whitted's model.
+//! they block shadow rays, as in Whitted's model — unless the render asks for
+//! [`GlassShadows::Transmit`], which lets shadow rays through them in a straight line.
 
-use crate::optics::fresnel_dielectric;
+use crate::optics::{beer_transmittance, fresnel_dielectric};
 use crate::world::{SurfaceHit, World};
-use prism_core::{Albedo, Material};
+use prism_core::{Albedo, GlassShadows, Material};
 use prism_math::{Ray, Rgb, Vec3};
 
 /// The most surfaces a shadow segment is followed through before it counts as blocked: a
@@ -38,6 +39,36 @@ pub fn any_see_through(materials: &[Material], blend: &[Option<f32>]) -> bool {
         || materials
             .iter()
             .any(|m| matches!(m, Material::ThinDielectric { .. }))
+}
+
+/// How the shadow rays of one render meet the surfaces on their way.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShadowRule {
+    /// Every surface blocks: the plain occlusion test.
+    Opaque,
+    /// Thin walls and coverage pass light ([`shadow_transmittance`]); so do solid dielectrics
+    /// when `solid_glass`.
+    SeeThrough {
+        /// Whether solid dielectrics pass light too ([`GlassShadows::Transmit`]).
+        solid_glass: bool,
+    },
+}
+
+impl ShadowRule {
+    /// The rule for `world` under `glass`: [`ShadowRule::Opaque`] unless something in the
+    /// scene can pass light, so scenes without such surfaces keep the plain test.
+    pub fn new(world: &World, glass: GlassShadows) -> Self {
+        let solid_glass = glass == GlassShadows::Transmit
+            && world
+                .materials
+                .iter()
+                .any(|m| matches!(m, Material::Dielectric { .. }));
+        if world.see_through || solid_glass {
+            ShadowRule::SeeThrough { solid_glass }
+        } else {
+            ShadowRule::Opaque
+        }
+    }
 }
 
 /// The covered fraction of the surface at `surf`: `α × texel alpha` of its base colour
@@ -78,14 +109,20 @@ pub fn coverage(world: &World, surf: &SurfaceHit) -> f32 {
 
 /// The fraction of light that passes straight through the surface at `surf` along `dir`, or
 /// `None` when it blocks: a thin-walled dielectric passes `(1 − R_slab) × tint`
-/// ([`slab_reflectance`] at the shading normal), a partially covering surface `1 − c` of
+/// ([`slab_reflectance`] at the shading normal), a solid dielectric (only with
+/// `solid_glass`) `1 − F` of its interface seen from outside ([`fresnel_dielectric`]; its
+/// absorption is the caller's, over the chord), a partially covering surface `1 − c` of
 /// its coverage `c` plus `c` times what its material passes.
 #[inline]
-pub fn pass_through(world: &World, surf: &SurfaceHit, dir: Vec3) -> Option<Rgb> {
+pub fn pass_through(world: &World, surf: &SurfaceHit, dir: Vec3, solid_glass: bool) -> Option<Rgb> {
     let material = match world.materials[surf.material as usize] {
         Material::ThinDielectric { ior, tint, .. } => {
             let cos_i = dir.dot(surf.ns).abs().min(1.0);
             Some((1.0 - slab_reflectance(cos_i, ior)) * tint)
+        }
+        Material::Dielectric { ior, .. } if solid_glass => {
+            let cos_i = dir.dot(surf.ns).abs().min(1.0);
+            Some(Rgb::splat(1.0 - fresnel_dielectric(cos_i, 1.0 / ior)))
         }
         _ => None,
     };
@@ -97,12 +134,14 @@ pub fn pass_through(world: &World, surf: &SurfaceHit, dir: Vec3) -> Option<Rgb> 
 }
 
 /// The transmittance of the shadow segment `ray` (origin, unit direction, `t_max`, time):
-/// black when an opaque surface (or a solid dielectric) lies on it, else the product of what
-/// every thin-walled or partially covering surface on it passes ([`pass_through`]). Each
-/// crossing continues from just past the surface toward the same end point. Exact for thin
-/// walls and coverage, which do not bend the rays they pass. A segment that meets nothing
-/// costs one occlusion test.
-pub fn shadow_transmittance(world: &World, ray: &Ray) -> Rgb {
+/// black when an opaque surface (or a solid dielectric, unless `solid_glass`) lies on it,
+/// else the product of what every thin-walled, partially covering or (with `solid_glass`)
+/// solid dielectric surface on it passes ([`pass_through`]), and of Beer's `exp(−σa·d)`
+/// over every chord `d` inside a solid dielectric (from a surface the segment enters to the
+/// next one it meets). Each crossing continues from just past the surface toward the same
+/// end point. Exact for thin walls and coverage, which do not bend the rays they pass. A
+/// segment that meets nothing costs one occlusion test.
+pub fn shadow_transmittance(world: &World, ray: &Ray, solid_glass: bool) -> Rgb {
     // Most shadow rays meet nothing: one occlusion test answers them at its usual cost.
     if !world.accel.any_hit(ray) {
         return Rgb::WHITE;
@@ -110,15 +149,26 @@ pub fn shadow_transmittance(world: &World, ray: &Ray) -> Rgb {
     let end = ray.t_max.is_finite().then(|| ray.at(ray.t_max));
     let mut segment = *ray;
     let mut transmittance = Rgb::WHITE;
+    // σa of the solid dielectric the segment is inside, if any.
+    let mut inside: Option<Rgb> = None;
+    let absorbed = |sigma: Option<Rgb>, d: f32| match sigma {
+        Some(sigma) if d.is_finite() => beer_transmittance(sigma, d),
+        Some(_) => Rgb::BLACK,
+        None => Rgb::WHITE,
+    };
     for _ in 0..MAX_CROSSINGS {
         let Some(hit) = world.accel.closest_hit(&segment) else {
-            return transmittance;
+            return transmittance * absorbed(inside, segment.t_max);
         };
         let surf = world.surface(&segment, &hit);
-        let Some(passed) = pass_through(world, &surf, segment.dir) else {
+        let Some(passed) = pass_through(world, &surf, segment.dir, solid_glass) else {
             return Rgb::BLACK;
         };
-        transmittance *= passed;
+        transmittance *= passed * absorbed(inside, hit.t);
+        if let Material::Dielectric { absorption, .. } = world.materials[surf.material as usize] {
+            // Entering through the front, or leaving through the back.
+            inside = (segment.dir.dot(surf.ng) < 0.0).then_some(absorption);
+        }
         if transmittance.is_black() {
             return Rgb::BLACK;
         }

@@ -264,3 +264,69 @@ fn whitted_sees_an_emissive_disk_and_is_lit_by_it_as_a_lambertian_point() {
     core.set_emission(&[Rgb::BLACK, l_e]).unwrap();
     assert_eq!(pixel(&mut core, IntegratorKind::Whitted), l_e);
 }
+
+#[test]
+fn with_glass_shadows_transmit_a_shadow_ray_crosses_solid_glass_by_fresnel_and_beer() {
+    // The pane test's layout with a solid absorbing glass slab (a box 0.4 thick, y 0.8–1.2)
+    // between the light and the floor. Blocked by default; with `GlassShadows::Transmit`
+    // the shadow ray, straight down, crosses two interfaces at normal incidence (each passes
+    // 1 − R, R = 0.04) and 0.4 of glass: (1 − R)² · exp(−σa · 0.4).
+    let rho = Rgb::new(0.5, 0.6, 0.7);
+    let sigma = Rgb::new(0.5, 1.0, 2.0);
+    let intensity = Rgb::splat(8.0);
+    let glass = Material::Dielectric {
+        ior: 1.5,
+        absorption: sigma,
+        roughness: 0.0,
+    };
+    let slab = Shape {
+        geometry: ShapeGeometry::Box {
+            min: Vec3::new(-0.5, 0.8, -0.5),
+            max: Vec3::new(0.5, 1.2, 0.5),
+        },
+        material: 0,
+    };
+    let floor = Shape {
+        geometry: ShapeGeometry::Plane {
+            point: Vec3::ZERO,
+            normal: Vec3::Y,
+        },
+        material: 1,
+    };
+    let light = Light::Point {
+        position: Vec3::new(0.0, 2.0, 0.0),
+        intensity,
+    };
+    let direct = rho * (1.0 / PI) * intensity * (1.0 / 4.0);
+    let passed = 0.96f32 * 0.96 * Rgb::new((-0.5f32 * 0.4).exp(), (-0.4f32).exp(), (-0.8f32).exp());
+    for integrator in [IntegratorKind::Whitted, IntegratorKind::Cook] {
+        let mut core = core_with(
+            &[glass, diffuse(rho)],
+            &[slab, floor],
+            &[light],
+            Rgb::BLACK,
+            view(Vec3::new(3.0, 0.5, 0.0), Vec3::ZERO),
+        );
+        let render = |core: &mut CpuCore, glass_shadows| {
+            let mut fb = FrameBuffer::new(1, 1).unwrap();
+            let settings = RenderSettings {
+                integrator,
+                glass_shadows,
+                ..RenderSettings::default()
+            };
+            core.render(&settings, &mut fb, &NoProgress).unwrap();
+            fb.pixel(0, 0)
+        };
+        assert_eq!(
+            render(&mut core, GlassShadows::Block),
+            Rgb::BLACK,
+            "{integrator:?}"
+        );
+        let l = render(&mut core, GlassShadows::Transmit);
+        assert!(
+            close(l, direct * passed, 1e-5),
+            "{integrator:?}: {l:?} vs {:?}",
+            direct * passed
+        );
+    }
+}

@@ -216,6 +216,12 @@ pub struct RenderArgs {
     #[arg(long, value_name = "NAME", default_value = "sobol", value_parser = parse_sequence)]
     pub sequence: prism_core::SampleSequence,
 
+    /// What shadow rays do at solid glass: `block` (Whitted's rule, the default) or
+    /// `transmit` (straight on, attenuated by Fresnel at each interface and Beer absorption
+    /// inside: lit shadows behind glass panes and cubes; see docs/materials.md).
+    #[arg(long, value_name = "RULE", default_value = "block", value_parser = parse_glass_shadows)]
+    pub glass_shadows: prism_core::GlassShadows,
+
     /// Stop after the last whole pass (of one sample per pixel) that starts within SECONDS
     /// of the start of rendering, even if fewer than --spp samples were taken.
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
@@ -276,6 +282,17 @@ fn parse_sequence(s: &str) -> Result<prism_core::SampleSequence, String> {
         "sobol" => Ok(prism_core::SampleSequence::Sobol),
         "independent" => Ok(prism_core::SampleSequence::Independent),
         _ => Err(format!("unknown sequence `{s}`; sobol or independent")),
+    }
+}
+
+/// `--glass-shadows block|transmit`.
+fn parse_glass_shadows(s: &str) -> Result<prism_core::GlassShadows, String> {
+    match s {
+        "block" => Ok(prism_core::GlassShadows::Block),
+        "transmit" => Ok(prism_core::GlassShadows::Transmit),
+        _ => Err(format!(
+            "unknown glass shadow rule `{s}`; block or transmit"
+        )),
     }
 }
 

@@ -145,6 +145,7 @@ impl RenderPlan {
                 integrator: args.integrator,
                 filter: args.filter.unwrap_or_default(),
                 sequence: args.sequence,
+                glass_shadows: args.glass_shadows,
                 ..RenderSettings::default()
             },
             exposure: args.exposure,

@@ -311,6 +311,35 @@ fn no_subcommand_renders_the_default_scene_to_render_png() {
 }
 
 #[test]
+fn glass_shadows_transmit_lights_the_shadows_of_the_glass_balls() {
+    // The built-in scene's two glass balls cast black shadows under Whitted's rule; with
+    // `transmit` light reaches those floor pixels (and nothing else gets darker).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let common = ["render", "--width", W, "--height", H];
+    assert_success(&prism(d, &[&common[..], &["-o", "block.pfm"]].concat()));
+    assert_success(&prism(
+        d,
+        &[
+            &common[..],
+            &["-o", "transmit.pfm", "--glass-shadows", "transmit"],
+        ]
+        .concat(),
+    ));
+    let (block, transmit) = (
+        read_pfm(&d.join("block.pfm")).2,
+        read_pfm(&d.join("transmit.pfm")).2,
+    );
+    let brighter = block.iter().zip(&transmit).filter(|(b, t)| t > b).count();
+    let darker = block.iter().zip(&transmit).filter(|(b, t)| t < b).count();
+    assert!(brighter > 30, "{brighter} values brighter");
+    assert_eq!(darker, 0);
+    let o = prism(d, &[&common[..], &["--glass-shadows", "partly"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("block or transmit"), "{}", stderr(&o));
+}
+
+#[test]
 fn help_mentions_every_option() {
     let dir = tempfile::tempdir().unwrap();
     let o = prism(dir.path(), &["render", "--help"]);
@@ -327,6 +356,7 @@ fn help_mentions_every_option() {
         "--threads",
         "--seed",
         "--exposure",
+        "--glass-shadows",
         "--stats-json",
         "--help",
     ] {

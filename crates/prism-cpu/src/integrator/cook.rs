@@ -40,6 +40,7 @@ use crate::accel::Hit;
 use crate::microfacet::Ggx;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::sampler::Sampler;
+use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind, RenderSettings};
 use prism_math::{Frame, Ray, Rgb, Vec3};
@@ -76,6 +77,7 @@ pub struct Cook<'a> {
     world: &'a World,
     max_depth: u32,
     min_weight: f32,
+    shadows: ShadowRule,
 }
 
 impl<'a> Cook<'a> {
@@ -85,6 +87,7 @@ impl<'a> Cook<'a> {
             world,
             max_depth: settings.max_depth,
             min_weight: settings.min_weight,
+            shadows: ShadowRule::new(world, settings.glass_shadows),
         }
     }
 

@@ -18,6 +18,7 @@ mod straight;
 use super::TraceStats;
 use super::recorder::{Cut, NoRecorder, Recorder, Term};
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
+use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind, RenderSettings};
 use prism_math::{Ray, Rgb, Vec3};
@@ -28,6 +29,7 @@ pub struct Whitted<'a> {
     world: &'a World,
     max_depth: u32,
     min_weight: f32,
+    shadows: ShadowRule,
 }
 
 /// The medium a ray travels through: vacuum, or the inside of a dielectric (its σa).
@@ -40,6 +42,7 @@ impl<'a> Whitted<'a> {
             world,
             max_depth: settings.max_depth,
             min_weight: settings.min_weight,
+            shadows: ShadowRule::new(world, settings.glass_shadows),
         }
     }
 

@@ -9,7 +9,7 @@ use crate::integrator::TraceStats;
 use crate::microfacet::Ggx;
 use crate::optics::reflect;
 use crate::sampler::Sampler;
-use crate::see_through::{coverage, shadow_transmittance, slab_reflectance};
+use crate::see_through::{ShadowRule, coverage, shadow_transmittance, slab_reflectance};
 use crate::world::SurfaceHit;
 use prism_math::{Ray, Rgb, Vec3};
 
@@ -39,8 +39,8 @@ impl Cook<'_> {
     /// through ([`shadow_transmittance`]).
     #[inline]
     pub(super) fn visibility(&self, shadow: &Ray) -> Rgb {
-        if self.world.see_through {
-            shadow_transmittance(self.world, shadow)
+        if let ShadowRule::SeeThrough { solid_glass } = self.shadows {
+            shadow_transmittance(self.world, shadow, solid_glass)
         } else if self.world.accel.any_hit(shadow) {
             Rgb::BLACK
         } else {

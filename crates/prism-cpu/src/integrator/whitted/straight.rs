@@ -8,7 +8,7 @@ use crate::integrator::TraceStats;
 use crate::integrator::recorder::{Recorder, Term};
 use crate::light::LightSample;
 use crate::optics::reflect;
-use crate::see_through::{coverage, shadow_transmittance, slab_reflectance};
+use crate::see_through::{ShadowRule, coverage, shadow_transmittance, slab_reflectance};
 use crate::world::SurfaceHit;
 use prism_core::RayKind;
 use prism_math::{Ray, Rgb, Vec3};
@@ -30,10 +30,10 @@ impl Whitted<'_> {
     /// the plain occlusion test).
     #[inline]
     pub(super) fn shadow(&self, shadow: &Ray, ls: LightSample) -> (LightSample, bool) {
-        if !self.world.see_through {
+        let ShadowRule::SeeThrough { solid_glass } = self.shadows else {
             return (ls, self.world.accel.any_hit(shadow));
-        }
-        let t = shadow_transmittance(self.world, shadow);
+        };
+        let t = shadow_transmittance(self.world, shadow, solid_glass);
         let ls = LightSample {
             irradiance: t * ls.irradiance,
             ..ls
