@@ -29,7 +29,7 @@ use crate::tally::GroupTally;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane};
 use crate::triangle::WatertightRay;
-use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
+use crate::wide::{LEAF_BIT, Node8, decode_leaf, farthest_lane, sort_keys};
 
 /// Capacity of the kernels' stack. The callers guarantee `stack_need < STACK` (the deepest
 /// path's pushes, computed at build); a masked index keeps even a wrong bound in the array.
@@ -160,25 +160,28 @@ macro_rules! node_test {
 }
 
 /// Continues with the nearest hit child of `node` and pushes the others, far first (closest
-/// hit) or in lane order (any hit: near-first order measured slower for shadow rays). Returns
+/// hit), or continues with the farthest ([`farthest_lane`]) and pushes the others in lane
+/// order (any hit). Returns
 /// the child to visit; the same order as `wide::order_children`, so both traversals visit
 /// the same nodes.
 /// Plain scalar code (no `#[target_feature]`), so that it can be forced inline.
 #[inline(always)]
 fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
     let first = mask.trailing_zeros() as usize;
-    mask &= mask - 1;
-    if mask == 0 {
+    if mask & (mask - 1) == 0 {
         return node.children[first];
     }
     if ANY {
+        let far = farthest_lane(mask, tn);
+        mask &= !(1 << far);
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
             stack.push(node.children[lane], tn[lane]);
             mask &= mask - 1;
         }
-        return node.children[first];
+        return node.children[far];
     }
+    mask &= mask - 1;
     let second = mask.trailing_zeros() as usize;
     mask &= mask - 1;
     if mask == 0 {
