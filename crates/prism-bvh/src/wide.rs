@@ -414,8 +414,8 @@ pub(crate) fn sort_keys(keys: &mut [u32]) {
 /// The lane of `mask` (not empty) with the largest entry distance in `tn`, the lowest such
 /// lane on a tie: where the any-hit query continues. Its rays (shadow rays) start on a
 /// surface, so the children entered first hold that surface, which they must not hit, while
-/// the occluders lie further along: farthest-first finds one sooner (measured 13–18 % faster
-/// than lane order on the bunny and Sponza shadow sets, with the light above or below).
+/// the occluders lie further along: farthest-first finds one sooner (measured against lane
+/// order in the crate README's "Performance").
 #[inline(always)]
 pub(crate) fn farthest_lane(mask: u32, tn: &[f32; 8]) -> usize {
     let mut far = mask.trailing_zeros() as usize;
