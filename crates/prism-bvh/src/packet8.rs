@@ -284,9 +284,10 @@ impl Stack {
         None
     }
 
-    /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next.
+    /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next
+    /// (`FAR_FIRST`: near first, so that the farthest is popped next).
     #[inline(always)]
-    fn push_sorted(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
+    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
         let mut keys = [0u32; 8];
         let mut n = 0;
         while mask != 0 {
@@ -298,8 +299,14 @@ impl Stack {
             mask &= mask - 1;
         }
         sort_keys(&mut keys[..n]);
-        for &k in keys[..n].iter().rev() {
-            self.push(node, k & 7, f32::from_bits(k & !7));
+        if FAR_FIRST {
+            for &k in &keys[..n] {
+                self.push(node, k & 7, f32::from_bits(k & !7));
+            }
+        } else {
+            for &k in keys[..n].iter().rev() {
+                self.push(node, k & 7, f32::from_bits(k & !7));
+            }
         }
     }
 }
@@ -403,14 +410,14 @@ pub(crate) fn closest(
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
-    stack.push_sorted(0, mask, &tn);
+    stack.push_sorted::<false>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
             let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted(child, mask, &tn);
+                stack.push_sorted::<false>(child, mask, &tn);
             }
             continue;
         }
@@ -464,14 +471,14 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
-    stack.push_sorted(0, mask, &tn);
+    stack.push_sorted::<true>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
             let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted(child, mask, &tn);
+                stack.push_sorted::<true>(child, mask, &tn);
             }
             continue;
         }
