@@ -255,6 +255,42 @@ impl<'a> Whitted<'a> {
         )
     }
 
+    /// `fr` times the radiance along the mirror reflection of `ray` about `n` at `surf` — the
+    /// reflected part of a dielectric, which stays on the side the ray came from, in its
+    /// medium — with its term recorded; black when `fr` is 0 or [`Whitted::admit`] cuts it.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub(super) fn fresnel_reflection<R: Recorder>(
+        &self,
+        ray: &Ray,
+        surf: &SurfaceHit,
+        n: Vec3,
+        fr: f32,
+        depth: u32,
+        weight: Rgb,
+        medium: Medium,
+        stats: &mut TraceStats,
+        rec: &mut R,
+    ) -> Rgb {
+        if fr > 0.0 && self.admit(RayKind::Reflection, depth, weight * fr, stats, rec) {
+            let r = spawn(surf, reflect(ray.dir, n), ray.time);
+            stats.rays.reflection += 1;
+            let lr = self.trace(
+                &r,
+                RayKind::Reflection,
+                depth + 1,
+                weight * fr,
+                medium,
+                stats,
+                rec,
+            );
+            rec.term(Rgb::splat(fr), Term::Secondary);
+            fr * lr
+        } else {
+            Rgb::BLACK
+        }
+    }
+
     /// A smooth dielectric interface: which side the ray comes from follows from the geometric
     /// normal; Fresnel splits the ray; the transmitted ray enters (or leaves) the medium.
     #[allow(clippy::too_many_arguments)]
@@ -277,23 +313,7 @@ impl<'a> Whitted<'a> {
         let fr = fresnel_dielectric(cos_i, eta);
         let ft = 1.0 - fr;
         rec.dielectric(entering, ior, eta, cos_i, fr, ft);
-        let mut l = Rgb::BLACK;
-        // Reflection stays on the side the ray came from, in its medium.
-        if fr > 0.0 && self.admit(RayKind::Reflection, depth, weight * fr, stats, rec) {
-            let r = spawn(surf, reflect(ray.dir, n), ray.time);
-            stats.rays.reflection += 1;
-            let lr = self.trace(
-                &r,
-                RayKind::Reflection,
-                depth + 1,
-                weight * fr,
-                medium,
-                stats,
-                rec,
-            );
-            l += fr * lr;
-            rec.term(Rgb::splat(fr), Term::Secondary);
-        }
+        let mut l = self.fresnel_reflection(ray, surf, n, fr, depth, weight, medium, stats, rec);
         if ft > 0.0 && self.admit(RayKind::Refraction, depth, weight * ft, stats, rec) {
             // fr < 1, so Snell has a solution; fall back to none on rounding at the boundary.
             if let Some(dir) = refract(ray.dir, n, eta) {

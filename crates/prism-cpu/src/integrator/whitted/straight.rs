@@ -7,7 +7,6 @@ use super::{Medium, Whitted, spawn};
 use crate::integrator::TraceStats;
 use crate::integrator::recorder::{Recorder, Term};
 use crate::light::LightSample;
-use crate::optics::reflect;
 use crate::see_through::{ShadowRule, coverage, shadow_transmittance, slab_reflectance};
 use crate::world::SurfaceHit;
 use prism_core::RayKind;
@@ -149,22 +148,7 @@ impl Whitted<'_> {
         let fr = slab_reflectance(cos_i, ior);
         let ft = 1.0 - fr;
         rec.dielectric(true, ior, 1.0 / ior, cos_i, fr, ft);
-        let mut l = Rgb::BLACK;
-        if fr > 0.0 && self.admit(RayKind::Reflection, depth, weight * fr, stats, rec) {
-            let r = spawn(surf, reflect(ray.dir, n), ray.time);
-            stats.rays.reflection += 1;
-            let lr = self.trace(
-                &r,
-                RayKind::Reflection,
-                depth + 1,
-                weight * fr,
-                medium,
-                stats,
-                rec,
-            );
-            l += fr * lr;
-            rec.term(Rgb::splat(fr), Term::Secondary);
-        }
+        let mut l = self.fresnel_reflection(ray, surf, n, fr, depth, weight, medium, stats, rec);
         let passed = ft * tint;
         if ft > 0.0 && self.admit(RayKind::Refraction, depth, weight * passed, stats, rec) {
             let t = spawn(surf, ray.dir, ray.time);
