@@ -305,19 +305,20 @@ impl<'a> Cook<'a> {
             let Some(ls) = crate::light::sample_light(light, surf.p) else {
                 continue;
             };
-            let cos = ns.dot(ls.wi);
-            if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
-                continue;
-            }
             let light = LightPoint {
                 wi: ls.wi,
                 distance: ls.distance,
                 on_surface: false,
             };
-            let v = self.unoccluded(origin, surf.p, &light, ray.time, stats);
-            if !v.is_black() {
-                e += v * ls.irradiance * cos;
-            }
+            e += self.lit(
+                origin,
+                surf,
+                (ng, ns),
+                &light,
+                ls.irradiance,
+                ray.time,
+                stats,
+            );
         }
         let emitters = &self.world.emitters;
         for strategy in 0..emitters.strategy_count() {
@@ -326,21 +327,50 @@ impl<'a> Cook<'a> {
             let Some(ls) = emitters.sample(strategy, surf.p, ns, u, u_pick) else {
                 continue;
             };
-            let cos = ns.dot(ls.wi);
-            if cos <= 0.0 || ng.dot(ls.wi) <= 0.0 {
-                continue;
-            }
             let light = LightPoint {
                 wi: ls.wi,
                 distance: ls.distance,
                 on_surface: true,
             };
-            let v = self.unoccluded(origin, surf.p, &light, ray.time, stats);
-            if !v.is_black() {
-                e += v * ls.radiance_over_pdf * cos;
-            }
+            e += self.lit(
+                origin,
+                surf,
+                (ng, ns),
+                &light,
+                ls.radiance_over_pdf,
+                ray.time,
+                stats,
+            );
         }
         rho * FRAC_1_PI * e
+    }
+
+    /// `V · value · cos θ` of the light point `light` at the surface `surf` whose normals
+    /// `(ng, ns)` are turned to the lit side (`value` its irradiance, or radiance over pdf for
+    /// a sampled emitter point; `V` its visibility through [`Cook::unoccluded`] from `origin`):
+    /// black without a shadow ray when the light is behind either normal.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn lit(
+        &self,
+        origin: Vec3,
+        surf: &SurfaceHit,
+        (ng, ns): (Vec3, Vec3),
+        light: &LightPoint,
+        value: Rgb,
+        time: f32,
+        stats: &mut TraceStats,
+    ) -> Rgb {
+        let cos = ns.dot(light.wi);
+        if cos <= 0.0 || ng.dot(light.wi) <= 0.0 {
+            return Rgb::BLACK;
+        }
+        let v = self.unoccluded(origin, surf.p, light, time, stats);
+        if v.is_black() {
+            Rgb::BLACK
+        } else {
+            v * value * cos
+        }
     }
 
     /// How much of the light point `light` is visible from `p` (shadow ray from the offset
