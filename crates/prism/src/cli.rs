@@ -286,7 +286,7 @@ fn parse_sequence(s: &str) -> Result<prism_core::SampleSequence, String> {
 }
 
 /// `--glass-shadows block|transmit`.
-fn parse_glass_shadows(s: &str) -> Result<prism_core::GlassShadows, String> {
+pub(crate) fn parse_glass_shadows(s: &str) -> Result<prism_core::GlassShadows, String> {
     match s {
         "block" => Ok(prism_core::GlassShadows::Block),
         "transmit" => Ok(prism_core::GlassShadows::Transmit),

@@ -57,6 +57,11 @@ pub struct ExplainArgs {
     /// Seed of the random numbers (pixel jitter), as `prism render --seed`.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
+
+    /// What shadow rays do at solid glass, as for `prism render`: `block` or `transmit`.
+    #[arg(long, value_name = "RULE", default_value = "block",
+          value_parser = crate::cli::parse_glass_shadows)]
+    pub glass_shadows: prism_core::GlassShadows,
 }
 
 /// `X,Y` → `(X, Y)`.
@@ -112,6 +117,7 @@ pub fn run(args: &ExplainArgs) -> Result<()> {
         jitter: args.spp > 1,
         max_depth: args.max_depth,
         seed: args.seed,
+        glass_shadows: args.glass_shadows,
         ..RenderSettings::default()
     };
     let explanation = explain(

@@ -63,8 +63,20 @@ fn hits_shape(n: &RayNode, shape: usize) -> bool {
 
 #[test]
 fn explained_radiance_equals_the_rendered_pixel_bit_for_bit() {
+    explained_pixels_add_up(RenderSettings::default());
+}
+
+#[test]
+fn with_transmitted_glass_shadows_the_tree_still_adds_up() {
+    // Shadow rays through the glass balls carry Fresnel and Beer factors into the light terms.
+    explained_pixels_add_up(RenderSettings {
+        glass_shadows: prism_core::GlassShadows::Transmit,
+        ..RenderSettings::default()
+    });
+}
+
+fn explained_pixels_add_up(settings: RenderSettings) {
     let mut core = core();
-    let settings = RenderSettings::default();
     let mut fb = FrameBuffer::new(W, H).unwrap();
     core.render(&settings, &mut fb, &NoProgress).unwrap();
     let mut checked = 0;
