@@ -4,9 +4,10 @@
 //! With a handful of items (the default scene has three spheres and one floor mesh) a BVH2
 //! over them costs more than the items themselves: the last profile of the default scene had
 //! ~690 instructions per top-level query, 41 % of a frame. Here the spheres are tested four
-//! at a time from structure-of-arrays lanes (plain `[f32; 4]` arithmetic that the compiler
-//! turns into SSE; no `unsafe`), and every other item (mesh instances, boxes, disks) behind a
-//! slab test of its world bounds against the closest hit so far.
+//! at a time from structure-of-arrays lanes ([`prism_bvh::F32x4`]: SSE2 on x86-64, plain
+//! arrays elsewhere; its `unsafe` and why it is sound stay in that module), and every other
+//! item (mesh instances, boxes, disks) behind a slab test of its world bounds against the
+//! closest hit so far.
 //!
 //! The answers are those of the BVH2 top level, bit for bit, except the winner of an exact
 //! tie: each sphere lane repeats [`crate::shape::sphere::intersect`] operation for operation
