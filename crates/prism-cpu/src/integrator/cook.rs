@@ -623,16 +623,17 @@ impl<'a> Cook<'a> {
         } else {
             interface.ior
         };
-        let u = sampler.next_2d();
-        let u_choice = sampler.next_1d();
-        let frame = shading_frame(ns, ng, ray.dir);
-        let ggx = Ggx::from_roughness(interface.roughness);
-        let wo = frame.to_local(-ray.dir);
-        let m = ggx.sample_visible_normal(wo, u);
-        let cos_om = wo.dot(m);
-        if cos_om <= 0.0 {
+        let Some(Microfacet {
+            frame,
+            ggx,
+            wo,
+            m,
+            cos_om,
+            u_choice,
+        }) = draw_microfacet(ray.dir, ng, ns, interface.roughness, sampler)
+        else {
             return Rgb::BLACK;
-        }
+        };
         let fr = fresnel_dielectric(cos_om, eta);
         let (wi, kind) = if u_choice < fr {
             (reflect(-wo, m), RayKind::Reflection)
@@ -684,6 +685,46 @@ struct Interface {
     ior: f32,
     absorption: Rgb,
     roughness: f32,
+}
+
+/// The microfacet a rough interface scatters a ray from: the lobe's frame and distribution,
+/// the outgoing direction `wo` and the drawn visible normal `m` in that frame with their cosine
+/// (> 0), and the number that picks reflection or transmission.
+pub(super) struct Microfacet {
+    pub(super) frame: Frame,
+    pub(super) ggx: Ggx,
+    pub(super) wo: Vec3,
+    pub(super) m: Vec3,
+    pub(super) cos_om: f32,
+    pub(super) u_choice: f32,
+}
+
+/// Draws, in this order, a GGX visible normal (2-D; Heitz 2018) of perceptual `roughness` seen
+/// from the ray arriving along `dir` at a surface of normals `ng`, `ns` turned toward it, and
+/// the reflect-or-transmit choice (1-D): the first dimensions of a rough dielectric or thin wall.
+/// `None` when the drawn normal faces away from `wo` (the sample carries no light).
+pub(super) fn draw_microfacet<S: Sampler>(
+    dir: Vec3,
+    ng: Vec3,
+    ns: Vec3,
+    roughness: f32,
+    sampler: &mut S,
+) -> Option<Microfacet> {
+    let u = sampler.next_2d();
+    let u_choice = sampler.next_1d();
+    let frame = shading_frame(ns, ng, dir);
+    let ggx = Ggx::from_roughness(roughness);
+    let wo = frame.to_local(-dir);
+    let m = ggx.sample_visible_normal(wo, u);
+    let cos_om = wo.dot(m);
+    (cos_om > 0.0).then_some(Microfacet {
+        frame,
+        ggx,
+        wo,
+        m,
+        cos_om,
+        u_choice,
+    })
 }
 
 /// The local frame around the shading normal `ns` for a ray arriving along `dir` on the side

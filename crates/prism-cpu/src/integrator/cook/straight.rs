@@ -4,9 +4,8 @@
 //! the glTF KHR_materials_transmission specification — its transmission lobe is its
 //! reflection lobe mirrored through the surface onto the far side.
 
-use super::{Cook, Medium, shading_frame, spawn};
+use super::{Cook, Medium, Microfacet, draw_microfacet, spawn};
 use crate::integrator::TraceStats;
-use crate::microfacet::Ggx;
 use crate::optics::reflect;
 use crate::sampler::Sampler;
 use crate::see_through::{ShadowRule, coverage, shadow_transmittance, slab_reflectance};
@@ -122,16 +121,17 @@ impl Cook<'_> {
             }
             return l;
         }
-        let u = sampler.next_2d();
-        let u_choice = sampler.next_1d();
-        let frame = shading_frame(ns, ng, ray.dir);
-        let ggx = Ggx::from_roughness(wall.roughness);
-        let wo = frame.to_local(-ray.dir);
-        let m = ggx.sample_visible_normal(wo, u);
-        let cos_om = wo.dot(m);
-        if cos_om <= 0.0 {
+        let Some(Microfacet {
+            frame,
+            ggx,
+            wo,
+            m,
+            cos_om,
+            u_choice,
+        }) = draw_microfacet(ray.dir, ng, ns, wall.roughness, sampler)
+        else {
             return Rgb::BLACK;
-        }
+        };
         let wr = reflect(-wo, m);
         if wr.z <= 0.0 {
             // Below the macro surface: this single-scattering model absorbs it.
