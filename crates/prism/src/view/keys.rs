@@ -53,6 +53,7 @@ pub const HELP: &[&str] = &[
     "click        focus on the depth under the cursor",
     "= / -        exposure +/- half a stop",
     "Ctrl+click   explain the pixel (ray tree drawn, text on stdout)",
+    "G            glass shadows block / transmit (shadow rays through solid glass)",
     "H            overlay on/off         F1 this list",
     "F12          save PNG (Shift: EXR)  Esc quit",
 ];

@@ -44,6 +44,12 @@ pub struct ViewArgs {
     #[arg(long, value_name = "N", default_value_t = 8)]
     pub max_depth: u32,
 
+    /// What shadow rays do at solid glass to start with: `block` or `transmit` (as for
+    /// `prism render`; `G` toggles it).
+    #[arg(long, value_name = "RULE", default_value = "block",
+          value_parser = crate::cli::parse_glass_shadows)]
+    pub glass_shadows: prism_core::GlassShadows,
+
     /// Worker threads; 0 uses one per core.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub threads: usize,
@@ -177,6 +183,7 @@ pub fn run(args: &ViewArgs) -> Result<()> {
         seed: args.seed,
         threads: args.threads,
         integrator: args.integrator,
+        glass_shadows: args.glass_shadows,
         ..RenderSettings::default()
     };
     let mut session = Session::new(input.scene, args.width, args.height, settings)?;

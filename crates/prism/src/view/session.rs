@@ -7,8 +7,8 @@ use super::keys::{self, Key, KeyPress};
 use super::script::Action;
 use anyhow::{Context, Result};
 use prism_core::{
-    FrameBuffer, IntegratorKind, NoProgress, RayKind, RenderCore, RenderSettings, Rgb,
-    ShapeGeometry, Vec3,
+    FrameBuffer, GlassShadows, IntegratorKind, NoProgress, RayKind, RenderCore, RenderSettings,
+    Rgb, ShapeGeometry, Vec3,
 };
 use prism_cpu::CpuCore;
 use prism_cpu::integrator::explain::{
@@ -178,6 +178,19 @@ impl Session {
             self.changed = true;
         }
         Ok(())
+    }
+
+    /// Whether shadow rays pass through solid glass (`G` toggles it).
+    pub fn glass_shadows(&self) -> GlassShadows {
+        self.settings.glass_shadows
+    }
+
+    /// Sets whether shadow rays pass through solid glass (a restart when it changes).
+    pub fn set_glass_shadows(&mut self, rule: GlassShadows) {
+        if rule != self.settings.glass_shadows {
+            self.settings.glass_shadows = rule;
+            self.changed = true;
+        }
     }
 
     /// Switches integrator (a restart).
@@ -371,6 +384,10 @@ impl Session {
                 self.changed = true;
             }
             Key::Char('H') => self.overlay = !self.overlay,
+            Key::Char('G') => self.set_glass_shadows(match self.glass_shadows() {
+                GlassShadows::Block => GlassShadows::Transmit,
+                GlassShadows::Transmit => GlassShadows::Block,
+            }),
             Key::Char('C') => self.set_integrator(if self.integrator() == IntegratorKind::Cook {
                 IntegratorKind::Whitted
             } else {
@@ -556,7 +573,11 @@ impl Session {
                 t * 1e3
             ),
             format!("{mrays:.2} Mrays/s  spp {}{converged}", self.spp()),
-            format!("{} view, {w}x{h}", self.integrator().name()),
+            format!(
+                "{} view, {w}x{h}, glass shadows {}",
+                self.integrator().name(),
+                self.glass_shadows().name()
+            ),
             format!(
                 "{mode} camera, fov {:.1}, exposure {:+.1}",
                 self.rig.fov_deg(),
@@ -725,5 +746,35 @@ mod tests {
             "the floor near the camera: {d} vs {before}"
         );
         assert!(s.click(40, 0, false).is_err());
+    }
+
+    #[test]
+    fn the_glass_shadows_key_lets_light_through_the_glass_balls_and_back() {
+        let mut s = session();
+        let total = |s: &mut Session| {
+            s.render_frame().unwrap();
+            s.frame
+                .to_rgb()
+                .iter()
+                .map(|c| c.r + c.g + c.b)
+                .sum::<f32>()
+        };
+        assert_eq!(s.glass_shadows(), GlassShadows::Block);
+        let blocked = total(&mut s);
+        s.key(keys::parse_key("G").unwrap()).unwrap();
+        assert_eq!(s.glass_shadows(), GlassShadows::Transmit);
+        assert!(
+            s.overlay_lines()
+                .iter()
+                .any(|l| l.contains("glass shadows transmit"))
+        );
+        let transmitted = total(&mut s);
+        assert_eq!(s.spp(), 1, "the toggle restarts the accumulation");
+        assert!(
+            transmitted > blocked,
+            "the floor behind the glass balls is lit: {transmitted} vs {blocked}"
+        );
+        s.key(keys::parse_key("G").unwrap()).unwrap();
+        assert_eq!(total(&mut s), blocked);
     }
 }
