@@ -274,6 +274,10 @@ pub(crate) struct DielectricToml {
     pub attenuation_distance: Option<Num>,
     /// Perceptual roughness in `[0, 1]` (GGX α = roughness²); default 0 (smooth).
     pub roughness: Option<Num>,
+    /// A thin-walled slab (a pane, a bubble) instead of a solid; default false.
+    pub thin: Option<Spanned<bool>>,
+    /// Colour of the light a thin wall passes, each channel in `[0, 1]`; default white.
+    pub tint: Option<Triple>,
     /// Emitted radiance, W/(m²·sr); default none.
     pub emission: Option<Triple>,
 }

@@ -1333,13 +1333,49 @@ fn checker_albedo(c: &CheckerToml, ctx: &str) -> Result<Albedo> {
     })
 }
 
-/// `type = "dielectric"`: index of refraction and Beer absorption.
+/// `type = "dielectric"`: index of refraction and Beer absorption, or with `thin = true` a
+/// thin-walled slab of that index and a transmission tint.
 fn dielectric(m: &DielectricToml, ctx: &str) -> Result<Material> {
     let ior = m.ior.value;
     if ior < 1.0 {
         return Err(problem(
             m.ior.span.clone(),
             format!("{ctx}: ior must be ≥ 1 (it is relative to vacuum), got {ior}"),
+        ));
+    }
+    let thin = m.thin.as_ref().is_some_and(|t| *t.get_ref());
+    if thin {
+        let volume_key = m
+            .absorption
+            .as_ref()
+            .or(m.attenuation_color.as_ref())
+            .map(|t| t.span.clone())
+            .or(m.attenuation_distance.as_ref().map(|d| d.span.clone()));
+        if let Some(span) = volume_key {
+            return Err(problem(
+                span,
+                format!(
+                    "{ctx}: a thin dielectric (thin = true) has no inside to absorb in;                      colour what it passes with tint"
+                ),
+            ));
+        }
+        let tint = match &m.tint {
+            Some(t) => reflectance(t, ctx, "tint")?,
+            None => Rgb::WHITE,
+        };
+        return Ok(Material::ThinDielectric {
+            ior,
+            tint,
+            roughness: roughness(&m.roughness, ctx)?,
+        });
+    }
+    if let Some(t) = &m.tint {
+        return Err(problem(
+            t.span.clone(),
+            format!(
+                "{ctx}: tint is for thin dielectrics (thin = true); solid glass is coloured \
+                 by absorption or attenuation_color"
+            ),
         ));
     }
     let absorption = match (&m.absorption, &m.attenuation_color, &m.attenuation_distance) {

@@ -160,6 +160,40 @@ fn partial_specular() {
 }
 
 #[test]
+fn thin_dielectrics_take_a_tint() {
+    let text = format!(
+        "{CAMERA}[materials.pane]\ntype = \"dielectric\"\nior = 1.5\nthin = true\ntint = [0.2, 0.8, 0.4]\nroughness = 0.3\n\
+         [materials.bubble]\ntype = \"dielectric\"\nior = 1.33\nthin = true\n\
+         [materials.solid]\ntype = \"dielectric\"\nior = 1.5\nthin = false\n"
+    );
+    let (scene, _) = parse(&text);
+    assert_eq!(
+        scene.materials[0],
+        Material::ThinDielectric {
+            ior: 1.5,
+            tint: Rgb::new(0.2, 0.8, 0.4),
+            roughness: 0.3
+        }
+    );
+    assert_eq!(
+        scene.materials[1],
+        Material::ThinDielectric {
+            ior: 1.33,
+            tint: Rgb::WHITE,
+            roughness: 0.0
+        }
+    );
+    assert_eq!(
+        scene.materials[2],
+        Material::Dielectric {
+            ior: 1.5,
+            absorption: Rgb::BLACK,
+            roughness: 0.0
+        }
+    );
+}
+
+#[test]
 fn dielectric_absorption_three_ways() {
     let text = format!(
         "{CAMERA}[materials.clear]\ntype = \"dielectric\"\nior = 1.33\n\

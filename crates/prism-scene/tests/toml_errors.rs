@@ -1112,3 +1112,35 @@ fn mesh_scale_too_small_to_invert() {
         &["transform: the matrix is not invertible"],
     );
 }
+
+#[test]
+fn thin_dielectric_with_absorption() {
+    let text = with(
+        CAMERA,
+        "[materials.a]\ntype = \"dielectric\"\nior = 1.5\nthin = true\nabsorption = [1, 1, 1]\n",
+    );
+    assert_invalid(
+        &text,
+        "[1, 1, 1]",
+        0,
+        &["thin dielectric (thin = true) has no inside to absorb in"],
+    );
+}
+
+#[test]
+fn tint_on_solid_glass() {
+    let text = with(
+        CAMERA,
+        "[materials.a]\ntype = \"dielectric\"\nior = 1.5\ntint = [0.5, 0.5, 0.5]\n",
+    );
+    assert_invalid(&text, "[0.5", 0, &["tint is for thin dielectrics"]);
+}
+
+#[test]
+fn thin_tint_above_one() {
+    let text = with(
+        CAMERA,
+        "[materials.a]\ntype = \"dielectric\"\nior = 1.5\nthin = true\ntint = [0.5, 1.5, 0.5]\n",
+    );
+    assert_invalid(&text, "1.5, 0.5]", 0, &["tint"]);
+}
