@@ -62,7 +62,7 @@ impl MovingBounds<'_> {
     /// Between consecutive keys a corner `p` of the object is at `c(s) = T(s) + R(s)(S(s) ⊙ p)`
     /// with `T`, `S` linear in `s` and `R` a slerp at constant angular speed `θ / span`. With
     /// `R` constant, `c` is linear, so the boxes at the two ends of a stretch bound it exactly.
-    /// Otherwise the stretch is cut into sub-steps of at most [`ROTATION_STEP`] and each
+    /// Otherwise the stretch is cut into sub-steps of at most `ROTATION_STEP` (π/32) and each
     /// sub-step's two end boxes are grown by half of a bound on the path length of any corner
     /// over it, `L = Δs/span · (|ΔT| + θ · max|S ⊙ p| + max|ΔS ⊙ p|)` (the speed `|c'|` is at
     /// most `|T'| + θ/span · |S ⊙ p| + |S' ⊙ p|`): every corner is then within `L/2` of one end

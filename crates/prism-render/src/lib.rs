@@ -1,4 +1,4 @@
-//! Prism's render system: it owns a [`Scene`], pushes it through the [`RenderCore`] door,
+//! Prism's render system: it owns a [`Scene`], pushes it through the [`RenderCore`](prism_core::RenderCore) door,
 //! and turns frame buffers into image files. It never touches a core's internals.
 
 pub mod compare;

@@ -2,7 +2,7 @@
 //!
 //! A loader turns a file into a `Scene` plus a [`LoadReport`] of warnings, or into a
 //! [`SceneError`] that names the file, the line where known, and what is wrong.
-//! [`load`] picks the loader by file extension; [`parse_toml`] reads Prism's native format
+//! [`load()`] picks the loader by file extension; [`parse_toml`] reads Prism's native format
 //! (`docs/scene-format.md`); [`builtin_default`] is the classic Whitted scene.
 
 pub mod error;
