@@ -30,7 +30,10 @@ pub use prism_math::{Mat4, Rgb, Vec2, Vec3};
 pub use render_core::{NoProgress, RenderCore, RenderProgress};
 pub use settings::{GlassShadows, IntegratorKind, PixelFilter, RenderSettings, SampleSequence};
 pub use stats::{CoreStats, RayCounts, RayKind};
-pub use texture::{AlphaMask, MAX_TEXTURE_SIDE, NormalMap, Texture, UvTransform, Wrap};
+pub use texture::{
+    AlphaMask, DIFFUSE_SPECULARITY, EmissiveTexture, MAX_TEXTURE_SIDE, MIRROR_SPECULARITY,
+    MetallicRoughnessMap, NormalMap, Texture, UvTransform, Wrap, specularity,
+};
 pub use view::View;
 
 /// The largest image side a core accepts, in pixels.

@@ -1,6 +1,6 @@
 //! Materials of the Whitted model, and what rays that escape the scene see.
 
-use crate::{AlphaMask, UvTransform};
+use crate::{AlphaMask, MetallicRoughnessMap, UvTransform};
 use prism_math::{Rgb, Vec3};
 
 /// A reflectance that may vary over a surface.
@@ -93,6 +93,12 @@ pub enum Material {
     /// `L = s · ρ · L_reflected + (1 − s) · L_diffuse(ρ)`, ρ the albedo.
     ///
     /// The mirrored part is glossy when `roughness > 0` (GGX, as for [`Material::Mirror`]).
+    ///
+    /// With `metallic_roughness`, `s` and the roughness vary over the surface: a core reads
+    /// them per hit from the map ([`MetallicRoughnessMap::specular`]), and `specularity` and
+    /// `roughness` only describe the material as a whole (its mean texel, for reports). With
+    /// `s = 1` the material is exactly a [`Material::Mirror`] of tint ρ, with `s = 0` exactly
+    /// a [`Material::Diffuse`] of albedo ρ, so the kinds join continuously.
     PartialSpecular {
         /// Reflectance ρ of both parts.
         albedo: Albedo,
@@ -100,6 +106,8 @@ pub enum Material {
         specularity: f32,
         /// Perceptual roughness of the mirrored part in `[0, 1]`; 0 is a perfect mirror.
         roughness: f32,
+        /// Per-texel metallic and roughness (glTF `metallicRoughnessTexture`), if any.
+        metallic_roughness: Option<MetallicRoughnessMap>,
     },
     /// A smooth dielectric interface (glass, water) of refractive index `ior` against vacuum,
     /// with exact Fresnel and Beer absorption `exp(−σa·d)` over the distance `d` inside.

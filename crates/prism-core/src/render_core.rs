@@ -1,8 +1,8 @@
 //! The `RenderCore` trait: the whole contract between the render system and a core.
 
 use crate::{
-    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
-    NormalMap, RenderSettings, Rgb, Shape, Texture, View,
+    CoreError, CoreStats, CoreTri, EmissiveTexture, Environment, FrameBuffer, Instance, Light,
+    Material, Motion, NormalMap, RenderSettings, Rgb, Shape, Texture, View,
 };
 
 /// A render core: it receives plain scene data, keeps its own copy in whatever layout it likes
@@ -81,6 +81,24 @@ pub trait RenderCore: Send {
                 "the {} core does not render emissive materials",
                 self.name()
             )))
+        }
+    }
+
+    /// Sets the emissive texture of each material, by material index (`None`, or an index past
+    /// the end, for none; empty, the default, when no material has one): a material's emitted
+    /// radiance at a hit is its [`RenderCore::set_emission`] value times the texel there. A
+    /// core that cannot sample them refuses a set with any texture in it (the default).
+    fn set_emissive_textures(
+        &mut self,
+        emissive_textures: &[Option<EmissiveTexture>],
+    ) -> Result<(), CoreError> {
+        if emissive_textures.iter().all(Option::is_none) {
+            Ok(())
+        } else {
+            Err(CoreError::InvalidTexture {
+                texture: None,
+                reason: format!("the {} core does not sample emissive textures", self.name()),
+            })
         }
     }
 

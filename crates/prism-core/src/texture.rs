@@ -202,3 +202,65 @@ pub struct NormalMap {
     /// Applied to the mesh's texture coordinates before sampling.
     pub uv_transform: UvTransform,
 }
+
+/// The smallest specularity `s = m·(1 − r)²` for which a glTF material is a mirror, and the
+/// largest for which it is diffuse: the thresholds of the glTF mapping (docs/materials.md),
+/// used per material by the loader and per hit by [`MetallicRoughnessMap::specular`].
+pub const MIRROR_SPECULARITY: f32 = 0.98;
+/// See [`MIRROR_SPECULARITY`].
+pub const DIFFUSE_SPECULARITY: f32 = 0.02;
+
+/// glTF's mirrored fraction `s = m·(1 − r)²` of metallic `m` and perceptual roughness `r`,
+/// snapped to 1 from [`MIRROR_SPECULARITY`] up and to 0 from [`DIFFUSE_SPECULARITY`] down
+/// (Prism's mapping of the metallic-roughness model onto the Whitted one,
+/// docs/materials.md), so that a texel renders as the material of its values would.
+#[inline]
+pub fn specularity(metallic: f32, roughness: f32) -> f32 {
+    let s = metallic * (1.0 - roughness) * (1.0 - roughness);
+    if s >= MIRROR_SPECULARITY {
+        1.0
+    } else if s <= DIFFUSE_SPECULARITY {
+        0.0
+    } else {
+        s
+    }
+}
+
+/// A per-texel metallic and roughness (glTF `metallicRoughnessTexture`): a linear texture
+/// whose blue channel times `metallic` is the metallic `m` and whose green channel times
+/// `roughness` is the perceptual roughness `r` (glTF 2.0 § 3.9.2), sampled bilinearly at the
+/// hit's uv after `uv_transform`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MetallicRoughnessMap {
+    /// Index of the texture.
+    pub texture: u32,
+    /// glTF `metallicFactor`, in `[0, 1]`.
+    pub metallic: f32,
+    /// glTF `roughnessFactor`, in `[0, 1]`.
+    pub roughness: f32,
+    /// Applied to the mesh's texture coordinates before sampling (KHR_texture_transform).
+    pub uv_transform: UvTransform,
+}
+
+impl MetallicRoughnessMap {
+    /// The specularity [`specularity`]`(m, r)` and the roughness `r` of the texel `texel`
+    /// (linear RGBA).
+    #[inline]
+    pub fn specular(&self, texel: [f32; 4]) -> (f32, f32) {
+        let m = self.metallic * texel[2];
+        let r = self.roughness * texel[1];
+        (specularity(m, r), r)
+    }
+}
+
+/// An emissive texture (glTF `emissiveTexture`): the radiance a material emits at a hit is its
+/// emission ([`crate::RenderCore::set_emission`]: `emissiveFactor × emissive strength`) times
+/// the texel's RGB, sampled bilinearly at the hit's uv after `uv_transform`. The texels are
+/// linear (a loader decodes sRGB images) and in `[0, 1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmissiveTexture {
+    /// Index of the texture.
+    pub texture: u32,
+    /// Applied to the mesh's texture coordinates before sampling (KHR_texture_transform).
+    pub uv_transform: UvTransform,
+}

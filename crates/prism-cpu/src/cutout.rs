@@ -17,7 +17,7 @@ pub struct CutoutMaterials {
     /// Materials by index.
     pub materials: Vec<Material>,
     /// Textures by index.
-    pub textures: Vec<Texture>,
+    pub textures: std::sync::Arc<[Texture]>,
 }
 
 /// One mesh's alpha test: its triangles' uvs and materials, and the world's materials.

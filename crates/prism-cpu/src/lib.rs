@@ -28,8 +28,9 @@ pub mod world;
 use accel::{MeshAccel, MotionParams, SceneAccel};
 use emitters::{EmitterTriangle, Emitters};
 use prism_core::{
-    CoreError, CoreStats, CoreTri, Environment, FrameBuffer, Instance, Light, Material, Motion,
-    MotionTarget, NormalMap, RenderCore, RenderProgress, RenderSettings, Rgb, Shape, Texture, View,
+    CoreError, CoreStats, CoreTri, EmissiveTexture, Environment, FrameBuffer, Instance, Light,
+    Material, Motion, MotionTarget, NormalMap, RenderCore, RenderProgress, RenderSettings, Rgb,
+    Shape, Texture, View,
 };
 use prism_math::Vec3;
 use prism_math::{Mat3, Mat4};
@@ -53,11 +54,15 @@ pub struct CpuCore {
     instances: Vec<Instance>,
     shapes: Vec<Shape>,
     materials: Vec<Material>,
-    textures: Vec<Texture>,
+    /// Shared with the world (and the cut-out filters) rather than copied into it: a
+    /// model's textures are its largest data.
+    textures: Arc<[Texture]>,
     normal_maps: Vec<Option<NormalMap>>,
     lights: Vec<Light>,
     /// Emitted radiance per material (empty: nothing emits).
     emission: Vec<Rgb>,
+    /// Emissive texture per material (empty: none has one).
+    emissive_textures: Vec<Option<EmissiveTexture>>,
     /// BLEND coverage factor per material (empty: everything is opaque).
     blend: Vec<Option<f32>>,
     environment: Environment,
@@ -82,10 +87,11 @@ impl CpuCore {
             instances: Vec::new(),
             shapes: Vec::new(),
             materials: Vec::new(),
-            textures: Vec::new(),
+            textures: Arc::from([]),
             normal_maps: Vec::new(),
             lights: Vec::new(),
             emission: Vec::new(),
+            emissive_textures: Vec::new(),
             blend: Vec::new(),
             environment: Environment::default(),
             view: None,
@@ -110,7 +116,25 @@ impl CpuCore {
                 &self.shapes,
                 self.materials.len(),
             )?;
-            texture::references(&self.materials, &self.environment, &self.textures)?;
+            texture::references(
+                &self.materials,
+                &self.emissive_textures,
+                &self.environment,
+                &self.textures,
+            )?;
+            if let Some((i, s)) = self.shapes.iter().enumerate().find(|(_, s)| {
+                self.emissive_textures
+                    .get(s.material as usize)
+                    .is_some_and(Option::is_some)
+            }) {
+                return Err(CoreError::InvalidMaterial {
+                    material: s.material as usize,
+                    reason: format!(
+                        "shape {i} uses it, but emissive textures apply to meshes only \
+                         (analytic shapes are sampled as lights of constant radiance)"
+                    ),
+                });
+            }
             validate::motion_references(&self.motion, self.instances.len(), self.shapes.len())?;
             for (m, map) in self.normal_maps.iter().enumerate() {
                 if let Some(map) = map
@@ -163,16 +187,17 @@ impl CpuCore {
                     }
                 })
                 .collect();
+            let emissive: Vec<EmitterTriangle> = self.emissive_triangles().collect();
             let emitters = Emitters::build(
                 &self.lights,
                 &self.emission,
                 &self.shapes,
-                self.emissive_triangles(),
+                emissive.iter().copied(),
                 &self.environment,
                 &self.textures,
             );
             let point_emitters =
-                point_emitters::build(self.emissive_triangles(), &self.emission, &self.shapes);
+                point_emitters::build(emissive.into_iter(), &self.emission, &self.shapes);
             self.world = Some(World {
                 accel,
                 instances,
@@ -182,8 +207,9 @@ impl CpuCore {
                 lights: self.lights.clone(),
                 emitters,
                 emission: self.emission.clone(),
+                emissive_textures: self.emissive_textures.clone(),
                 environment: self.environment,
-                textures: self.textures.clone(),
+                textures: Arc::clone(&self.textures),
                 camera_motion: self
                     .motion
                     .iter()
@@ -198,8 +224,9 @@ impl CpuCore {
         Ok(self.world.as_ref().expect("assembled above"))
     }
 
-    /// The world-space triangles of every instance whose material emits, in primitive-id
-    /// order (the order [`SceneAccel::build`] numbers them); nothing when no material emits.
+    /// The world-space triangles of every instance whose material emits, with their emission
+    /// and emissive texture, in primitive-id order (the order [`SceneAccel::build`] numbers
+    /// them); nothing when no material emits.
     fn emissive_triangles(&self) -> impl Iterator<Item = EmitterTriangle> + '_ {
         let emits = |m: u32| self.emission.get(m as usize).is_some_and(|e| !e.is_black());
         let any = self.emission.iter().any(|e| !e.is_black());
@@ -217,10 +244,18 @@ impl CpuCore {
                     .zip(&mesh.accel.triangles)
                     .enumerate()
                     .filter(move |(_, (sh, _))| emits(sh.material))
-                    .map(move |(i, (sh, v))| EmitterTriangle {
-                        prim: start + i as u32,
-                        vertices: v.map(|p| m.transform_point3(p)),
-                        material: sh.material,
+                    .map(move |(i, (sh, v))| {
+                        EmitterTriangle::new(
+                            start + i as u32,
+                            v.map(|p| m.transform_point3(p)),
+                            sh.uvs,
+                            self.emission[sh.material as usize],
+                            self.emissive_textures
+                                .get(sh.material as usize)
+                                .copied()
+                                .flatten(),
+                            &self.textures,
+                        )
                     })
             })
     }
@@ -233,7 +268,7 @@ impl CpuCore {
         }
         let shared = Arc::new(cutout::CutoutMaterials {
             materials: self.materials.clone(),
-            textures: self.textures.clone(),
+            textures: Arc::clone(&self.textures),
         });
         let per_mesh: Vec<Option<cutout::Cutout>> = self
             .meshes
@@ -338,7 +373,7 @@ impl RenderCore for CpuCore {
         for (i, t) in textures.iter().enumerate() {
             texture::validate(i, t)?;
         }
-        self.textures = textures.to_vec();
+        self.textures = textures.into();
         self.world = None;
         Ok(())
     }
@@ -382,6 +417,31 @@ impl RenderCore for CpuCore {
             });
         }
         self.emission = emission.to_vec();
+        self.world = None;
+        Ok(())
+    }
+
+    fn set_emissive_textures(
+        &mut self,
+        emissive_textures: &[Option<EmissiveTexture>],
+    ) -> Result<(), CoreError> {
+        for (m, map) in emissive_textures.iter().enumerate() {
+            if let Some(map) = map
+                && !map.uv_transform.is_finite()
+            {
+                return Err(CoreError::InvalidTexture {
+                    texture: Some(map.texture as usize),
+                    reason: format!(
+                        "the emissive texture of material {m} has a non-finite uv transform"
+                    ),
+                });
+            }
+        }
+        self.emissive_textures = if emissive_textures.iter().all(Option::is_none) {
+            Vec::new()
+        } else {
+            emissive_textures.to_vec()
+        };
         self.world = None;
         Ok(())
     }

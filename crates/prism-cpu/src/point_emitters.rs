@@ -96,9 +96,10 @@ impl PointEmitter {
     }
 }
 
-/// The point emitters of the emissive triangles `triangles` (in primitive order; `emission`
-/// per material) and of the emissive sphere and disk shapes of `shapes` (boxes and planes are
-/// not emitters, as for the `cook` integrator's sampling).
+/// The point emitters of the emissive triangles `triangles` (in primitive order; each of
+/// its mean radiance [`EmitterTriangle::mean`], so an emissive texture counts by its mean
+/// over the triangle) and of the emissive sphere and disk shapes of `shapes` (`emission` per
+/// material; boxes and planes are not emitters, as for the `cook` integrator's sampling).
 pub fn build(
     triangles: impl Iterator<Item = EmitterTriangle>,
     emission: &[Rgb],
@@ -110,7 +111,7 @@ pub fn build(
             let [a, b, c] = t.vertices;
             let n = (b - a).cross(c - a);
             let area = 0.5 * n.length();
-            let l = emitted(t.material);
+            let l = t.mean;
             (area > 0.0 && area.is_finite() && !l.is_black())
                 .then(|| ((a + b + c) / 3.0, n.normalize(), area, l))
         })
@@ -170,19 +171,16 @@ pub fn build(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use prism_math::Vec2;
 
-    fn tri(prim: u32, vertices: [Vec3; 3]) -> EmitterTriangle {
-        EmitterTriangle {
-            prim,
-            vertices,
-            material: 0,
-        }
+    fn tri(prim: u32, vertices: [Vec3; 3], l: Rgb) -> EmitterTriangle {
+        EmitterTriangle::new(prim, vertices, [Vec2::ZERO; 3], l, None, &[])
     }
 
     #[test]
     fn a_triangle_is_a_two_sided_lambertian_point_at_its_centroid() {
         let l = Rgb::new(1.0, 2.0, 3.0);
-        let t = tri(0, [Vec3::ZERO, Vec3::X * 2.0, Vec3::Z * 2.0]);
+        let t = tri(0, [Vec3::ZERO, Vec3::X * 2.0, Vec3::Z * 2.0], l);
         let e = build([t].into_iter(), &[l], &[]);
         assert_eq!(e.len(), 1);
         let c = Vec3::new(2.0 / 3.0, 0.0, 2.0 / 3.0);
@@ -210,6 +208,7 @@ mod tests {
                         Vec3::new(x + 1.0, 0.0, 0.0),
                         Vec3::new(x, 0.0, 1.0),
                     ],
+                    Rgb::WHITE,
                 )
             })
             .collect();

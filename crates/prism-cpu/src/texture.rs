@@ -1,6 +1,8 @@
 //! Texture lookups: glTF wrap modes, bilinear filtering, textured albedo and alpha masks.
 
-use prism_core::{Albedo, CoreError, Environment, Material, Texture, Wrap};
+use prism_core::{
+    Albedo, CoreError, EmissiveTexture, Environment, Material, MetallicRoughnessMap, Texture, Wrap,
+};
 use prism_math::{Rgb, Vec2, Vec3};
 
 /// A continuous texel coordinate `x` (texel centres at `i + ½`) wrapped onto `0..n`:
@@ -68,6 +70,35 @@ pub fn albedo(albedo: &Albedo, p: Vec3, uv: Vec2, textures: &[Texture]) -> Rgb {
     }
 }
 
+/// The specularity and perceptual roughness of a partially specular material at surface
+/// coordinates `uv`: read from its metallic-roughness map when it has one
+/// ([`MetallicRoughnessMap::specular`] of the bilinear texel), else its own `specularity` and
+/// `roughness` unchanged.
+#[inline]
+pub fn specular(
+    specularity: f32,
+    roughness: f32,
+    map: Option<&MetallicRoughnessMap>,
+    uv: Vec2,
+    textures: &[Texture],
+) -> (f32, f32) {
+    match map {
+        None => (specularity, roughness),
+        Some(map) => map.specular(sample(
+            &textures[map.texture as usize],
+            map.uv_transform.apply(uv),
+        )),
+    }
+}
+
+/// The texel of an emissive texture at surface coordinates `uv`, as the factor that
+/// multiplies the material's emission.
+#[inline]
+pub fn emissive(map: &EmissiveTexture, uv: Vec2, textures: &[Texture]) -> Rgb {
+    let t = sample(&textures[map.texture as usize], map.uv_transform.apply(uv));
+    Rgb::new(t[0], t[1], t[2])
+}
+
 /// Whether `material` exists at surface coordinates `uv` under its alpha mask (always true
 /// for a material without one). For the traversal-time alpha test.
 pub fn alpha_covered(material: &Material, uv: Vec2, textures: &[Texture]) -> bool {
@@ -108,10 +139,12 @@ pub fn validate(index: usize, texture: &Texture) -> Result<(), CoreError> {
     Ok(())
 }
 
-/// Every textured albedo and the environment map name a texture that exists, and the
-/// textures used as reflectance (albedo, coverage) hold values in `[0, 1]`.
+/// Every textured albedo, metallic-roughness map, emissive texture (`emissive`, by material)
+/// and the environment map name a texture that exists, and the textures used as reflectance
+/// (albedo, coverage, metallic and roughness, emission factor) hold values in `[0, 1]`.
 pub fn references(
     materials: &[Material],
+    emissive: &[Option<EmissiveTexture>],
     environment: &Environment,
     textures: &[Texture],
 ) -> Result<(), CoreError> {
@@ -133,6 +166,34 @@ pub fn references(
             match reflectance.get_mut(*texture as usize) {
                 Some(r) => *r = true,
                 None => return Err(missing(*texture, format!("material {m}"))),
+            }
+        }
+        if let Material::PartialSpecular {
+            metallic_roughness: Some(map),
+            ..
+        } = material
+        {
+            match reflectance.get_mut(map.texture as usize) {
+                Some(r) => *r = true,
+                None => {
+                    return Err(missing(
+                        map.texture,
+                        format!("the metallic-roughness map of material {m}"),
+                    ));
+                }
+            }
+        }
+    }
+    for (m, map) in emissive.iter().enumerate() {
+        if let Some(map) = map {
+            match reflectance.get_mut(map.texture as usize) {
+                Some(r) => *r = true,
+                None => {
+                    return Err(missing(
+                        map.texture,
+                        format!("the emissive texture of material {m}"),
+                    ));
+                }
             }
         }
     }
@@ -212,8 +273,8 @@ mod tests {
         assert!(alpha_covered(&m, Vec2::new(0.75, 0.5), &textures));
         assert!(!alpha_covered(&m, Vec2::new(0.25, 0.5), &textures));
         let env = Environment::default();
-        assert!(references(&[m], &env, &textures).is_ok());
-        assert!(references(&[m], &env, &[]).is_err());
+        assert!(references(&[m], &[], &env, &textures).is_ok());
+        assert!(references(&[m], &[], &env, &[]).is_err());
         // HDR texels are fine for the environment, not for a reflectance.
         let hdr =
             [Texture::new(1, 1, vec![[4.0, 2.0, 1.0, 1.0]], Wrap::Clamp, Wrap::Clamp).unwrap()];
@@ -222,8 +283,8 @@ mod tests {
             texture: 0,
             scale: Rgb::WHITE,
         };
-        assert!(references(&[], &sky, &hdr).is_ok());
-        assert!(references(&[m], &sky, &hdr).is_err());
-        assert!(references(&[], &sky, &[]).is_err());
+        assert!(references(&[], &[], &sky, &hdr).is_ok());
+        assert!(references(&[m], &[], &sky, &hdr).is_err());
+        assert!(references(&[], &[], &sky, &[]).is_err());
     }
 }

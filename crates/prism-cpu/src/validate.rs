@@ -143,8 +143,17 @@ pub fn material(index: usize, m: &Material) -> Result<(), CoreError> {
             Material::PartialSpecular {
                 albedo,
                 specularity,
+                metallic_roughness,
                 ..
-            } => albedo_ok(albedo) && (0.0..=1.0).contains(specularity),
+            } => {
+                albedo_ok(albedo)
+                    && (0.0..=1.0).contains(specularity)
+                    && metallic_roughness.is_none_or(|map| {
+                        (0.0..=1.0).contains(&map.metallic)
+                            && (0.0..=1.0).contains(&map.roughness)
+                            && map.uv_transform.is_finite()
+                    })
+            }
             Material::Dielectric {
                 ior, absorption, ..
             } => {

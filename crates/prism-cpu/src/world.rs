@@ -6,7 +6,8 @@ use crate::emitters::Emitters;
 use crate::point_emitters::PointEmitter;
 use crate::shape;
 use prism_core::{
-    Albedo, CoreTri, Environment, Light, Material, Motion, NormalMap, Shape, Texture,
+    Albedo, CoreTri, EmissiveTexture, Environment, Light, Material, MetallicRoughnessMap, Motion,
+    NormalMap, Shape, Texture,
 };
 use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4, offset_ray_origin};
 use std::sync::Arc;
@@ -111,10 +112,13 @@ pub struct World {
     /// Emitted radiance per material (empty, or shorter than the material list, where nothing
     /// emits).
     pub emission: Vec<Rgb>,
+    /// The emissive texture of each material, by material index (shorter, or empty, where
+    /// materials have none): their emission is `emission × texel`.
+    pub emissive_textures: Vec<Option<EmissiveTexture>>,
     /// What escaping rays see.
     pub environment: Environment,
-    /// Textures by index.
-    pub textures: Vec<Texture>,
+    /// Textures by index (shared with the core's copy).
+    pub textures: Arc<[Texture]>,
     /// The camera's keyframed `world_from_camera`, when it moves (see
     /// [`crate::camera::Camera::with_motion`]).
     pub camera_motion: Option<Motion>,
@@ -137,8 +141,29 @@ impl World {
         crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
     }
 
-    /// Whether the albedo of material `material` is an image texture, the only reader of a
-    /// shape's surface coordinates (an unknown index reads none).
+    /// The specularity and perceptual roughness at the surface `surf` of a partially specular
+    /// material with these fields: per texel with a metallic-roughness `map`
+    /// ([`crate::texture::specular`]), else the material's own.
+    #[inline]
+    pub fn specular(
+        &self,
+        specularity: f32,
+        roughness: f32,
+        map: &Option<MetallicRoughnessMap>,
+        surf: &SurfaceHit,
+    ) -> (f32, f32) {
+        crate::texture::specular(
+            specularity,
+            roughness,
+            map.as_ref(),
+            surf.uv,
+            &self.textures,
+        )
+    }
+
+    /// Whether material `material` reads an image texture (its albedo, its metallic-roughness
+    /// map, its emission), the only readers of a shape's surface coordinates (an unknown index
+    /// reads none).
     #[inline]
     fn textured(&self, material: u32) -> bool {
         matches!(
@@ -149,19 +174,43 @@ impl World {
                 } | Material::PartialSpecular {
                     albedo: Albedo::Texture { .. },
                     ..
+                } | Material::PartialSpecular {
+                    metallic_roughness: Some(_),
+                    ..
                 }
             )
-        )
+        ) || self.emissive_texture(material).is_some()
     }
 
-    /// The radiance material `material` emits from both sides of its surfaces (black when
-    /// it does not emit).
+    /// The emissive texture of material `material`, if it has one.
+    #[inline]
+    fn emissive_texture(&self, material: u32) -> Option<&EmissiveTexture> {
+        self.emissive_textures
+            .get(material as usize)
+            .and_then(Option::as_ref)
+    }
+
+    /// The radiance material `material` emits from both sides of its surfaces, before its
+    /// emissive texture (black when it does not emit).
     #[inline]
     pub fn emission(&self, material: u32) -> Rgb {
         self.emission
             .get(material as usize)
             .copied()
             .unwrap_or(Rgb::BLACK)
+    }
+
+    /// The radiance the surface `surf` emits from both sides: its material's
+    /// [`World::emission`] times its emissive texture's texel at `surf.uv` when it has one.
+    #[inline]
+    pub fn emitted(&self, surf: &SurfaceHit) -> Rgb {
+        let e = self.emission(surf.material);
+        match self.emissive_texture(surf.material) {
+            Some(map) if !e.is_black() => {
+                e * crate::texture::emissive(map, surf.uv, &self.textures)
+            }
+            _ => e,
+        }
     }
 
     /// Radiance of the environment seen along unit direction `dir` by a ray that escapes.

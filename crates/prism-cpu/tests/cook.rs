@@ -49,6 +49,7 @@ fn whitted_like_scene() -> CpuCore {
             albedo: Albedo::Constant(Rgb::new(0.2, 0.5, 0.8)),
             specularity: 0.3,
             roughness: 0.0,
+            metallic_roughness: None,
         },
     ];
     let shapes = [
@@ -314,6 +315,7 @@ fn sobol_beats_independent_sampling_at_equal_spp() {
             albedo: Albedo::Constant(Rgb::splat(0.7)),
             specularity: 0.5,
             roughness: 0.3,
+            metallic_roughness: None,
         },
         Material::Mirror {
             tint: Rgb::splat(0.9),

@@ -197,6 +197,7 @@ fn mirror_tints_and_partial_specular_mixes_as_the_lecture_says() {
             roughness: 0.0,
             albedo: Albedo::Constant(rho),
             specularity: s,
+            metallic_roughness: None,
         },
         ball,
         eye,

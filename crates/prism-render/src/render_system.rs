@@ -43,6 +43,7 @@ impl RenderSystem {
         core.set_textures(&scene.textures)?;
         core.set_normal_maps(&scene.normal_maps)?;
         core.set_blend(&scene.blend)?;
+        core.set_emissive_textures(&scene.emissive_textures)?;
         for (index, mesh) in scene.meshes.iter().enumerate() {
             let (vertices, triangles) = mesh_to_core(mesh);
             core.set_mesh(index as u32, &vertices, &triangles)?;
@@ -168,6 +169,7 @@ mod tests {
             motion: Vec::new(),
             normal_maps: Vec::new(),
             blend: Vec::new(),
+            emissive_textures: Vec::new(),
         };
         let mut core = Recorder::default();
         RenderSystem::upload_scene(&scene, &mut core).unwrap();

@@ -17,8 +17,9 @@ use crate::scene::{Mesh, Scene};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::json::validation::{Checked, Validate};
 use prism_core::{
-    Albedo, AlphaMask, Environment, Instance, Light, Material, Motion, MotionTarget, NormalMap,
-    Rgb, Texture, UvTransform, View, Wrap,
+    Albedo, AlphaMask, DIFFUSE_SPECULARITY, EmissiveTexture, Environment, Instance, Light,
+    MIRROR_SPECULARITY, Material, MetallicRoughnessMap, Motion, MotionTarget, NormalMap, Rgb,
+    Texture, UvTransform, View, Wrap,
 };
 use prism_math::{Mat4, Quat, Vec2, Vec3, Vec4};
 use std::collections::{BTreeMap, HashMap};
@@ -91,8 +92,6 @@ struct Loader<'p> {
     ignored: BTreeMap<String, usize>,
     textures: Vec<Texture>,
     texture_cache: HashMap<(usize, bool), Option<u32>>,
-    /// The mean colour of textures reduced to one value, by glTF texture index.
-    mean_cache: HashMap<usize, Option<Rgb>>,
     /// Which accessors and images were read for the scene; the others are checked at the
     /// end, so a broken one is reported although it does not change the image.
     accessors_read: Vec<bool>,
@@ -112,6 +111,8 @@ struct MappedMaterial {
     normal_map: Option<NormalMap>,
     /// Its `alphaMode: BLEND` coverage factor (base colour alpha), if it blends.
     blend: Option<f32>,
+    /// Its emissive texture (glTF `emissiveTexture`, sRGB-decoded), if it emits through one.
+    emissive_texture: Option<EmissiveTexture>,
     /// It emits without an emissive texture: a light source (a lamp's bulb, a Cornell box's
     /// ceiling) rather than a glowing detail, so the scene gets no default light.
     lamp: bool,
@@ -228,7 +229,6 @@ impl<'p> Loader<'p> {
             ignored: BTreeMap::new(),
             textures: Vec::new(),
             texture_cache: HashMap::new(),
-            mean_cache: HashMap::new(),
             accessors_read,
             images_read,
         })
@@ -317,6 +317,7 @@ impl<'p> Loader<'p> {
             uv_set: 0,
             normal_map: None,
             blend: None,
+            emissive_texture: None,
             lamp: false,
         });
 
@@ -534,6 +535,7 @@ impl<'p> Loader<'p> {
             motion,
             normal_maps: Vec::new(),
             blend: Vec::new(),
+            emissive_textures: Vec::new(),
         };
         if mapped.iter().any(|m| m.blend.is_some()) {
             scene.blend = mapped.iter().map(|m| m.blend).collect();
@@ -543,6 +545,9 @@ impl<'p> Loader<'p> {
         }
         if mapped.iter().any(|m| !m.emission.is_black()) {
             scene.emission = mapped.iter().map(|m| m.emission).collect();
+        }
+        if mapped.iter().any(|m| m.emissive_texture.is_some()) {
+            scene.emissive_textures = mapped.iter().map(|m| m.emissive_texture).collect();
         }
         if view.is_none() {
             scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
@@ -1391,27 +1396,6 @@ impl<'p> Loader<'p> {
         t
     }
 
-    /// The mean linear RGB of a glTF texture, for properties Prism reduces to one value;
-    /// the texture is decoded once and not kept. `None`, with a warning, when unreadable.
-    fn texture_mean(&mut self, texture: &gltf::Texture) -> Option<Rgb> {
-        if let Some(m) = self.mean_cache.get(&texture.index()) {
-            return *m;
-        }
-        let mean = match self.decode_texture(texture, false) {
-            Ok(t) => Some(image_texture::mean_rgb(&t)),
-            Err(e) => {
-                self.warnings.push(format!(
-                    "{}: textures[{}]: {e}; the texture is left out",
-                    self.path.display(),
-                    texture.index()
-                ));
-                None
-            }
-        };
-        self.mean_cache.insert(texture.index(), mean);
-        mean
-    }
-
     fn decode_texture(&mut self, texture: &gltf::Texture, srgb: bool) -> Result<Texture, String> {
         let wrap = |w: gltf::texture::WrappingMode| match w {
             gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
@@ -1542,28 +1526,22 @@ impl<'p> Loader<'p> {
             None => None,
         };
         let mean_of = |s: &Self, t: u32| image_texture::mean_rgb(&s.textures[t as usize]);
-        let mut mr_mean = None;
-        if let Some(info) = pbr.metallic_roughness_texture() {
-            mr_mean = self.texture_mean(&info.texture());
-        }
-        let (mut metal, mut rough) = (
+        let (metal_factor, rough_factor) = (
             finite01(pbr.metallic_factor()),
             finite01(pbr.roughness_factor()),
         );
-        if let Some(mean) = mr_mean {
-            metal *= mean.b;
-            rough *= mean.g;
-            self.ignore("metallic-roughness textures are reduced to their mean value");
-        }
+        // Whether `uv_set` is already taken by a texture (Prism meshes carry one uv set).
+        let mut uv_taken = base_texture.is_some();
         let normal_map = match m.normal_texture() {
             Some(info) => {
                 let (uv_transform, set) = self.normal_uv_transform(&info);
-                if base_texture.is_some() && set != uv_set {
+                if uv_taken && set != uv_set {
                     self.ignore(
                         "a normal map reading another TEXCOORD set than the base colour reads                          the base colour's (Prism meshes carry one uv set)",
                     );
                 } else {
                     uv_set = set;
+                    uv_taken = true;
                 }
                 let scale = info.scale();
                 if !scale.is_finite() {
@@ -1578,6 +1556,39 @@ impl<'p> Loader<'p> {
             }
             None => None,
         };
+        // The metallic-roughness texture, read per texel (linear: B metallic, G roughness).
+        let metallic_roughness = match pbr.metallic_roughness_texture() {
+            Some(info) => {
+                let (uv_transform, set) = self.uv_transform(&info);
+                self.texture(&info.texture(), false).map(|texture| {
+                    if uv_taken && set != uv_set {
+                        self.ignore(
+                            "a metallic-roughness texture reading another TEXCOORD set than \
+                             the base colour or normal map reads theirs (Prism meshes carry \
+                             one uv set)",
+                        );
+                    } else {
+                        uv_set = set;
+                        uv_taken = true;
+                    }
+                    MetallicRoughnessMap {
+                        texture,
+                        metallic: metal_factor,
+                        roughness: rough_factor,
+                        uv_transform,
+                    }
+                })
+            }
+            None => None,
+        };
+        // The whole material's metallic and roughness: the factors, times the texture's mean.
+        let (metal, rough) = match &metallic_roughness {
+            Some(map) => {
+                let mean = mean_of(self, map.texture);
+                (metal_factor * mean.b, rough_factor * mean.g)
+            }
+            None => (metal_factor, rough_factor),
+        };
         if m.occlusion_texture().is_some() {
             self.ignore("occlusion textures are ignored (a ray tracer computes occlusion)");
         }
@@ -1588,22 +1599,28 @@ impl<'p> Loader<'p> {
         } else {
             Rgb::BLACK
         };
-        let emission = match m.emissive_texture() {
+        // The emissive texture multiplies the emission per texel (sRGB-decoded); an
+        // unreadable one is left out with a warning (`Self::texture`).
+        let emissive_texture = match m.emissive_texture() {
             Some(info) if !emission.is_black() => {
-                self.ignore("emissive textures are reduced to their mean colour");
-                match self.decode_texture(&info.texture(), true) {
-                    Ok(t) => emission * image_texture::mean_rgb(&t),
-                    Err(e) => {
-                        self.warnings.push(format!(
-                            "{}: textures[{}]: {e}; the emissive texture is left out",
-                            self.path.display(),
-                            info.texture().index()
-                        ));
-                        emission
+                let (uv_transform, set) = self.uv_transform(&info);
+                self.texture(&info.texture(), true).map(|texture| {
+                    if uv_taken && set != uv_set {
+                        self.ignore(
+                            "an emissive texture reading another TEXCOORD set than the other \
+                             textures of its material reads theirs (Prism meshes carry one uv \
+                             set)",
+                        );
+                    } else {
+                        uv_set = set;
                     }
-                }
+                    EmissiveTexture {
+                        texture,
+                        uv_transform,
+                    }
+                })
             }
-            _ => emission,
+            _ => None,
         };
         let lamp = !emission.is_black() && m.emissive_texture().is_none();
         let transmission = m.transmission().map_or(0.0, |t| {
@@ -1647,6 +1664,12 @@ impl<'p> Loader<'p> {
             None => Albedo::Constant(factor),
         };
         let material = if transmission > 0.0 {
+            if metallic_roughness.is_some() {
+                self.ignore(
+                    "the metallic-roughness texture of transmissive materials is reduced to its \
+                     mean roughness",
+                );
+            }
             let mut ior = m.ior().unwrap_or(1.5);
             if !ior.is_finite() || ior < 1.0 {
                 self.ignore("an IOR below 1 is raised to 1");
@@ -1699,9 +1722,20 @@ impl<'p> Loader<'p> {
                     roughness: rough,
                 }
             }
+        } else if let Some(map) = metallic_roughness
+            && specularity_bound(&self.textures[map.texture as usize], &map) > DIFFUSE_SPECULARITY
+        {
+            // Per-texel metallic and roughness: a partial specular whose `s` and roughness
+            // the core reads per hit (mirror where s ≥ 0.98, diffuse where s ≤ 0.02).
+            Material::PartialSpecular {
+                albedo,
+                specularity: (metal * (1.0 - rough) * (1.0 - rough)).clamp(0.0, 1.0),
+                roughness: rough,
+                metallic_roughness: Some(map),
+            }
         } else {
             let s = metal * (1.0 - rough) * (1.0 - rough);
-            if s >= 0.98 {
+            if s >= MIRROR_SPECULARITY {
                 let tint = match base_texture {
                     Some((t, _)) => factor * mean_of(self, t),
                     None => factor,
@@ -1713,11 +1747,12 @@ impl<'p> Loader<'p> {
                     tint,
                     roughness: rough,
                 }
-            } else if s > 0.02 {
+            } else if s > DIFFUSE_SPECULARITY {
                 Material::PartialSpecular {
                     albedo,
                     specularity: s,
                     roughness: rough,
+                    metallic_roughness: None,
                 }
             } else {
                 Material::Diffuse { albedo }
@@ -1730,9 +1765,23 @@ impl<'p> Loader<'p> {
             uv_set,
             normal_map,
             blend,
+            emissive_texture,
             lamp,
         })
     }
+}
+
+/// An upper bound of the specularity `s = m·(1 − r)²` anywhere on a surface under the
+/// metallic-roughness map `map` of texture `texture`: `s` grows with `m` and falls with `r`,
+/// and bilinear filtering stays within the texels' range, so `s(max m, min r)` bounds it.
+fn specularity_bound(texture: &Texture, map: &MetallicRoughnessMap) -> f32 {
+    let (mut m, mut r) = (0.0f32, 1.0f32);
+    for t in texture.texels() {
+        m = m.max(t[2]);
+        r = r.min(t[1]);
+    }
+    let (m, r) = (map.metallic * m, map.roughness * r);
+    m * (1.0 - r) * (1.0 - r)
 }
 
 /// The JSON chunk and the optional BIN chunk of a GLB container, every length checked.

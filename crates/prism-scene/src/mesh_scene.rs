@@ -69,6 +69,7 @@ pub fn single_mesh_scene(
         motion: Vec::new(),
         normal_maps: Vec::new(),
         blend: Vec::new(),
+        emissive_textures: Vec::new(),
     };
     scene.camera = framing::framing_camera(framing::scene_bounds(&scene));
     // A scene whose materials emit is lit by them (a Cornell box's ceiling), not by the

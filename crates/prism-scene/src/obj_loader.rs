@@ -315,6 +315,7 @@ fn map_material(
                 albedo,
                 specularity: (ks.r + ks.g + ks.b) / 3.0,
                 roughness: 0.0,
+                metallic_roughness: None,
             }
         }
     };

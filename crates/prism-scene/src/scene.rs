@@ -1,7 +1,10 @@
 //! The scene model the render system owns: everything needed to render, independent of the
 //! file it came from, and independent of any core's layout.
 
-use prism_core::{Environment, Instance, Light, Material, Motion, NormalMap, Shape, Texture, View};
+use prism_core::{
+    EmissiveTexture, Environment, Instance, Light, Material, Motion, NormalMap, Shape, Texture,
+    View,
+};
 use prism_math::{Rgb, Vec2, Vec3, Vec4};
 
 /// An indexed triangle mesh in object space.
@@ -50,6 +53,10 @@ pub struct Scene {
     /// `Ke`): empty when nothing emits, else one per material. Seen by both integrators; lights
     /// for both (area-sampled by `cook`, point emitters in `whitted`).
     pub emission: Vec<Rgb>,
+    /// The emissive texture of each material (glTF `emissiveTexture`, sRGB-decoded), whose
+    /// texels multiply its `emission` per hit ([`prism_core::RenderCore::set_emissive_textures`]):
+    /// empty when no material has one, else one entry per material.
+    pub emissive_textures: Vec<Option<EmissiveTexture>>,
     /// Keyframed motion of the camera, instances and shapes over the shutter
     /// (`camera.shutter_open ..= camera.shutter_close`); empty when nothing moves.
     pub motion: Vec<Motion>,

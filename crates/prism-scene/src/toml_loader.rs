@@ -16,8 +16,8 @@ use crate::toml_format::{
     SphereLightToml, SphereToml, SpotLightToml, TransformToml, TriangleToml, Triple,
 };
 use prism_core::{
-    Albedo, Environment, Instance, Light, Material, Motion, MotionTarget, NormalMap, Shape,
-    ShapeGeometry, Texture, TransformKey, View,
+    Albedo, EmissiveTexture, Environment, Instance, Light, Material, Motion, MotionTarget,
+    NormalMap, Shape, ShapeGeometry, Texture, TransformKey, View,
 };
 use prism_math::{Mat4, Rgb, Vec2, Vec3};
 use serde::Deserialize;
@@ -150,6 +150,8 @@ struct Builder {
     motion: Vec<Motion>,
     /// Normal maps of included materials (index, map); TOML materials have none.
     normal_maps: Vec<(u32, NormalMap)>,
+    /// Emissive textures by material index (from included glTF files).
+    emissive_textures: Vec<(u32, EmissiveTexture)>,
     /// BLEND coverage of included materials (index, alpha factor); TOML materials have none.
     blend: Vec<(u32, f32)>,
     warnings: Vec<Problem>,
@@ -294,6 +296,15 @@ impl Builder {
             }
             n
         };
+        let emissive_textures = if self.emissive_textures.is_empty() {
+            Vec::new()
+        } else {
+            let mut n = vec![None; self.materials.len()];
+            for &(i, map) in &self.emissive_textures {
+                n[i as usize] = Some(map);
+            }
+            n
+        };
         let blend = if self.blend.is_empty() {
             Vec::new()
         } else {
@@ -317,6 +328,7 @@ impl Builder {
             motion: std::mem::take(&mut self.motion),
             normal_maps,
             blend,
+            emissive_textures,
         }
     }
 
@@ -378,6 +390,15 @@ impl Builder {
                         ..*map
                     };
                     self.normal_maps.push((material_base + i as u32, map));
+                }
+            }
+            for (i, map) in scene.emissive_textures.iter().enumerate() {
+                if let Some(map) = map {
+                    let map = EmissiveTexture {
+                        texture: map.texture + texture_base,
+                        ..*map
+                    };
+                    self.emissive_textures.push((material_base + i as u32, map));
                 }
             }
             for (i, alpha) in scene.blend.iter().enumerate() {
@@ -692,6 +713,7 @@ impl Builder {
                         albedo: albedo(m.color, m.checker, body_span, &ctx)?,
                         specularity: s.value,
                         roughness: roughness(&m.roughness, &ctx)?,
+                        metallic_roughness: None,
                     };
                     (material, m.emission)
                 }
@@ -1480,6 +1502,13 @@ const MAX_INCLUDE_DEPTH: u32 = 8;
 
 /// Shifts the texture indices a material refers to by `base`.
 fn reindex_textures(m: &mut Material, base: u32) {
+    if let Material::PartialSpecular {
+        metallic_roughness: Some(map),
+        ..
+    } = m
+    {
+        map.texture += base;
+    }
     let albedo = match m {
         Material::Diffuse { albedo } | Material::PartialSpecular { albedo, .. } => albedo,
         _ => return,

@@ -154,7 +154,8 @@ fn partial_specular() {
         Material::PartialSpecular {
             roughness: 0.0,
             albedo: Albedo::Constant(Rgb::splat(0.5)),
-            specularity: 0.3
+            specularity: 0.3,
+            metallic_roughness: None,
         }
     );
 }

@@ -17,7 +17,7 @@ mod triangles;
 use prism_core::{Environment, Light, Shape, ShapeGeometry, Texture};
 use prism_math::{Ray, Rgb, Vec2, Vec3};
 pub use sky::Sky;
-pub use triangles::{EmissiveTriangles, EmitterTriangle};
+pub use triangles::{EmissiveTriangles, EmitterTriangle, mean_texel};
 
 /// One light sample seen from a shading point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -72,7 +72,7 @@ impl Emitters {
     /// Built once per world from the lights (only the area lights are kept), the emitted
     /// radiance per material, the analytic shapes (the spheres and disks whose material
     /// emits are kept; emissive boxes and planes are seen by rays but not sampled), the
-    /// world-space triangles of every instance with their material and primitive id (only
+    /// world-space triangles of every instance with their emission and primitive id (only
     /// emissive ones are kept), and the environment with the textures it may name.
     pub fn build(
         lights: &[Light],
@@ -120,7 +120,7 @@ impl Emitters {
         let triangles = if emission.iter().all(|e| e.is_black()) {
             None
         } else {
-            EmissiveTriangles::build(emission, triangles)
+            EmissiveTriangles::build(triangles)
         };
         Self {
             area_lights,
@@ -181,7 +181,8 @@ impl Emitters {
     /// and `u_pick` (1-D, picks the emissive triangle). `n` is the unit normal on the side
     /// being lit (facing the incoming ray), or zero when there is none: the constant
     /// environment is sampled cosine-weighted about it, so it must not point away from the
-    /// hemisphere that reflects; the other strategies ignore it. `None` when the sample
+    /// hemisphere that reflects; the other strategies ignore it. `textures` are the world's
+    /// (emissive triangles read their emissive textures there). `None` when the sample
     /// carries nothing (behind a flat light, inside a sphere light, a black texel…).
     pub fn sample(
         &self,
@@ -190,11 +191,12 @@ impl Emitters {
         n: Vec3,
         u: Vec2,
         u_pick: f32,
+        textures: &[Texture],
     ) -> Option<EmitterSample> {
         match self.strategy(strategy) {
             Strategy::AreaLight(_) => area::sample(&self.area_lights[strategy].1, p, u),
             Strategy::EmissiveShape(_) => area::sample(&self.shape_light(strategy, p), p, u),
-            Strategy::EmissiveTriangles => self.triangles.as_ref()?.sample(p, u, u_pick),
+            Strategy::EmissiveTriangles => self.triangles.as_ref()?.sample(p, u, u_pick, textures),
             Strategy::Environment => self.sky.as_ref()?.sample(n, u),
         }
     }

@@ -28,7 +28,7 @@ fn irradiance(e: &Emitters, strategy: usize, p: Vec3, n: Vec3, n2: usize, picks:
     for k in 0..picks {
         let u_pick = (k as f32 + 0.5) / picks as f32;
         for u in grid(n2) {
-            if let Some(s) = e.sample(strategy, p, n, u, u_pick) {
+            if let Some(s) = e.sample(strategy, p, n, u, u_pick, &[]) {
                 assert!((s.wi.length() - 1.0).abs() < 1e-4, "{s:?}");
                 assert!(s.radiance_over_pdf.is_finite() && s.distance > 0.0, "{s:?}");
                 sum += s.radiance_over_pdf * s.wi.dot(n).max(0.0);
@@ -48,7 +48,7 @@ fn irradiance_jittered(e: &Emitters, p: Vec3, n: Vec3, n2: usize) -> Rgb {
     for k in 0..n2 * n2 {
         let cell = Vec2::new((k % n2) as f32, (k / n2) as f32);
         let u = (cell + rng.next_2d()) / n2 as f32;
-        if let Some(s) = e.sample(0, p, n, u, 0.5) {
+        if let Some(s) = e.sample(0, p, n, u, 0.5, &[]) {
             sum += s.radiance_over_pdf * s.wi.dot(n).max(0.0);
         }
     }
@@ -123,7 +123,8 @@ fn sphere_light_estimator_matches_pi_l_sin2_alpha_cos_theta() {
             Vec3::new(0.0, 1000.5, 0.0),
             Vec3::Y,
             Vec2::splat(0.5),
-            0.5
+            0.5,
+            &[]
         )
         .is_none()
     );
@@ -143,7 +144,7 @@ fn disk_light_on_axis_matches_pi_l_r2_over_r2_plus_h2() {
     assert!(close(got, want, 1e-3), "{got} vs {want}");
     // One-sided: from above (behind it) nothing.
     let above = Vec3::new(0.1, 2.0 * h, 0.0);
-    assert!(grid(8).all(|u| e.sample(0, above, Vec3::NEG_Y, u, 0.5).is_none()));
+    assert!(grid(8).all(|u| e.sample(0, above, Vec3::NEG_Y, u, 0.5, &[]).is_none()));
 }
 
 #[test]
@@ -174,18 +175,24 @@ fn rect_light_estimator_matches_lamberts_polygon_formula() {
     assert!(close(got, want, 2e-3), "{got} vs {want}");
     // Behind it: nothing.
     assert!(
-        e.sample(0, Vec3::new(0.0, 5.0, 0.0), Vec3::Y, Vec2::splat(0.5), 0.5)
-            .is_none()
+        e.sample(
+            0,
+            Vec3::new(0.0, 5.0, 0.0),
+            Vec3::Y,
+            Vec2::splat(0.5),
+            0.5,
+            &[]
+        )
+        .is_none()
     );
 }
 
 #[test]
 fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
     let emission = [Rgb::BLACK, Rgb::new(4.0, 2.0, 1.0), Rgb::splat(0.5)];
-    let t = |prim, vertices, material| EmitterTriangle {
-        prim,
-        vertices,
-        material,
+    let t = |prim, vertices, material: usize| {
+        let l = emission.get(material).copied().unwrap_or(Rgb::BLACK);
+        EmitterTriangle::new(prim, vertices, [Vec2::ZERO; 3], l, None, &[])
     };
     let a = [
         Vec3::new(-1.0, 2.0, 0.0),
@@ -231,7 +238,7 @@ fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
     // density agrees (the two triangles do not overlap as seen from p).
     for u in grid(8) {
         for u_pick in [0.05, 0.99] {
-            let s = e.sample(0, p, n, u, u_pick).unwrap();
+            let s = e.sample(0, p, n, u, u_pick, &[]).unwrap();
             let q = p + s.distance * s.wi;
             let (prim, l) = if u_pick < 0.5 {
                 (3, emission[1])
@@ -256,6 +263,139 @@ fn emissive_triangles_picked_by_power_sum_to_the_polygon_irradiance() {
     );
 }
 
+/// Emissive triangles through an emissive texture `[white, white, black, black]` (clamped):
+/// one triangle reads only white texels, one only black, one crosses the bilinear ramp.
+fn textured_triangles(l: Rgb) -> (Vec<Texture>, [EmitterTriangle; 3], [[Vec3; 3]; 3]) {
+    let (w, k) = ([1.0; 4], [0.0, 0.0, 0.0, 1.0]);
+    let textures = vec![Texture::new(4, 1, vec![w, w, k, k], Wrap::Clamp, Wrap::Clamp).unwrap()];
+    let map = prism_core::EmissiveTexture {
+        texture: 0,
+        uv_transform: prism_core::UvTransform::IDENTITY,
+    };
+    let lit = [
+        Vec3::new(-1.0, 2.0, -0.5),
+        Vec3::new(0.0, 2.0, -1.0),
+        Vec3::new(-0.5, 2.5, 0.5),
+    ];
+    let dark = [
+        Vec3::new(0.5, 2.0, 0.0),
+        Vec3::new(1.5, 2.0, 0.0),
+        Vec3::new(0.5, 2.0, 1.0),
+    ];
+    let ramp = [
+        Vec3::new(-1.0, 1.5, 1.0),
+        Vec3::new(1.0, 1.5, 1.0),
+        Vec3::new(0.0, 1.5, 2.0),
+    ];
+    let u = |a: f32, b: f32, c: f32| [a, b, c].map(|u| Vec2::new(u, 0.5));
+    let t = |prim, v, uvs| EmitterTriangle::new(prim, v, uvs, l, Some(map), &textures);
+    let tris = [
+        t(0, lit, u(0.0, 0.3, 0.1)),
+        t(1, dark, u(0.7, 1.0, 0.9)),
+        t(2, ramp, u(0.0, 1.0, 0.5)),
+    ];
+    (textures, tris, [lit, dark, ramp])
+}
+
+#[test]
+fn a_half_black_emissive_texture_lights_as_its_lit_half() {
+    let l = Rgb::new(4.0, 2.0, 1.0);
+    let (textures, [lit, dark, ramp], [lit_v, _, ramp_v]) = textured_triangles(l);
+    // The all-black triangle is not a light; the others are, picked by their mean.
+    assert_eq!(dark.mean, Rgb::BLACK);
+    assert_eq!(lit.mean, l);
+    assert!(ramp.mean.r > 0.0 && ramp.mean.r < l.r, "{:?}", ramp.mean);
+    let e = Emitters::build(
+        &[],
+        &[l],
+        &[],
+        [lit, dark],
+        &Environment::default(),
+        &textures,
+    );
+    assert_eq!(e.emissive_triangles().map(|t| t.len()), Some(1));
+    let (p, n) = (Vec3::new(0.2, 0.0, 0.1), Vec3::Y);
+    let got = irradiance_with(&e, p, n, 32, 64, &textures);
+    let want = l * polygon_irradiance(&lit_v, p, n);
+    for (g, w) in got.to_array().into_iter().zip(want.to_array()) {
+        assert!(close(g, w, 2e-3), "{got:?} vs {want:?}");
+    }
+    // Across the ramp, each sampled point carries its own texel: the estimator's expectation
+    // is the irradiance of the ramp's radiance, integrated here over the triangle's area.
+    let e = Emitters::build(
+        &[],
+        &[l],
+        &[],
+        [lit, ramp],
+        &Environment::default(),
+        &textures,
+    );
+    let got = irradiance_with(&e, p, n, 64, 256, &textures);
+    let want = l * polygon_irradiance(&lit_v, p, n)
+        + area_irradiance(ramp_v, p, n, 400, |b1, b2| {
+            crate::texture::sample(&textures[0], Vec2::new(b1 + 0.5 * b2, 0.5))[0]
+        }) * l;
+    for (g, w) in got.to_array().into_iter().zip(want.to_array()) {
+        assert!(close(g, w, 3e-3), "{got:?} vs {want:?}");
+    }
+}
+
+/// [`irradiance`] of strategy 0, the emissive triangles reading `textures`.
+fn irradiance_with(
+    e: &Emitters,
+    p: Vec3,
+    n: Vec3,
+    n2: usize,
+    picks: usize,
+    textures: &[Texture],
+) -> Rgb {
+    let mut sum = Rgb::BLACK;
+    for k in 0..picks {
+        let u_pick = (k as f32 + 0.5) / picks as f32;
+        for u in grid(n2) {
+            if let Some(s) = e.sample(0, p, n, u, u_pick, textures) {
+                sum += s.radiance_over_pdf * s.wi.dot(n).max(0.0);
+            }
+        }
+    }
+    sum / (picks * n2 * n2) as f32
+}
+
+/// `∫ f(q) cos θ_p |cos θ_q| / d² dA` over triangle `v` for a radiance factor `f(b1, b2)` of
+/// the barycentric coordinates (`q = v0 + b1 (v1 − v0) + b2 (v2 − v0)`), by the midpoint rule
+/// over `steps²` sub-triangles.
+fn area_irradiance(
+    v: [Vec3; 3],
+    p: Vec3,
+    n: Vec3,
+    steps: usize,
+    f: impl Fn(f32, f32) -> f32,
+) -> f32 {
+    let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+    let c = e1.cross(e2);
+    let (area, nl) = (0.5 * c.length(), c.normalize());
+    let cell = area / (steps * steps) as f32;
+    let mut sum = 0.0f64;
+    let h = 1.0 / steps as f32;
+    let mut add = |b1: f32, b2: f32| {
+        let q = v[0] + b1 * e1 + b2 * e2;
+        let to = q - p;
+        let d2 = to.length_squared();
+        let wi = to / d2.sqrt();
+        let g = wi.dot(n).max(0.0) * wi.dot(nl).abs() / d2;
+        sum += f64::from(f(b1, b2) * g * cell);
+    };
+    for i in 0..steps {
+        for j in 0..steps - i {
+            add((i as f32 + 1.0 / 3.0) * h, (j as f32 + 1.0 / 3.0) * h);
+            if i + j + 1 < steps {
+                add((i as f32 + 2.0 / 3.0) * h, (j as f32 + 2.0 / 3.0) * h);
+            }
+        }
+    }
+    sum as f32
+}
+
 #[test]
 fn constant_environment_gives_pi_l_cosine_weighted_or_uniform() {
     let l = Rgb::new(0.3, 0.6, 0.9);
@@ -267,7 +407,7 @@ fn constant_environment_gives_pi_l_cosine_weighted_or_uniform() {
     let uniform = {
         let mut sum = Rgb::BLACK;
         for u in grid(256) {
-            let s = e.sample(0, p, Vec3::ZERO, u, 0.5).unwrap();
+            let s = e.sample(0, p, Vec3::ZERO, u, 0.5, &[]).unwrap();
             assert_eq!(s.distance, f32::INFINITY);
             sum += s.radiance_over_pdf * s.wi.dot(n).max(0.0);
         }
@@ -343,7 +483,7 @@ fn environment_map_is_importance_sampled_without_bias() {
         let mut toward_block = 0;
         for u in grid(32) {
             // Where the density bounds a black filtered texel the sample carries nothing.
-            let Some(s) = e.sample(0, p, n, u, 0.5) else {
+            let Some(s) = e.sample(0, p, n, u, 0.5, &[]) else {
                 assert_eq!(background, 0.0);
                 continue;
             };
@@ -420,7 +560,7 @@ fn area_light_densities_integrate_to_one_and_match_their_samples() {
         let total = pdf_integral(&e, s, p, Vec3::Y, 1024);
         assert!(close(total, 1.0, 1e-2), "strategy {s}: {total}");
         for u in grid(16) {
-            let smp = e.sample(s, p, Vec3::Y, u, 0.5).unwrap();
+            let smp = e.sample(s, p, Vec3::Y, u, 0.5, &[]).unwrap();
             let l = match lights[s + 1] {
                 Light::Sphere { radiance, .. }
                 | Light::Rect { radiance, .. }
@@ -445,7 +585,7 @@ fn hit_agrees_with_sampled_directions() {
         let e = emitters(&[*light]);
         let p = Vec3::new(0.2, 0.0, 0.3);
         for u in grid(16) {
-            let s = e.sample(0, p, Vec3::Y, u, 0.5).unwrap();
+            let s = e.sample(0, p, Vec3::Y, u, 0.5, &[]).unwrap();
             let (t, l) = e
                 .hit(&Ray::new(p, s.wi))
                 .expect("the sampled direction sees the light");
@@ -503,7 +643,7 @@ fn sphere_light_penumbra_behind_a_box_edge_has_the_similar_triangles_width() {
         let p = Vec3::new(x, 0.0, 0.0);
         let (mut seen, mut all) = (0.0, 0.0);
         for u in grid(96) {
-            let s = e.sample(0, p, Vec3::Y, u, 0.5).unwrap();
+            let s = e.sample(0, p, Vec3::Y, u, 0.5, &[]).unwrap();
             let w = s.radiance_over_pdf.r * s.wi.y;
             all += w;
             if !accel.any_hit(&Ray::segment(p, s.wi, s.distance)) {
@@ -561,7 +701,7 @@ fn importance_sampling_a_sunny_map_beats_cosine_sampling() {
     let n = Vec3::Y;
     let want = map_irradiance(sky, n).r;
     let importance = |u: Vec2| {
-        e.sample(0, Vec3::ZERO, n, u, 0.5)
+        e.sample(0, Vec3::ZERO, n, u, 0.5, &[])
             .map_or(0.0, |s| s.radiance_over_pdf.r * s.wi.dot(n).max(0.0))
     };
     // Cosine-weighted hemisphere sampling: L · π per sample.

@@ -151,7 +151,7 @@ impl<'a> Cook<'a> {
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
         let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
-        let emitted = self.world.emission(surf.material);
+        let emitted = self.world.emitted(&surf);
         let emitted = if emitted.is_black() || from.is_none() {
             emitted
         } else {
@@ -179,10 +179,14 @@ impl<'a> Cook<'a> {
             }
             Material::PartialSpecular {
                 albedo,
-                specularity: s,
+                specularity,
                 roughness,
+                metallic_roughness,
             } => {
                 let rho = self.world.albedo(&albedo, &surf);
+                let (s, roughness) =
+                    self.world
+                        .specular(specularity, roughness, &metallic_roughness, &surf);
                 let mirror = s * rho;
                 let mut l = Rgb::BLACK;
                 if s > 0.0 {
@@ -324,7 +328,8 @@ impl<'a> Cook<'a> {
         for strategy in 0..emitters.strategy_count() {
             let u = sampler.next_2d();
             let u_pick = sampler.next_1d();
-            let Some(ls) = emitters.sample(strategy, surf.p, ns, u, u_pick) else {
+            let Some(ls) = emitters.sample(strategy, surf.p, ns, u, u_pick, &self.world.textures)
+            else {
                 continue;
             };
             let light = LightPoint {
@@ -534,7 +539,9 @@ impl<'a> Cook<'a> {
         for strategy in 0..emitters.strategy_count() {
             let u = sampler.next_2d();
             let u_pick = sampler.next_1d();
-            let Some(ls) = emitters.sample(strategy, surf.p, frame.n, u, u_pick) else {
+            let Some(ls) =
+                emitters.sample(strategy, surf.p, frame.n, u, u_pick, &self.world.textures)
+            else {
                 continue;
             };
             if ng.dot(ls.wi) <= 0.0 {

@@ -107,10 +107,13 @@ impl<'a> Whitted<'a> {
             Material::PartialSpecular {
                 albedo,
                 specularity,
-                ..
+                roughness,
+                metallic_roughness,
             } => {
                 let rho = self.world.albedo(&albedo, &surf);
-                let s = specularity;
+                let (s, _) =
+                    self.world
+                        .specular(specularity, roughness, &metallic_roughness, &surf);
                 let mirror = s * rho;
                 let mut l = Rgb::BLACK;
                 if s > 0.0 {

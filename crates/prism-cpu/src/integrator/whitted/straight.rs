@@ -104,7 +104,7 @@ impl Whitted<'_> {
         let l = if self.world.emission.is_empty() || c == 0.0 {
             l
         } else {
-            let e = self.world.emission(surf.material);
+            let e = self.world.emitted(surf);
             rec.emitted(e);
             e + l
         };
