@@ -69,9 +69,10 @@ pub trait RenderCore: Send {
     }
 
     /// Sets the radiance (W/(m²·sr)) each material emits from both sides of its surfaces, by
-    /// material index; empty (the default) when nothing emits. Emissive triangles are lights
-    /// for integrators that sample areas (`cook`); the `whitted` integrator sees each as a
-    /// point emitter at its centroid.
+    /// material index; empty (the default) when nothing emits. An emissive texture
+    /// ([`RenderCore::set_emissive_textures`]) multiplies it per hit. Emissive triangles are
+    /// lights for integrators that sample areas (`cook`); the `whitted` integrator sees each as
+    /// a point emitter at its centroid.
     /// A core that cannot render emission refuses a non-black set (the default).
     fn set_emission(&mut self, emission: &[Rgb]) -> Result<(), CoreError> {
         if emission.iter().all(|e| e.is_black()) {

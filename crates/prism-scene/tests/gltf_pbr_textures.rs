@@ -22,7 +22,12 @@ fn write_model(dir: &Path) -> std::path::PathBuf {
     png("dull.png", [[0, 40, 0], [0, 200, 0]]);
     png("glow.png", [[255, 255, 255], [128, 0, 0]]);
     let mut bin = Vec::new();
-    for p in [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]] {
+    for p in [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ] {
         p.iter().for_each(|v| bin.extend(v.to_le_bytes()));
     }
     for uv in [[0.0f32, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]] {
@@ -110,7 +115,10 @@ fn metallic_roughness_and_emissive_textures_are_kept_per_texel() {
     assert_eq!(t.texels(), &[[0.0, 0.0, 1.0, 1.0], [0.0, 1.0, 0.0, 1.0]]);
     // The material as a whole keeps its mean (m = 0.5, r = 0.5 · 0.5) for reports.
     assert_eq!(roughness, 0.25);
-    assert!((specularity - 0.5 * 0.75 * 0.75).abs() < 1e-6, "{specularity}");
+    assert!(
+        (specularity - 0.5 * 0.75 * 0.75).abs() < 1e-6,
+        "{specularity}"
+    );
     // Metallic 0 in every texel: diffuse, no map.
     assert!(
         matches!(scene.materials[1], Material::Diffuse { .. }),
@@ -125,7 +133,11 @@ fn metallic_roughness_and_emissive_textures_are_kept_per_texel() {
     let g = scene.textures[glow.texture as usize].texels();
     assert_eq!(g[0], [1.0; 4]);
     // sRGB 128 is linear 0.2158.
-    assert!((g[1][0] - 0.2158).abs() < 1e-3 && g[1][1] == 0.0, "{:?}", g[1]);
+    assert!(
+        (g[1][0] - 0.2158).abs() < 1e-3 && g[1][1] == 0.0,
+        "{:?}",
+        g[1]
+    );
 }
 
 #[test]

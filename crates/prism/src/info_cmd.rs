@@ -59,6 +59,10 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             } => "diffuse (textured)",
             Material::Diffuse { .. } => "diffuse",
             Material::Mirror { .. } => "mirror",
+            Material::PartialSpecular {
+                metallic_roughness: Some(_),
+                ..
+            } => "partial specular (per-texel metallic-roughness)",
             Material::PartialSpecular { .. } => "partial specular",
             Material::Dielectric { .. } => "dielectric",
             Material::ThinDielectric { .. } => "thin-walled dielectric",
@@ -68,8 +72,10 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     println!("  materials: {} ({})", scene.materials.len(), join(&kinds));
     let emissive = scene.emission.iter().filter(|e| !e.is_black()).count();
     if emissive > 0 {
+        let textured = scene.emissive_textures.iter().flatten().count();
         println!(
-            "  emissive materials: {emissive} (lights: area-sampled by cook, point emitters in whitted)"
+            "  emissive materials: {emissive}, {textured} through an emissive texture (lights: \
+             area-sampled by cook, point emitters in whitted)"
         );
     }
     let mut lights: BTreeMap<&str, usize> = BTreeMap::new();
