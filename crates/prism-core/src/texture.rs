@@ -171,6 +171,23 @@ mod tests {
     }
 
     #[test]
+    fn specularity_snaps_to_the_gltf_mapping_kinds() {
+        assert_eq!(specularity(1.0, 0.0), 1.0);
+        assert_eq!(specularity(0.99, 0.0), 1.0);
+        assert_eq!(specularity(1.0, 0.9), 0.0);
+        assert_eq!(specularity(0.0, 0.0), 0.0);
+        assert_eq!(specularity(0.5, 0.5), 0.5 * 0.25);
+        let map = MetallicRoughnessMap {
+            texture: 0,
+            metallic: 0.5,
+            roughness: 0.5,
+            uv_transform: UvTransform::IDENTITY,
+        };
+        // Blue is metallic, green roughness, each times its factor.
+        assert_eq!(map.specular([0.0, 0.4, 1.0, 1.0]), (0.5 * 0.8 * 0.8, 0.2));
+    }
+
+    #[test]
     fn uv_transform_matches_the_extension() {
         // KHR_texture_transform's example: rotation by π/2 maps (1, 0) to (0, −1).
         let t = UvTransform::from_offset_rotation_scale(

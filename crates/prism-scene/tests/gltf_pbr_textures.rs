@@ -165,3 +165,30 @@ fn damaged_helmet_keeps_its_metallic_roughness_and_emissive_textures() {
     let mean = texels.iter().map(|t| t[1] as f64).sum::<f64>() / texels.len() as f64;
     assert!(max > 0.5 && mean < 0.2 * max as f64, "{max} {mean}");
 }
+
+#[test]
+fn included_twice_each_copy_keeps_its_own_textures() {
+    let dir = tempfile::tempdir().unwrap();
+    write_model(dir.path());
+    let toml = "[camera]\nposition = [0, 0, 3]\nlook_at = [0, 0, 0]\nfov_y = 40\n\n\
+                [[lights]]\ntype = \"point\"\nposition = [0, 2, 2]\nintensity = 10\n\n\
+                [[include]]\nfile = \"pbr.gltf\"\n\n\
+                [[include]]\nfile = \"pbr.gltf\"\ntransform = { translate = [2, 0, 0] }\n";
+    let path = dir.path().join("twice.toml");
+    std::fs::write(&path, toml).unwrap();
+    let (scene, _) = load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let per_file = scene.materials.len() / 2;
+    let map_texture = |m: usize| match scene.materials[m] {
+        Material::PartialSpecular {
+            metallic_roughness: Some(map),
+            ..
+        } => map.texture,
+        other => panic!("{other:?}"),
+    };
+    let glow = |m: usize| scene.emissive_textures[m].expect("it glows").texture;
+    let textures_per_file = scene.textures.len() as u32 / 2;
+    assert!(textures_per_file >= 2);
+    assert_eq!(map_texture(per_file), map_texture(0) + textures_per_file);
+    assert_eq!(glow(per_file + 2), glow(2) + textures_per_file);
+    assert_eq!(scene.emission[per_file + 2], scene.emission[2]);
+}
