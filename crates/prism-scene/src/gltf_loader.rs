@@ -1556,9 +1556,37 @@ impl<'p> Loader<'p> {
             }
             None => None,
         };
+        let transmission = m.transmission().map_or(0.0, |t| {
+            let f = finite01(t.transmission_factor());
+            if t.transmission_texture().is_some() {
+                // The texture's red channel scales the factor; a texture means "somewhere".
+                f
+            } else {
+                f
+            }
+        });
+        // A transmissive material takes the metallic-roughness texture's mean roughness: the
+        // texture is decoded for it and not kept.
+        let mut mr_mean = None;
+        if transmission > 0.0
+            && let Some(info) = pbr.metallic_roughness_texture()
+        {
+            self.ignore(
+                "the metallic-roughness texture of transmissive materials is reduced to its \
+                 mean roughness",
+            );
+            match self.decode_texture(&info.texture(), false) {
+                Ok(t) => mr_mean = Some(image_texture::mean_rgb(&t)),
+                Err(e) => self.warnings.push(format!(
+                    "{}: textures[{}]: {e}; the texture is left out",
+                    self.path.display(),
+                    info.texture().index()
+                )),
+            }
+        }
         // The metallic-roughness texture, read per texel (linear: B metallic, G roughness).
         let metallic_roughness = match pbr.metallic_roughness_texture() {
-            Some(info) => {
+            Some(info) if transmission == 0.0 => {
                 let (uv_transform, set) = self.uv_transform(&info);
                 self.texture(&info.texture(), false).map(|texture| {
                     if uv_taken && set != uv_set {
@@ -1579,15 +1607,16 @@ impl<'p> Loader<'p> {
                     }
                 })
             }
-            None => None,
+            _ => None,
         };
         // The whole material's metallic and roughness: the factors, times the texture's mean.
-        let (metal, rough) = match &metallic_roughness {
-            Some(map) => {
+        let (metal, rough) = match (&metallic_roughness, mr_mean) {
+            (Some(map), _) => {
                 let mean = mean_of(self, map.texture);
                 (metal_factor * mean.b, rough_factor * mean.g)
             }
-            None => (metal_factor, rough_factor),
+            (None, Some(mean)) => (metal_factor * mean.b, rough_factor * mean.g),
+            (None, None) => (metal_factor, rough_factor),
         };
         if m.occlusion_texture().is_some() {
             self.ignore("occlusion textures are ignored (a ray tracer computes occlusion)");
@@ -1623,15 +1652,6 @@ impl<'p> Loader<'p> {
             _ => None,
         };
         let lamp = !emission.is_black() && m.emissive_texture().is_none();
-        let transmission = m.transmission().map_or(0.0, |t| {
-            let f = finite01(t.transmission_factor());
-            if t.transmission_texture().is_some() {
-                // The texture's red channel scales the factor; a texture means "somewhere".
-                f
-            } else {
-                f
-            }
-        });
         let alpha_mode = m.alpha_mode();
         let mut invisible = false;
         let mut alpha = None;
@@ -1664,12 +1684,6 @@ impl<'p> Loader<'p> {
             None => Albedo::Constant(factor),
         };
         let material = if transmission > 0.0 {
-            if metallic_roughness.is_some() {
-                self.ignore(
-                    "the metallic-roughness texture of transmissive materials is reduced to its \
-                     mean roughness",
-                );
-            }
             let mut ior = m.ior().unwrap_or(1.5);
             if !ior.is_finite() || ior < 1.0 {
                 self.ignore("an IOR below 1 is raised to 1");
