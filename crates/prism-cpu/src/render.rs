@@ -8,7 +8,7 @@ use crate::integrator::{Integrator, TraceStats};
 use crate::sampler::{IndependentSampler, Sampler, SequenceSampler};
 use crate::world::World;
 use prism_core::{FrameBuffer, RenderProgress, RenderSettings, View};
-use prism_math::{Ray, Vec2};
+use prism_math::{Ray, Rgb, Vec2, Vec3};
 use rayon::prelude::*;
 
 /// Rows per band, the unit of parallel work (and of progress). Two rows of an 800-pixel
@@ -47,39 +47,25 @@ pub fn render_pass(
         .map(|(band, sums)| {
             let mut stats = TraceStats::default();
             let y0 = band as u32 * BAND_ROWS;
-            let pixels = sums
-                .chunks_mut(width as usize)
-                .enumerate()
-                .flat_map(|(row, line)| {
-                    let y = y0 + row as u32;
-                    line.iter_mut()
-                        .enumerate()
-                        .map(move |(x, s)| (x as u32, y, s))
-                });
-            for (x, y, pixel_sum) in pixels {
-                let pixel_index = y as u64 * width as u64 + x as u64;
-                let mut sum = [0.0f64; 3];
-                for s in 0..settings.spp as u64 {
-                    let l = match &cook {
+            for (row, line) in sums.chunks_mut(width as usize).enumerate() {
+                let y = y0 + row as u32;
+                for (chunk, pixels) in line.chunks_mut(RAY_BATCH).enumerate() {
+                    let x0 = (chunk * RAY_BATCH) as u32;
+                    let batch = Batch {
+                        x0,
+                        y,
+                        width,
+                        first_sample,
+                    };
+                    match &cook {
                         Some((cook, camera)) => {
-                            let mut sampler = camera.sampler(pixel_index, first_sample + s);
-                            let (ray, w) = camera.ray(x, y, &mut sampler);
-                            w * cook.radiance(&ray, &mut sampler, &mut stats)
+                            batch.render_cook(cook, camera, settings, pixels, &mut stats)
                         }
                         None => {
-                            let ray =
-                                camera_ray(&camera, settings, pixel_index, x, y, first_sample + s);
-                            integrator.radiance(&ray, &mut stats)
+                            batch.render_plain(&integrator, &camera, settings, pixels, &mut stats)
                         }
-                    };
-                    sum[0] += l.r as f64;
-                    sum[1] += l.g as f64;
-                    sum[2] += l.b as f64;
+                    }
                 }
-                // As `FrameBuffer::add_to_pixel`.
-                pixel_sum[0] += sum[0];
-                pixel_sum[1] += sum[1];
-                pixel_sum[2] += sum[2];
             }
             progress.advance(1);
             stats
@@ -88,6 +74,99 @@ pub fn render_pass(
     frame.end_pass(settings.spp);
     progress.finish();
     total
+}
+
+/// Pixels per batch of camera rays: a batch's camera rays are all made before the first is
+/// traced. Each ray is a chain of dependent divisions and square roots (and the jitter's
+/// hash a chain of multiplications); made one at a time between two traces, each waited for
+/// its own latencies, while a batch of independent ones overlaps them (the camera rays were
+/// 12 % of a frame of the default scene made one by one).
+const RAY_BATCH: usize = 16;
+
+/// A run of at most [`RAY_BATCH`] pixels of one row: `(x0, y)` the first, `first_sample` the
+/// first sample of the pass.
+struct Batch {
+    x0: u32,
+    y: u32,
+    width: u32,
+    first_sample: u64,
+}
+
+impl Batch {
+    /// The index `y · width + x` of the batch's pixel `i`.
+    #[inline]
+    fn pixel_index(&self, i: usize) -> u64 {
+        self.y as u64 * self.width as u64 + (self.x0 + i as u32) as u64
+    }
+
+    /// Adds the sum of `settings.spp` samples of each pixel of the batch (sample order) to
+    /// its entry of `pixels`, the `cook` integrator drawing its camera samples.
+    #[inline]
+    fn render_cook(
+        &self,
+        cook: &crate::integrator::cook::Cook,
+        camera: &CookCamera,
+        settings: &RenderSettings,
+        pixels: &mut [[f64; 3]],
+        stats: &mut TraceStats,
+    ) {
+        for (i, pixel_sum) in pixels.iter_mut().enumerate() {
+            let (x, pixel_index) = (self.x0 + i as u32, self.pixel_index(i));
+            let mut sum = [0.0f64; 3];
+            for s in 0..settings.spp as u64 {
+                let mut sampler = camera.sampler(pixel_index, self.first_sample + s);
+                let (ray, w) = camera.ray(x, self.y, &mut sampler);
+                add(&mut sum, w * cook.radiance(&ray, &mut sampler, stats));
+            }
+            add_sum(pixel_sum, &sum);
+        }
+    }
+
+    /// [`Batch::render_cook`] for the integrators whose camera ray is [`camera_ray`]: per
+    /// sample, the batch's camera rays first, then their traces.
+    #[inline]
+    fn render_plain(
+        &self,
+        integrator: &Integrator,
+        camera: &Camera,
+        settings: &RenderSettings,
+        pixels: &mut [[f64; 3]],
+        stats: &mut TraceStats,
+    ) {
+        let n = pixels.len().min(RAY_BATCH);
+        let mut sums = [[0.0f64; 3]; RAY_BATCH];
+        let mut rays = [Ray::new(Vec3::ZERO, Vec3::NEG_Z); RAY_BATCH];
+        for s in 0..settings.spp as u64 {
+            let sample = self.first_sample + s;
+            for (i, ray) in rays[..n].iter_mut().enumerate() {
+                let x = self.x0 + i as u32;
+                *ray = camera_ray(camera, settings, self.pixel_index(i), x, self.y, sample);
+            }
+            for (ray, sum) in rays[..n].iter().zip(&mut sums) {
+                add(sum, integrator.radiance(ray, stats));
+            }
+        }
+        for (pixel_sum, sum) in pixels.iter_mut().zip(&sums) {
+            add_sum(pixel_sum, sum);
+        }
+    }
+}
+
+/// Adds a sample's value to a pixel's sum of samples (in `f64`).
+#[inline]
+fn add(sum: &mut [f64; 3], l: Rgb) {
+    sum[0] += l.r as f64;
+    sum[1] += l.g as f64;
+    sum[2] += l.b as f64;
+}
+
+/// Adds a pixel's sum of samples to its entry of the frame buffer, as
+/// `FrameBuffer::add_to_pixel`.
+#[inline]
+fn add_sum(pixel_sum: &mut [f64; 3], sum: &[f64; 3]) {
+    pixel_sum[0] += sum[0];
+    pixel_sum[1] += sum[1];
+    pixel_sum[2] += sum[2];
 }
 
 /// The camera samples of the `cook` integrator: each sample of a pixel draws, in this order,
