@@ -58,8 +58,8 @@ impl Albedo {
                 v_axis,
             } => {
                 let d = p - origin;
-                let i = (d.dot(u_axis) / cell_size).floor() as i64;
-                let k = (d.dot(v_axis) / cell_size).floor() as i64;
+                let i = floor_to_i64(d.dot(u_axis) / cell_size);
+                let k = floor_to_i64(d.dot(v_axis) / cell_size);
                 if (i + k).rem_euclid(2) == 0 {
                     even
                 } else {
@@ -68,6 +68,21 @@ impl Albedo {
             }
             Albedo::Texture { factor, .. } => factor,
         }
+    }
+}
+
+/// `x.floor() as i64`, without the call to `floorf` that the baseline x86-64 target makes of
+/// `floor` (it has no rounding instruction before SSE4.1): below 2²³ in magnitude a float's
+/// truncation toward zero is exact in `i32`, and one less than it when that is above `x`
+/// (negative non-integers) is the floor; from 2²³ on (and for NaN) every float is an integer
+/// already and the plain conversion takes over.
+#[inline]
+fn floor_to_i64(x: f32) -> i64 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32;
+        (if t as f32 > x { t - 1 } else { t }) as i64
+    } else {
+        x.floor() as i64
     }
 }
 
@@ -166,5 +181,41 @@ pub enum Environment {
 impl Default for Environment {
     fn default() -> Self {
         Environment::Constant(Rgb::BLACK)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_to_i64;
+
+    /// `floor_to_i64` is `floor() as i64` on every float class: a million bit patterns
+    /// spread over the whole range (both signs, subnormals, the 2²³ boundary, infinities,
+    /// NaNs), and the integers and half-integers around 0 and 2²³.
+    #[test]
+    fn floor_to_i64_is_floor_then_convert() {
+        let mut bits = 0u32;
+        for _ in 0..1_000_000 {
+            let x = f32::from_bits(bits);
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x:e} ({bits:#x})");
+            bits = bits.wrapping_add(4_294_967_291 / 1_000_000);
+        }
+        for base in [0.0f32, 8_388_608.0, -8_388_608.0] {
+            for k in -8..=8 {
+                let x = base + 0.5 * k as f32;
+                assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+                let below = f32::from_bits(x.to_bits().wrapping_sub(1));
+                assert_eq!(floor_to_i64(below), below.floor() as i64, "{below}");
+            }
+        }
+        for x in [
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -0.0,
+            f32::MIN,
+            f32::MAX,
+        ] {
+            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+        }
     }
 }

@@ -23,7 +23,10 @@ pub struct LightSample {
 /// sphere `I = π·r²·L` in every direction, a rectangle or disk of area `A` and normal `n`
 /// `I(ω) = L·A·max(0, n·ω)` (a Lambertian emitter). That is the Whitted integrator's view of
 /// them; the `cook` integrator samples their areas instead.
-#[inline]
+///
+/// Always inlined: called, its `Option<LightSample>` came back through memory, stored as
+/// scalars and loaded back as vectors (a store-forwarding stall on every shadow ray).
+#[inline(always)]
 pub fn sample_light(light: &Light, p: Vec3) -> Option<LightSample> {
     match *light {
         Light::Point {

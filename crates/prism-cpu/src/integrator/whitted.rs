@@ -338,8 +338,9 @@ impl<'a> Whitted<'a> {
 }
 
 /// A ray leaving `surf` in direction `dir` at instant `time` (that of the ray that arrived),
-/// its origin offset to the side `dir` goes ([`SurfaceHit::origin`]).
-#[inline]
+/// its origin offset to the side `dir` goes ([`SurfaceHit::origin`]). Always inlined, so
+/// that the ray it makes reaches the trace in registers, not through memory.
+#[inline(always)]
 fn spawn(surf: &SurfaceHit, dir: Vec3, time: f32) -> Ray {
     let n = if dir.dot(surf.ng) >= 0.0 {
         surf.ng

@@ -26,8 +26,9 @@ impl Whitted<'_> {
     /// The shadow ray `shadow` toward a light seen as `ls`: whether it is blocked, and the
     /// light sample with its irradiance attenuated by what lets light straight through on the
     /// way ([`shadow_transmittance`]; only in scenes that have such surfaces, the others take
-    /// the plain occlusion test).
-    #[inline]
+    /// the plain occlusion test). Always inlined: called, it took its ray through memory just
+    /// after the caller computed it, and the occlusion test waited on the store.
+    #[inline(always)]
     pub(super) fn shadow(&self, shadow: &Ray, ls: LightSample) -> (LightSample, bool) {
         let ShadowRule::SeeThrough { solid_glass } = self.shadows else {
             return (ls, self.world.accel.any_hit(shadow));
