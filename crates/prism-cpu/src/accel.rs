@@ -79,7 +79,7 @@ impl MeshAccel {
     /// ([`TriangleBvh8::group_closest_hit`]: the kernel that tests the single leaf, whose box
     /// test before it is conservative), ties (a ray through the shared edge of a quad) going
     /// to the same triangle.
-    #[inline]
+    #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<prism_bvh::Hit> {
         if !self.direct {
             return self.bvh.closest_hit(ray);
@@ -90,7 +90,7 @@ impl MeshAccel {
 
     /// Whether anything of the mesh lies on `ray` (object space): [`TriangleBvh8::any_hit`],
     /// directly for a one-group mesh (see [`MeshAccel::closest_hit`]).
-    #[inline]
+    #[inline(always)]
     pub fn any_hit(&self, ray: &Ray) -> bool {
         if !self.direct {
             return self.bvh.any_hit(ray);
@@ -122,7 +122,7 @@ struct PlacedMesh {
 
 impl PlacedMesh {
     /// The BLAS's closest hit of `local` (object space), through the cut-outs.
-    #[inline]
+    #[inline(always)]
     fn closest(&self, local: &Ray) -> Option<prism_bvh::Hit> {
         match &self.cutout {
             None => self.mesh.closest_hit(local),
@@ -134,7 +134,7 @@ impl PlacedMesh {
     }
 
     /// Whether the BLAS occludes `local`, through the cut-outs.
-    #[inline]
+    #[inline(always)]
     fn occluded(&self, local: &Ray) -> bool {
         match &self.cutout {
             None => self.mesh.any_hit(local),
@@ -470,7 +470,7 @@ impl SceneAccel {
 
     /// `ray` in the object space of still instance `instance` (unchanged for identity
     /// instances).
-    #[inline]
+    #[inline(always)]
     fn to_object_still(&self, instance: usize, ray: &Ray) -> Ray {
         match &self.instances[instance].object_from_world {
             None => *ray,
@@ -669,8 +669,9 @@ impl SceneAccel {
     }
 
     /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`. Inlined for the
-    /// flat top level, as [`SceneAccel::closest_hit`].
-    #[inline]
+    /// flat top level, as [`SceneAccel::closest_hit`] (and so that a shadow ray made just
+    /// before reaches the test in registers).
+    #[inline(always)]
     pub fn any_hit(&self, ray: &Ray) -> bool {
         match &self.flat {
             Some(flat) => self.any_hit_flat(flat, ray),
@@ -849,21 +850,7 @@ impl SceneAccel {
         let mut best = flat.closest_hit(
             ray,
             |s, t| self.shape_hit(s, t),
-            |item, r| match item {
-                FlatItem::Instance(i) => {
-                    let placed = &self.instances[i as usize];
-                    let h = placed.closest(&self.to_object_still(i as usize, r))?;
-                    let hit = Hit {
-                        prim: placed.first_prim + h.prim,
-                        ..Hit::from(h)
-                    };
-                    Some((h.t, hit))
-                }
-                FlatItem::Shape(s) => {
-                    let t = shape::intersect(&self.shapes[s as usize], r)?;
-                    Some((t, self.shape_hit(s, t)))
-                }
-            },
+            |item, r| self.flat_item_closest(item, r),
         );
         let mut t_max = best.map_or(ray.t_max, |h| h.t);
         for &s in &self.unbounded_shapes {
@@ -875,8 +862,30 @@ impl SceneAccel {
         best
     }
 
+    /// The closest hit of `ray` with the flat top level's item `item`, and its `t`. Always
+    /// inlined: called, its ray and its answer went through memory (for the floor of the
+    /// default scene, on a third of all rays).
+    #[inline(always)]
+    fn flat_item_closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Hit)> {
+        match item {
+            FlatItem::Instance(i) => {
+                let placed = &self.instances[i as usize];
+                let h = placed.closest(&self.to_object_still(i as usize, ray))?;
+                let hit = Hit {
+                    prim: placed.first_prim + h.prim,
+                    ..Hit::from(h)
+                };
+                Some((h.t, hit))
+            }
+            FlatItem::Shape(s) => {
+                let t = shape::intersect(&self.shapes[s as usize], ray)?;
+                Some((t, self.shape_hit(s, t)))
+            }
+        }
+    }
+
     /// [`SceneAccel::any_hit`] through `flat`, then the unbounded shapes.
-    #[inline]
+    #[inline(always)]
     fn any_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> bool {
         flat.any_hit(ray, |item, r| match item {
             FlatItem::Instance(i) => {

@@ -278,7 +278,7 @@ impl FlatTop {
     /// Whether anything lies on the ray in `(0, ray.t_max)`: any sphere, or any other item
     /// whose box the ray enters and for which `occluded(item, ray)` is true. Stops at the
     /// first.
-    #[inline]
+    #[inline(always)]
     pub fn any_hit(&self, ray: &Ray, mut occluded: impl FnMut(FlatItem, &Ray) -> bool) -> bool {
         if !self.spheres.is_empty() {
             let lane_ray = LaneRay::new(ray);
