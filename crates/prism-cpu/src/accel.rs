@@ -26,7 +26,7 @@
 //! renormalised, so `t` is the same parameter in both spaces).
 
 use crate::cutout::Cutout;
-use crate::flat_top::{FlatItem, FlatTop};
+use crate::flat_top::{FlatItem, FlatItems, FlatTop};
 use crate::motion_bounds::{MovingBounds, TimeSegment};
 use crate::shape;
 use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
@@ -847,11 +847,7 @@ impl SceneAccel {
     /// [`SceneAccel::closest_hit`] through `flat`, then the unbounded shapes.
     #[inline(always)]
     fn closest_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> Option<Hit> {
-        let mut best = flat.closest_hit(
-            ray,
-            |s, t| self.shape_hit(s, t),
-            |item, r| self.flat_item_closest(item, r),
-        );
+        let mut best = flat.closest_hit(ray, self);
         let mut t_max = best.map_or(ray.t_max, |h| h.t);
         for &s in &self.unbounded_shapes {
             if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
@@ -862,11 +858,30 @@ impl SceneAccel {
         best
     }
 
-    /// The closest hit of `ray` with the flat top level's item `item`, and its `t`. Always
-    /// inlined: called, its ray and its answer went through memory (for the floor of the
-    /// default scene, on a third of all rays).
+    /// [`SceneAccel::any_hit`] through `flat`, then the unbounded shapes.
     #[inline(always)]
-    fn flat_item_closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Hit)> {
+    fn any_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> bool {
+        flat.any_hit(ray, self)
+            || self
+                .unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+}
+
+/// The items of the flat top level are the still instances and the bounded shapes. Every
+/// method always inlined: called, their rays and answers went through memory (for the floor
+/// of the default scene, on a third of all rays).
+impl FlatItems for SceneAccel {
+    type Hit = Hit;
+
+    #[inline(always)]
+    fn sphere(&self, shape: u32, t: f32) -> Hit {
+        self.shape_hit(shape, t)
+    }
+
+    #[inline(always)]
+    fn closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Hit)> {
         match item {
             FlatItem::Instance(i) => {
                 let placed = &self.instances[i as usize];
@@ -884,19 +899,15 @@ impl SceneAccel {
         }
     }
 
-    /// [`SceneAccel::any_hit`] through `flat`, then the unbounded shapes.
     #[inline(always)]
-    fn any_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> bool {
-        flat.any_hit(ray, |item, r| match item {
+    fn occluded(&self, item: FlatItem, ray: &Ray) -> bool {
+        match item {
             FlatItem::Instance(i) => {
-                let local = self.to_object_still(i as usize, r);
+                let local = self.to_object_still(i as usize, ray);
                 self.instances[i as usize].occluded(&local)
             }
-            FlatItem::Shape(s) => shape::intersect(&self.shapes[s as usize], r).is_some(),
-        }) || self
-            .unbounded_shapes
-            .iter()
-            .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+            FlatItem::Shape(s) => shape::intersect(&self.shapes[s as usize], ray).is_some(),
+        }
     }
 }
 

@@ -151,6 +151,21 @@ pub enum FlatItem {
     Shape(u32),
 }
 
+/// The caller's side of the queries of a [`FlatTop`]: its hit records and its own tests of
+/// the items other than spheres. A trait rather than closures, so that its methods can be
+/// always inlined (a closure that tested the floor mesh of the default scene stayed a call,
+/// taking its ray and answer through memory).
+pub trait FlatItems {
+    /// The caller's hit record.
+    type Hit;
+    /// The hit record of sphere `shape` at `t`.
+    fn sphere(&self, shape: u32, t: f32) -> Self::Hit;
+    /// The closest hit of `item` on `ray` below `ray.t_max`, with its `t`.
+    fn closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Self::Hit)>;
+    /// Whether `item` lies on `ray` in `(0, ray.t_max)`.
+    fn occluded(&self, item: FlatItem, ray: &Ray) -> bool;
+}
+
 /// A non-sphere item and its world bounds.
 #[derive(Clone, Copy, Debug)]
 struct Boxed {
@@ -229,18 +244,13 @@ impl FlatTop {
         Some(Self { spheres, others })
     }
 
-    /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `sphere(shape, t)`; every other
-    /// item whose box the ray enters before the closest hit so far is tested by
-    /// `other(item, ray)` with `ray.t_max` lowered to that hit, which returns the item's `t`
-    /// (below the given `t_max`) and its hit record. A later item wins only with a strictly
-    /// smaller `t` (see the [module docs](self) on ties).
+    /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `items.sphere(shape, t)`; every
+    /// other item whose box the ray enters before the closest hit so far is tested by
+    /// `items.closest(item, ray)` with `ray.t_max` lowered to that hit, which returns the
+    /// item's `t` (below the given `t_max`) and its hit record. A later item wins only with a
+    /// strictly smaller `t` (see the [module docs](self) on ties).
     #[inline(always)]
-    pub fn closest_hit<H>(
-        &self,
-        ray: &Ray,
-        sphere: impl Fn(u32, f32) -> H,
-        mut other: impl FnMut(FlatItem, &Ray) -> Option<(f32, H)>,
-    ) -> Option<H> {
+    pub fn closest_hit<I: FlatItems>(&self, ray: &Ray, items: &I) -> Option<I::Hit> {
         let mut t_max = ray.t_max;
         let mut best = None;
         if !self.spheres.is_empty() {
@@ -256,7 +266,7 @@ impl FlatTop {
                     winner = Some(group.shape[lane]);
                 }
             }
-            best = winner.map(|shape| sphere(shape, t_max));
+            best = winner.map(|shape| items.sphere(shape, t_max));
         }
         if !self.others.is_empty() {
             let slab = SlabRay::new(ray);
@@ -264,7 +274,7 @@ impl FlatTop {
                 if !slab.hits(b, t_max) {
                     continue;
                 }
-                if let Some((t, h)) = other(b.item, &Ray { t_max, ..*ray })
+                if let Some((t, h)) = items.closest(b.item, &Ray { t_max, ..*ray })
                     && t < t_max
                 {
                     t_max = t;
@@ -276,10 +286,10 @@ impl FlatTop {
     }
 
     /// Whether anything lies on the ray in `(0, ray.t_max)`: any sphere, or any other item
-    /// whose box the ray enters and for which `occluded(item, ray)` is true. Stops at the
-    /// first.
+    /// whose box the ray enters and for which `items.occluded(item, ray)` is true. Stops at
+    /// the first.
     #[inline(always)]
-    pub fn any_hit(&self, ray: &Ray, mut occluded: impl FnMut(FlatItem, &Ray) -> bool) -> bool {
+    pub fn any_hit<I: FlatItems>(&self, ray: &Ray, items: &I) -> bool {
         if !self.spheres.is_empty() {
             let lane_ray = LaneRay::new(ray);
             let limit = F32x4::splat(ray.t_max);
@@ -293,7 +303,7 @@ impl FlatTop {
         if !self.others.is_empty() {
             let slab = SlabRay::new(ray);
             for b in &self.others {
-                if slab.hits(b, ray.t_max) && occluded(b.item, ray) {
+                if slab.hits(b, ray.t_max) && items.occluded(b.item, ray) {
                     return true;
                 }
             }
