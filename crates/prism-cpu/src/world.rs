@@ -132,7 +132,7 @@ pub struct World {
 
 impl World {
     /// The reflectance of `albedo` at the surface `surf` (textures sampled at its uv).
-    #[inline]
+    #[inline(always)]
     pub fn albedo(&self, albedo: &Albedo, surf: &SurfaceHit) -> Rgb {
         crate::texture::albedo(albedo, surf.p, surf.uv, &self.textures)
     }
@@ -171,6 +171,9 @@ impl World {
     }
 
     /// The surface of the hit `hit` of `ray`, with moving geometry where it is at `ray.time`.
+    /// Always inlined: called, its 60-byte answer went through memory, written field by field
+    /// and read back by the shading code at once.
+    #[inline(always)]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
         if hit.prim < self.accel.triangle_count() {
             let (instance, local) = self.accel.locate_triangle(hit.prim);

@@ -45,8 +45,9 @@ pub fn surface(shape: &ShapeGeometry, ray: &Ray, t: f32) -> ShapeSurface {
 
 /// [`surface`], with the surface coordinates computed only when `with_uv` (they cost a
 /// sphere two inverse trigonometric functions; `uv` is zero otherwise). The point and the
-/// normal are the same either way.
-#[inline]
+/// normal are the same either way. Always inlined into [`crate::world::World::surface`], for
+/// the same reason as it.
+#[inline(always)]
 pub fn surface_with(shape: &ShapeGeometry, ray: &Ray, t: f32, with_uv: bool) -> ShapeSurface {
     let p = ray.at(t);
     let mut s = match *shape {
