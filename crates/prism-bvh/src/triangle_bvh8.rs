@@ -295,8 +295,8 @@ impl TriangleBvh8 {
     /// more than the triangles. The group is tested as a leaf of [`RayQuery::closest_hit`]
     /// tests it (the same kernel: SIMD where the CPU has AVX2, bit-identical to the scalar
     /// one; ties to the lowest lane), so the answer is that of the traversal whenever the
-    /// traversal reaches the leaf.
-    #[inline]
+    /// traversal reaches the leaf. Always inlined, so that its hit stays in registers.
+    #[inline(always)]
     pub fn group_closest_hit(&self, group: usize, ray: &WatertightRay, t_max: f32) -> Option<Hit> {
         let g = &self.groups[group];
         #[cfg(target_arch = "x86_64")]
@@ -312,7 +312,7 @@ impl TriangleBvh8 {
 
     /// Whether some triangle of group `group` lies on `ray` in `(0, t_max)`, without
     /// traversal (see [`TriangleBvh8::group_closest_hit`]).
-    #[inline]
+    #[inline(always)]
     pub fn group_any_hit(&self, group: usize, ray: &WatertightRay, t_max: f32) -> bool {
         let g = &self.groups[group];
         #[cfg(target_arch = "x86_64")]

@@ -45,7 +45,7 @@ pub enum Albedo {
 impl Albedo {
     /// The reflectance at world point `p` (for [`Albedo::Texture`], only its factor: a
     /// core samples the texture itself with the hit's uv).
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, p: Vec3) -> Rgb {
         match *self {
             Albedo::Constant(c) => c,

@@ -51,8 +51,9 @@ pub fn sample(texture: &Texture, uv: Vec2) -> [f32; 4] {
     lerp(top, bottom, fy)
 }
 
-/// The reflectance of `albedo` at world point `p` with surface coordinates `uv`.
-#[inline]
+/// The reflectance of `albedo` at world point `p` with surface coordinates `uv`. Always
+/// inlined into the shading code, which waits for it.
+#[inline(always)]
 pub fn albedo(albedo: &Albedo, p: Vec3, uv: Vec2, textures: &[Texture]) -> Rgb {
     match *albedo {
         Albedo::Texture {
