@@ -1,5 +1,6 @@
 //! The camera: image positions (and lens positions) to primary rays.
 
+use prism_bvh::F32x4;
 use prism_core::{Motion, View};
 use prism_math::{Mat4, Ray, Vec2, Vec3, sampling::concentric_disk};
 
@@ -53,6 +54,45 @@ impl Camera {
                 still.ray(raster).at_time(self.shutter_open)
             }
         }
+    }
+
+    /// [`Camera::shutter_ray`] through four image positions at once, bit for bit: for a camera
+    /// that does not move, each lane repeats the operations of [`Camera::ray`] in their order
+    /// (IEEE `+ − × ÷ √` per lane, no fused or approximate ones), with the divisions and square
+    /// root that dominate a pinhole ray shared by the four in one SIMD instruction
+    /// ([`prism_bvh::F32x4`]); a moving camera takes the four one by one.
+    #[inline]
+    pub fn shutter_rays(&self, raster: [Vec2; 4]) -> [Ray; 4] {
+        if self.motion.is_some() {
+            return raster.map(|r| self.shutter_ray(r));
+        }
+        let lanes = |f: fn(Vec2) -> f32| F32x4::new(raster.map(f));
+        let splat = F32x4::splat;
+        // `film_direction`: ndc = raster / image_size, then x and y on the plane z = −1.
+        let ndc_x = lanes(|r| r.x) / splat(self.image_size.x);
+        let ndc_y = lanes(|r| r.y) / splat(self.image_size.y);
+        let x = (splat(2.0) * ndc_x - splat(1.0)) * splat(self.half_extent.x);
+        let y = (splat(1.0) - splat(2.0) * ndc_y) * splat(self.half_extent.y);
+        let z = splat(-1.0);
+        // `Mat4::transform_vector3`: x_axis·x, then y_axis·y + that, then z_axis·z + that.
+        let m = &self.world_from_camera;
+        let row = |c: usize| {
+            let a = splat(m.x_axis[c]) * x;
+            let a = splat(m.y_axis[c]) * y + a;
+            splat(m.z_axis[c]) * z + a
+        };
+        let (dx, dy, dz) = (row(0), row(1), row(2));
+        // `Vec3::normalize`: d · (1 / √((dx² + dy²) + dz²)).
+        let recip = splat(1.0) / (dx * dx + dy * dy + dz * dz).sqrt();
+        let (dx, dy, dz) = (
+            (dx * recip).to_array(),
+            (dy * recip).to_array(),
+            (dz * recip).to_array(),
+        );
+        let origin = m.w_axis.truncate();
+        std::array::from_fn(|i| {
+            Ray::new(origin, Vec3::new(dx[i], dy[i], dz[i])).at_time(self.shutter_open)
+        })
     }
 
     /// Camera-space direction (not normalised, `z = −1`) through image position `raster`.
@@ -189,5 +229,73 @@ mod tests {
         // A zero aperture is exactly the pinhole.
         let pin = Camera::new(&view(), 200, 100);
         assert_eq!(pin.lens_ray(raster, Vec2::new(0.7, 0.2)), pin.ray(raster));
+    }
+
+    /// The four-lane pinhole rays are the one-ray ones bit for bit, for cameras in several
+    /// orientations and image sizes, at raster positions over and beyond the image, and for a
+    /// moving camera.
+    #[test]
+    fn four_rays_at_once_are_the_single_rays_bit_for_bit() {
+        let bits = |r: &Ray| {
+            (
+                r.origin.to_array().map(f32::to_bits),
+                r.dir.to_array().map(f32::to_bits),
+                r.t_max.to_bits(),
+                r.time.to_bits(),
+            )
+        };
+        let views = [
+            view(),
+            View::look_at(
+                Vec3::new(0.0, 1.6, 6.5),
+                Vec3::new(0.2, 0.9, -1.0),
+                Vec3::Y,
+                40f32.to_radians(),
+            )
+            .unwrap(),
+            View::look_at(
+                Vec3::new(-278.0, 273.0, 800.0),
+                Vec3::new(-250.0, 300.0, -1.0),
+                Vec3::new(0.1, 1.0, 0.0),
+                0.3,
+            )
+            .unwrap(),
+        ];
+        let mut cameras: Vec<Camera> = Vec::new();
+        for v in &views {
+            for (w, h) in [(800, 512), (333, 97), (1, 1)] {
+                cameras.push(Camera::new(v, w, h));
+            }
+        }
+        let key = |time: f32, x: f32, angle: f32| prism_core::TransformKey {
+            time,
+            translation: Vec3::new(x, 1.0, 5.0),
+            rotation: prism_math::Quat::from_rotation_y(angle),
+            scale: Vec3::ONE,
+        };
+        let moving = Motion {
+            target: prism_core::MotionTarget::Camera,
+            keys: vec![key(0.0, 0.0, 0.0), key(1.0, 2.0, 0.4)],
+        };
+        cameras.push(Camera::new(&views[0], 64, 48).with_motion(Some(moving)));
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        for cam in &cameras {
+            let size = cam.image_size;
+            for _ in 0..500 {
+                let raster: [Vec2; 4] = std::array::from_fn(|_| {
+                    Vec2::new(next() * 1.2 - 0.1, next() * 1.2 - 0.1) * size
+                });
+                let four = cam.shutter_rays(raster);
+                for (r, ray) in raster.iter().zip(&four) {
+                    assert_eq!(bits(ray), bits(&cam.shutter_ray(*r)), "{r:?}");
+                }
+            }
+        }
     }
 }

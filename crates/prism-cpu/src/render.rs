@@ -123,7 +123,8 @@ impl Batch {
     }
 
     /// [`Batch::render_cook`] for the integrators whose camera ray is [`camera_ray`]: per
-    /// sample, the batch's camera rays first, then their traces.
+    /// sample, the batch's camera rays first (the same rays, made four at a time), then their
+    /// traces.
     #[inline]
     fn render_plain(
         &self,
@@ -138,9 +139,16 @@ impl Batch {
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::NEG_Z); RAY_BATCH];
         for s in 0..settings.spp as u64 {
             let sample = self.first_sample + s;
-            for (i, ray) in rays[..n].iter_mut().enumerate() {
-                let x = self.x0 + i as u32;
-                *ray = camera_ray(camera, settings, self.pixel_index(i), x, self.y, sample);
+            // Four at a time ([`Camera::shutter_rays`]); a last group of fewer repeats its
+            // last pixel in the spare lanes.
+            for (group, four) in rays[..n].chunks_mut(4).enumerate() {
+                let raster = std::array::from_fn(|lane| {
+                    let i = (4 * group + lane).min(n - 1);
+                    let x = self.x0 + i as u32;
+                    raster_position(settings, self.pixel_index(i), x, self.y, sample)
+                });
+                let made = camera.shutter_rays(raster);
+                four.copy_from_slice(&made[..four.len()]);
             }
             for (ray, sum) in rays[..n].iter().zip(&mut sums) {
                 add(sum, integrator.radiance(ray, stats));
@@ -238,10 +246,23 @@ pub fn camera_ray(
     y: u32,
     sample: u64,
 ) -> Ray {
+    camera.shutter_ray(raster_position(settings, pixel_index, x, y, sample))
+}
+
+/// The image position [`camera_ray`] goes through: the pixel centre, or with
+/// `settings.jitter` a point drawn uniformly in the pixel by the sample's own random numbers.
+#[inline]
+fn raster_position(
+    settings: &RenderSettings,
+    pixel_index: u64,
+    x: u32,
+    y: u32,
+    sample: u64,
+) -> Vec2 {
     let jitter = if settings.jitter {
         IndependentSampler::new(pixel_index, sample, settings.seed).next_2d()
     } else {
         Vec2::splat(0.5)
     };
-    camera.shutter_ray(Vec2::new(x as f32, y as f32) + jitter)
+    Vec2::new(x as f32, y as f32) + jitter
 }
