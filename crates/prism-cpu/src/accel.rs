@@ -81,11 +81,17 @@ impl MeshAccel {
     /// to the same triangle.
     #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<prism_bvh::Hit> {
+        self.closest_hit_below(ray, ray.t_max)
+    }
+
+    /// [`MeshAccel::closest_hit`] of `ray` with `t_max` in place of `ray.t_max`.
+    #[inline(always)]
+    pub fn closest_hit_below(&self, ray: &Ray, t_max: f32) -> Option<prism_bvh::Hit> {
         if !self.direct {
-            return self.bvh.closest_hit(ray);
+            return self.bvh.closest_hit(&Ray { t_max, ..*ray });
         }
         let w = prism_bvh::WatertightRay::new(ray);
-        self.bvh.group_closest_hit(0, &w, ray.t_max)
+        self.bvh.group_closest_hit(0, &w, t_max)
     }
 
     /// Whether anything of the mesh lies on `ray` (object space): [`TriangleBvh8::any_hit`],
@@ -881,11 +887,18 @@ impl FlatItems for SceneAccel {
     }
 
     #[inline(always)]
-    fn closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Hit)> {
+    fn closest(&self, item: FlatItem, ray: &Ray, t_max: f32) -> Option<(f32, Hit)> {
         match item {
             FlatItem::Instance(i) => {
                 let placed = &self.instances[i as usize];
-                let h = placed.closest(&self.to_object_still(i as usize, ray))?;
+                let h = match (&placed.object_from_world, &placed.cutout) {
+                    // The world ray itself, with `t_max` beside it.
+                    (None, None) => placed.mesh.closest_hit_below(ray, t_max)?,
+                    _ => placed.closest(&Ray {
+                        t_max,
+                        ..self.to_object_still(i as usize, ray)
+                    })?,
+                };
                 let hit = Hit {
                     prim: placed.first_prim + h.prim,
                     ..Hit::from(h)
@@ -893,7 +906,7 @@ impl FlatItems for SceneAccel {
                 Some((h.t, hit))
             }
             FlatItem::Shape(s) => {
-                let t = shape::intersect(&self.shapes[s as usize], ray)?;
+                let t = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray })?;
                 Some((t, self.shape_hit(s, t)))
             }
         }

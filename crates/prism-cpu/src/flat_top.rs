@@ -160,8 +160,10 @@ pub trait FlatItems {
     type Hit;
     /// The hit record of sphere `shape` at `t`.
     fn sphere(&self, shape: u32, t: f32) -> Self::Hit;
-    /// The closest hit of `item` on `ray` below `ray.t_max`, with its `t`.
-    fn closest(&self, item: FlatItem, ray: &Ray) -> Option<(f32, Self::Hit)>;
+    /// The closest hit of `item` on `ray` below `t_max` (which replaces `ray.t_max`: a
+    /// copy of the ray with the lower `t_max` written into it was read back before the store
+    /// could forward, on every test of the floor of the default scene), with its `t`.
+    fn closest(&self, item: FlatItem, ray: &Ray, t_max: f32) -> Option<(f32, Self::Hit)>;
     /// Whether `item` lies on `ray` in `(0, ray.t_max)`.
     fn occluded(&self, item: FlatItem, ray: &Ray) -> bool;
 }
@@ -246,7 +248,7 @@ impl FlatTop {
 
     /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `items.sphere(shape, t)`; every
     /// other item whose box the ray enters before the closest hit so far is tested by
-    /// `items.closest(item, ray)` with `ray.t_max` lowered to that hit, which returns the
+    /// `items.closest(item, ray, t_max)` with `t_max` lowered to that hit, which returns the
     /// item's `t` (below the given `t_max`) and its hit record. A later item wins only with a
     /// strictly smaller `t` (see the [module docs](self) on ties).
     #[inline(always)]
@@ -274,7 +276,7 @@ impl FlatTop {
                 if !slab.hits(b, t_max) {
                     continue;
                 }
-                if let Some((t, h)) = items.closest(b.item, &Ray { t_max, ..*ray })
+                if let Some((t, h)) = items.closest(b.item, ray, t_max)
                     && t < t_max
                 {
                     t_max = t;
