@@ -26,7 +26,7 @@
 //! renormalised, so `t` is the same parameter in both spaces).
 
 use crate::cutout::Cutout;
-use crate::flat_top::{FlatItem, FlatTop};
+use crate::flat_top::{FlatItem, FlatItems, FlatTop};
 use crate::motion_bounds::{MovingBounds, TimeSegment};
 use crate::shape;
 use prism_bvh::{BuildError, BuildParams, Bvh, RayQuery, Tally, TriangleBvh8};
@@ -79,18 +79,24 @@ impl MeshAccel {
     /// ([`TriangleBvh8::group_closest_hit`]: the kernel that tests the single leaf, whose box
     /// test before it is conservative), ties (a ray through the shared edge of a quad) going
     /// to the same triangle.
-    #[inline]
+    #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<prism_bvh::Hit> {
+        self.closest_hit_below(ray, ray.t_max)
+    }
+
+    /// [`MeshAccel::closest_hit`] of `ray` with `t_max` in place of `ray.t_max`.
+    #[inline(always)]
+    pub fn closest_hit_below(&self, ray: &Ray, t_max: f32) -> Option<prism_bvh::Hit> {
         if !self.direct {
-            return self.bvh.closest_hit(ray);
+            return self.bvh.closest_hit(&Ray { t_max, ..*ray });
         }
         let w = prism_bvh::WatertightRay::new(ray);
-        self.bvh.group_closest_hit(0, &w, ray.t_max)
+        self.bvh.group_closest_hit(0, &w, t_max)
     }
 
     /// Whether anything of the mesh lies on `ray` (object space): [`TriangleBvh8::any_hit`],
     /// directly for a one-group mesh (see [`MeshAccel::closest_hit`]).
-    #[inline]
+    #[inline(always)]
     pub fn any_hit(&self, ray: &Ray) -> bool {
         if !self.direct {
             return self.bvh.any_hit(ray);
@@ -122,7 +128,7 @@ struct PlacedMesh {
 
 impl PlacedMesh {
     /// The BLAS's closest hit of `local` (object space), through the cut-outs.
-    #[inline]
+    #[inline(always)]
     fn closest(&self, local: &Ray) -> Option<prism_bvh::Hit> {
         match &self.cutout {
             None => self.mesh.closest_hit(local),
@@ -134,7 +140,7 @@ impl PlacedMesh {
     }
 
     /// Whether the BLAS occludes `local`, through the cut-outs.
-    #[inline]
+    #[inline(always)]
     fn occluded(&self, local: &Ray) -> bool {
         match &self.cutout {
             None => self.mesh.any_hit(local),
@@ -470,7 +476,7 @@ impl SceneAccel {
 
     /// `ray` in the object space of still instance `instance` (unchanged for identity
     /// instances).
-    #[inline]
+    #[inline(always)]
     fn to_object_still(&self, instance: usize, ray: &Ray) -> Ray {
         match &self.instances[instance].object_from_world {
             None => *ray,
@@ -669,8 +675,9 @@ impl SceneAccel {
     }
 
     /// True when anything lies on the ray in `(0, ray.t_max)` at `ray.time`. Inlined for the
-    /// flat top level, as [`SceneAccel::closest_hit`].
-    #[inline]
+    /// flat top level, as [`SceneAccel::closest_hit`] (and so that a shadow ray made just
+    /// before reaches the test in registers).
+    #[inline(always)]
     pub fn any_hit(&self, ray: &Ray) -> bool {
         match &self.flat {
             Some(flat) => self.any_hit_flat(flat, ray),
@@ -846,25 +853,7 @@ impl SceneAccel {
     /// [`SceneAccel::closest_hit`] through `flat`, then the unbounded shapes.
     #[inline(always)]
     fn closest_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> Option<Hit> {
-        let mut best = flat.closest_hit(
-            ray,
-            |s, t| self.shape_hit(s, t),
-            |item, r| match item {
-                FlatItem::Instance(i) => {
-                    let placed = &self.instances[i as usize];
-                    let h = placed.closest(&self.to_object_still(i as usize, r))?;
-                    let hit = Hit {
-                        prim: placed.first_prim + h.prim,
-                        ..Hit::from(h)
-                    };
-                    Some((h.t, hit))
-                }
-                FlatItem::Shape(s) => {
-                    let t = shape::intersect(&self.shapes[s as usize], r)?;
-                    Some((t, self.shape_hit(s, t)))
-                }
-            },
-        );
+        let mut best = flat.closest_hit(ray, self);
         let mut t_max = best.map_or(ray.t_max, |h| h.t);
         for &s in &self.unbounded_shapes {
             if let Some(t) = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray }) {
@@ -876,18 +865,62 @@ impl SceneAccel {
     }
 
     /// [`SceneAccel::any_hit`] through `flat`, then the unbounded shapes.
-    #[inline]
+    #[inline(always)]
     fn any_hit_flat(&self, flat: &FlatTop, ray: &Ray) -> bool {
-        flat.any_hit(ray, |item, r| match item {
+        flat.any_hit(ray, self)
+            || self
+                .unbounded_shapes
+                .iter()
+                .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+    }
+}
+
+/// The items of the flat top level are the still instances and the bounded shapes. Every
+/// method always inlined: called, their rays and answers went through memory (for the floor
+/// of the default scene, on a third of all rays).
+impl FlatItems for SceneAccel {
+    type Hit = Hit;
+
+    #[inline(always)]
+    fn sphere(&self, shape: u32, t: f32) -> Hit {
+        self.shape_hit(shape, t)
+    }
+
+    #[inline(always)]
+    fn closest(&self, item: FlatItem, ray: &Ray, t_max: f32) -> Option<(f32, Hit)> {
+        match item {
             FlatItem::Instance(i) => {
-                let local = self.to_object_still(i as usize, r);
+                let placed = &self.instances[i as usize];
+                let h = match (&placed.object_from_world, &placed.cutout) {
+                    // The world ray itself, with `t_max` beside it.
+                    (None, None) => placed.mesh.closest_hit_below(ray, t_max)?,
+                    _ => placed.closest(&Ray {
+                        t_max,
+                        ..self.to_object_still(i as usize, ray)
+                    })?,
+                };
+                let hit = Hit {
+                    prim: placed.first_prim + h.prim,
+                    ..Hit::from(h)
+                };
+                Some((h.t, hit))
+            }
+            FlatItem::Shape(s) => {
+                let t = shape::intersect(&self.shapes[s as usize], &Ray { t_max, ..*ray })?;
+                Some((t, self.shape_hit(s, t)))
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn occluded(&self, item: FlatItem, ray: &Ray) -> bool {
+        match item {
+            FlatItem::Instance(i) => {
+                let local = self.to_object_still(i as usize, ray);
                 self.instances[i as usize].occluded(&local)
             }
-            FlatItem::Shape(s) => shape::intersect(&self.shapes[s as usize], r).is_some(),
-        }) || self
-            .unbounded_shapes
-            .iter()
-            .any(|&s| shape::intersect(&self.shapes[s as usize], ray).is_some())
+            FlatItem::Shape(s) => shape::intersect(&self.shapes[s as usize], ray).is_some(),
+        }
     }
 }
 
