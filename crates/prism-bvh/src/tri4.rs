@@ -165,15 +165,19 @@ pub(crate) mod sse {
                 _mm_cmpeq_ps(u, zero),
                 _mm_or_ps(_mm_cmpeq_ps(v, zero), _mm_cmpeq_ps(w, zero)),
             );
-            let neg = _mm_or_ps(
-                _mm_cmplt_ps(u, zero),
-                _mm_or_ps(_mm_cmplt_ps(v, zero), _mm_cmplt_ps(w, zero)),
-            );
-            let pos = _mm_or_ps(
-                _mm_cmpgt_ps(u, zero),
-                _mm_or_ps(_mm_cmpgt_ps(v, zero), _mm_cmpgt_ps(w, zero)),
-            );
-            let outside = _mm_and_ps(neg, pos);
+            // Outside: the edge functions have mixed signs. In the sign bits, `u | v | w` says
+            // "some is negative" and `u & v & w` "all are", so `or & !and` is "mixed", which
+            // for lanes with no zero and no NaN edge function is exactly the scalar kernel's
+            // `(u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0)` (5 operations instead
+            // of 9 compares and 5 ors). Lanes with a zero stay in play below whatever their
+            // sign bits say; a NaN edge function (an overflow) may now count as outside where
+            // the compares said inside, but such a lane fails the `t` tests either way, so no
+            // answer changes. The arithmetic shift spreads the sign over the lane.
+            let or = _mm_or_ps(u, _mm_or_ps(v, w));
+            let and = _mm_and_ps(u, _mm_and_ps(v, w));
+            let outside = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(_mm_andnot_ps(
+                and, or,
+            ))));
             // Lanes still in play: inside all edges, or with a zero edge function (which the
             // scalar kernel would recompute in f64, so its f32 signs decide nothing).
             let zero_lanes = _mm_movemask_ps(any_zero);
