@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
-//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--high]
+//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high]
 //! ```
 //! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
 //! one). Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
@@ -112,6 +112,9 @@ fn main() {
     let mut params = TriangleBvh8::params();
     if let Some(n) = num("--max-leaf") {
         params.max_leaf_size = n as u32;
+    }
+    if let Some(b) = num("--bins") {
+        params.bins = b as usize;
     }
     if let Some(c) = num("--traversal-cost") {
         params.traversal_cost = c;
