@@ -459,8 +459,19 @@ impl Builder {
         if !frame.usable.iter().any(|&u| u) {
             return None;
         }
-        let mut bins = Bins::<K>::new();
-        self.bin_prims(prims, &frame, &mut bins);
+        let mut bins = std::mem::MaybeUninit::<Bins<K>>::uninit();
+        let p = bins.as_mut_ptr();
+        for axis in 0..3 {
+            for i in 0..K {
+                // SAFETY: `p` points to writable, suitably aligned storage for a `Bins<K>`;
+                // each bin is written (not read or dropped: `Bin` is plain `Copy` data) through
+                // a raw place, so no reference to uninitialised memory is formed.
+                unsafe { std::ptr::addr_of_mut!((*p).axes[axis][i]).write(EMPTY_BIN) };
+            }
+        }
+        // SAFETY: all `3·K` bins, which are all of `Bins<K>`'s fields, were written above.
+        let bins = unsafe { bins.assume_init_mut() };
+        self.bin_prims(prims, &frame, bins);
         let mut best: Option<(usize, usize, f32)> = None;
         for axis in 0..3 {
             if !frame.usable[axis] {
@@ -646,4 +657,40 @@ pub(crate) fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
         todo.push((l, at, d + 1));
     }
     (nodes, depth)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(x: f32) -> Box3 {
+        Box3 {
+            min: Vec3A::new(x, 0.0, 0.0),
+            max: Vec3A::new(x + 1.0, 1.0, 1.0),
+        }
+    }
+
+    /// The bins start empty at every evaluation (they are cleared in place, by raw writes):
+    /// an evaluation right after one over other boxes, on the same stack, gives exactly the
+    /// split of its own two boxes.
+    #[test]
+    fn find_split_starts_from_empty_bins() {
+        let b = Builder::new(&BuildParams::default());
+        let centroids_of = |r: &[Box3]| bounds_of(r).1;
+        for k_prims in [2usize, 10, 40] {
+            // Dirty the stack with an evaluation over a spread of boxes with as many bins.
+            let many: Vec<Box3> = (0..k_prims).map(|i| cube(3.0 * i as f32 - 50.0)).collect();
+            assert!(b.find_split(&many, centroids_of(&many)).is_some());
+            // Then `k_prims` boxes in two tight clusters, far apart on x.
+            let two: Vec<Box3> = (0..k_prims)
+                .map(|i| cube(if i % 2 == 0 { 0.0 } else { 10.0 }))
+                .collect();
+            let (s, _) = b.find_split(&two, centroids_of(&two)).expect("separable");
+            assert_eq!(s.axis, 0);
+            assert_eq!((s.left.min, s.left.max), (cube(0.0).min, cube(0.0).max));
+            assert_eq!((s.right.min, s.right.max), (cube(10.0).min, cube(10.0).max));
+            let half = k_prims.div_ceil(2) as f32;
+            assert_eq!(s.cost, 3.0 * half + 3.0 * (k_prims as f32 - half));
+        }
+    }
 }
