@@ -4,12 +4,14 @@
 //!
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
-//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high]
+//!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high] [--packet]
 //! ```
 //! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
 //! one). Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
 //! disturbs them less than wall-clock time: the best of `--reps` (default 5) samples of at
 //! least 0.25 s each (`--reps 1`: one pass, for callgrind).
+//! `--packet` traces consecutive runs of 16 rays with the packet queries
+//! (`closest_hit_packet`, `any_hit_packet`), as `prism bench rays --packet 16` does.
 //! `--scalar` forces the portable kernel; `--high` builds with spatial splits (SBVH). The tracing runs in `trace_all` (never inlined), so
 //! `valgrind --tool=callgrind --toggle-collect='*trace_all*'` counts the traversal alone.
 //! Formats (little-endian `f32`, no header): `.tri` 9 per triangle; rays 8 per ray
@@ -18,7 +20,7 @@
 
 use std::time::Instant;
 
-use prism_bvh::{Kernel, RayQuery, Triangle, TriangleBvh8};
+use prism_bvh::{Kernel, PACKET, RayQuery, Triangle, TriangleBvh8};
 use prism_math::{Ray, Vec3};
 
 /// Seconds this thread has run on a CPU (Linux `/proc/thread-self/schedstat`, nanoseconds), so
@@ -54,8 +56,24 @@ fn read_f32s(path: &str, per: usize) -> Vec<f32> {
 
 /// Every ray once: (hits, sum of t).
 #[inline(never)]
-fn trace_all(bvh: &TriangleBvh8, rays: &[Ray], any: bool) -> (u64, f64) {
+fn trace_all(bvh: &TriangleBvh8, rays: &[Ray], any: bool, packet: bool) -> (u64, f64) {
     let (mut hits, mut sum_t) = (0u64, 0.0f64);
+    if packet {
+        let mut found = [None; PACKET];
+        for chunk in rays.chunks(PACKET) {
+            if any {
+                hits += u64::from(bvh.any_hit_packet(chunk).count_ones());
+            } else {
+                let found = &mut found[..chunk.len()];
+                bvh.closest_hit_packet(chunk, found);
+                for h in found.iter().flatten() {
+                    hits += 1;
+                    sum_t += h.t as f64;
+                }
+            }
+        }
+        return (hits, sum_t);
+    }
     for ray in rays {
         if any {
             hits += u64::from(bvh.any_hit(ray));
@@ -139,7 +157,7 @@ fn main() {
         let mut passes = 0u32;
         let mut elapsed;
         loop {
-            result = trace_all(&bvh, &rays, any);
+            result = trace_all(&bvh, &rays, any, flag("--packet"));
             passes += 1;
             elapsed = cpu_seconds(&wall) - start;
             if elapsed >= 0.25 || reps == 1 {
@@ -149,8 +167,13 @@ fn main() {
         best = best.min(elapsed / f64::from(passes));
     }
     println!(
-        "{{\"engine\":\"prism-bvh\",\"mode\":\"single\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
+        "{{\"engine\":\"prism-bvh\",\"mode\":\"{}\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
          \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
+        if flag("--packet") {
+            "packet16"
+        } else {
+            "single"
+        },
         bvh.kernel(),
         tris.len(),
         rays.len(),

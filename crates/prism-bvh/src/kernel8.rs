@@ -284,6 +284,44 @@ fn closest_from_root<T: GroupTally>(
     }
 }
 
+/// The any-hit traversal loop from the child reference `$cur`, the rest of the work on
+/// `$stack` (a macro, for the reason given at [`node_test`]); it returns from the enclosing
+/// function with the answer.
+macro_rules! any_loop {
+    ($nodes:expr, $groups:expr, $br:expr, $r4:expr, $t_max:expr, $stack:expr, $cur:expr) => {{
+        let (nodes, groups, br, r4, t_max): (&[Node8], &[Tri4], &BoxRay, &Ray4, f32) =
+            ($nodes, $groups, $br, $r4, $t_max);
+        let stack: &mut Stack = $stack;
+        let mut cur: u32 = $cur;
+        loop {
+            while cur & LEAF_BIT == 0 {
+                let node = &nodes[cur as usize];
+                let (mask, tn) = node_test!(br, node, t_max);
+                if mask == 0 {
+                    match stack.pop_within(t_max) {
+                        Some(c) => {
+                            cur = c;
+                            continue;
+                        }
+                        None => return false,
+                    }
+                }
+                cur = order::<true>(node, mask, &tn, stack);
+            }
+            let (first, count) = decode_leaf(cur);
+            for gi in first..first + count {
+                if sse::any(&groups[gi as usize], r4, t_max) {
+                    return true;
+                }
+            }
+            match stack.pop_within(t_max) {
+                Some(c) => cur = c,
+                None => return false,
+            }
+        }
+    }};
+}
+
 /// Whether any triangle of `groups` is hit; `stack_need` of the tree must be below [`STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
@@ -307,33 +345,34 @@ fn any_from_root(
     let t_max = ray.t_max;
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
-    let mut cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
-    loop {
-        while cur & LEAF_BIT == 0 {
-            let node = &nodes[cur as usize];
-            let (mask, tn) = node_test!(br, node, t_max);
-            if mask == 0 {
-                match stack.pop_within(t_max) {
-                    Some(c) => {
-                        cur = c;
-                        continue;
-                    }
-                    None => return false,
-                }
-            }
-            cur = order::<true>(node, mask, &tn, &mut stack);
-        }
-        let (first, count) = decode_leaf(cur);
-        for gi in first..first + count {
-            if sse::any(&groups[gi as usize], r4, t_max) {
-                return true;
-            }
-        }
-        match stack.pop_within(t_max) {
-            Some(c) => cur = c,
-            None => return false,
-        }
+    let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
+    any_loop!(nodes, groups, br, r4, t_max, &mut stack, cur)
+}
+
+/// Whether `ray` hits any triangle under the child references `entries` (subtrees or
+/// leaves of `nodes`, searched last to first): the one-ray any-hit traversal resumed where a
+/// packet left off ([`crate::packet8::any`]). Every entry is searched in full (no box test
+/// of its own), so the answer is the one-ray query's over those subtrees. `entries` must hold
+/// at most one more reference than `stack_need`, which must be below [`STACK`].
+#[inline(never)]
+#[target_feature(enable = "avx2")]
+pub(crate) fn any_from_entries(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    ray: &Ray,
+    r4: &Ray4,
+    entries: &[u32],
+) -> bool {
+    let Some((&cur, rest)) = entries.split_last() else {
+        return false;
+    };
+    let br = &BoxRay::new(ray);
+    let mut stack = Stack::new();
+    for &e in rest {
+        // Distance 0: never culled by `pop_within` (a ray's `t_max` is positive).
+        stack.push(e, 0.0);
     }
+    any_loop!(nodes, groups, br, r4, ray.t_max, &mut stack, cur)
 }
 
 #[cfg(test)]

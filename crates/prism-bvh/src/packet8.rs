@@ -29,7 +29,11 @@
 //! enter each leaf the packet reaches; once it falls below [`MIN_ACTIVE`] (after
 //! [`WARMUP`] leaves), traversal stops and the caller finishes the unresolved rays one at a
 //! time, each from its closest hit so far (the one-ray query with `t_max` shortened to it
-//! finds exactly the nearer hits, if any: the result is still the one-ray answer). Packets
+//! finds exactly the nearer hits, if any: the result is still the one-ray answer). Any-hit
+//! packets instead finish each unoccluded ray alone from the packet's stack
+//! ([`finish_alone`]): only the subtrees the packet has not searched yet, each entered by that
+//! ray's own box test, so the nodes and leaves searched before giving up are not searched
+//! again. Packets
 //! from one origin (camera rays) never give up: their box test is loose only by the spread
 //! of directions, and they measured at least even with one-ray traversal even where few
 //! rays enter each leaf (the bunny subdivided twice: 0.6 per leaf).
@@ -450,10 +454,56 @@ pub(crate) fn closest(
     0
 }
 
+/// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
+/// under the entries left on the packet's `stack`, each traced alone from there: the entries
+/// cover every part of the tree the packet has not searched yet, so this completes the
+/// one-ray answer without searching the nodes the packet already did. Each ray resumes
+/// only with the entries its own one-ray box test enters, in the packet's order.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn finish_alone(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    rays: &[Ray; PACKET],
+    packet: &Packet,
+    stack: &Stack,
+    t_max: &[f32; PACKET],
+    prepared: &mut Prepared,
+) -> u32 {
+    let entries = &stack.items[..stack.len];
+    let mut children = [0u32; STACK];
+    let mut entered = [0u32; STACK];
+    let mut left = 0;
+    for (j, &e) in entries.iter().enumerate() {
+        let (node, lane) = ((e as u32 >> 3) as usize, (e & 7) as usize);
+        children[j] = nodes[node].children[lane];
+        // Occluded rays have `t_max = −∞` and enter nothing.
+        entered[j] = packet.rays_entering(&nodes[node], lane, t_max);
+        left |= entered[j];
+    }
+    let mut occluded = 0;
+    let mut mine = [0u32; STACK];
+    while left != 0 {
+        let i = left.trailing_zeros();
+        left &= left - 1;
+        let mut n = 0;
+        for j in 0..entries.len() {
+            mine[n] = children[j];
+            n += (entered[j] >> i & 1) as usize;
+        }
+        let r4 = prepared.get(rays, i as usize);
+        // `mine[..n]` is a subset of the stack: at most one entry more than `stack_need`.
+        if crate::kernel8::any_from_entries(nodes, groups, &rays[i as usize], r4, &mine[..n]) {
+            occluded |= 1 << i;
+        }
+    }
+    occluded
+}
+
 /// The rays of the packet found to hit something, and the rays the caller must finish one
 /// at a time (bit `i` for ray `i`, disjoint): all rays when the packet does not suit interval
-/// bounds, the rays not yet occluded when it turned out incoherent (see [`Coherence`]), none
-/// otherwise. The tree's `stack_need` must be below [`crate::kernel8::STACK`].
+/// bounds, none otherwise (a packet found incoherent, see [`Coherence`], finishes its rays
+/// one at a time itself, from where it stopped: [`finish_alone`]). The tree's `stack_need` must be below [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u32, u32) {
@@ -484,7 +534,13 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
         if !packet.one_origin && coherence.incoherent_after(active) {
-            return (occluded, all & !occluded);
+            // The leaf in hand first, then the rest of the stack, one ray at a time.
+            stack.push(parent, lane as u32, 0.0);
+            return (
+                occluded
+                    | finish_alone(nodes, groups, rays, &packet, &stack, &t_max, &mut prepared),
+                0,
+            );
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
@@ -608,9 +664,8 @@ mod tests {
         let left = unsafe { closest(bvh.nodes(), bvh.groups(), &rays, &mut got) };
         assert_ne!(left, 0, "a scattered packet gives up");
         // SAFETY: as above.
-        let (occluded, left) = unsafe { any(bvh.nodes(), bvh.groups(), &rays) };
-        assert_ne!(left, 0, "a scattered packet gives up");
-        assert_eq!(occluded & left, 0);
+        let (in_packet, left) = unsafe { any(bvh.nodes(), bvh.groups(), &rays) };
+        assert_eq!(left, 0, "shadow packets finish their rays themselves");
         let mut hits = [None; PACKET];
         bvh.closest_hit_packet(&rays, &mut hits);
         let occluded = bvh.any_hit_packet(&rays);
@@ -619,11 +674,77 @@ mod tests {
             let want = bvh.closest_hit(ray);
             assert_eq!(hit.map(|h| h.t.to_bits()), want.map(|h| h.t.to_bits()));
             assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {i}");
+            assert_eq!(in_packet >> i & 1 == 1, bvh.any_hit(ray), "ray {i}");
             blocked += usize::from(want.is_some());
         }
         assert!(
             0 < blocked && blocked < PACKET,
             "{blocked} of the rays occluded"
         );
+    }
+
+    /// `finish_alone` over the root's lanes (the whole tree left to search) answers each ray
+    /// as the one-ray query, and traces no ray already occluded.
+    #[test]
+    fn finishing_alone_from_the_stack_is_the_one_ray_answer() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let n = 32;
+        let grid: Vec<[Vec3; 3]> = (0..n * n)
+            .filter(|i| i % 3 != 0)
+            .map(|i| {
+                let (x, y) = ((i % n) as f32, (i / n) as f32);
+                let p = |dx: f32, dy: f32| Vec3::new(x + dx, y + dy, 1.0 + 0.01 * x);
+                [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)]
+            })
+            .collect();
+        let bvh = TriangleBvh8::new(&grid, &TriangleBvh8::params()).unwrap();
+        let light = Vec3::new(40.0, 36.0, 30.0);
+        let rays: [Ray; PACKET] = std::array::from_fn(|i| {
+            let o = Vec3::new(1.3 + 1.9 * i as f32, 30.0 - 1.7 * i as f32, 0.0);
+            Ray::segment(o, (light - o).normalize(), (light - o).length())
+        });
+        // SAFETY: AVX2 was detected above.
+        let packet = unsafe { Packet::new(&rays) }.expect("one octant");
+        let t_max = rays.map(|r| r.t_max);
+        let mut stack = Stack::new();
+        let root = &bvh.nodes()[0];
+        for lane in (0..8).filter(|&l| root.children[l] != u32::MAX) {
+            stack.push(0, lane as u32, 0.0);
+        }
+        let mut prepared = Prepared::new();
+        // SAFETY: as above.
+        let got = unsafe {
+            finish_alone(
+                bvh.nodes(),
+                bvh.groups(),
+                &rays,
+                &packet,
+                &stack,
+                &t_max,
+                &mut prepared,
+            )
+        };
+        let want: u32 = (0..PACKET)
+            .map(|i| u32::from(bvh.any_hit(&rays[i])) << i)
+            .sum();
+        assert!(want != 0 && want != 0xFFFF, "some rays occluded: {want:#x}");
+        assert_eq!(got, want);
+        // Occluded rays (t_max = −∞) are not traced again.
+        let done = t_max.map(|_| f32::NEG_INFINITY);
+        // SAFETY: as above.
+        let none = unsafe {
+            finish_alone(
+                bvh.nodes(),
+                bvh.groups(),
+                &rays,
+                &packet,
+                &stack,
+                &done,
+                &mut prepared,
+            )
+        };
+        assert_eq!(none, 0);
     }
 }
