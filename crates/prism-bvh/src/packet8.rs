@@ -12,8 +12,11 @@
 //! box any ray of the packet enters under the one-ray test is entered by the packet. For this
 //! the packet needs, per axis, one sign of direction for all its rays (then the axis is
 //! mirrored so that all directions are positive; negation is exact, so the mirrored slab
-//! distances are the same numbers) and finite nonzero components; other packets (most
-//! diffuse ones) are traced one ray at a time.
+//! distances are the same numbers) and finite nonzero components. A packet traces the rays
+//! of its majority octant (per axis, the sign most of its rays have), when there are at least
+//! [`MIN_TRACED`] of them; the others (the far side of a light, the middle of a camera's
+//! view) are left to the caller, one ray at a time, and so are whole packets with fewer
+//! (most diffuse ones).
 //!
 //! **Leaves: per ray.** A leaf the packet enters is tested against each ray with the one-ray
 //! box test (eight rays per AVX2 step, the same arithmetic as [`crate::kernel8`], with that
@@ -73,12 +76,15 @@ struct Packet {
 }
 
 impl Packet {
-    /// The packet of `rays`, or `None` when interval bounds do not apply to it: a direction
-    /// component is zero or its inverse not finite, or two rays go different ways along an
-    /// axis, or an origin is not finite.
+    /// The packet of `rays` and the rays it traces (bit `i` for ray `i`): those whose
+    /// directions have, per axis, the sign most rays have, with nonzero components of finite
+    /// inverse and a finite origin. The other lanes hold a copy of a traced ray (so that the
+    /// intervals are those of the traced rays alone); callers give them `t_max = −∞`, so that
+    /// they enter nothing, and trace them one at a time. `None` when fewer than
+    /// [`MIN_TRACED`] rays qualify.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn new(rays: &[Ray; PACKET]) -> Option<Self> {
+    fn new(rays: &[Ray; PACKET]) -> Option<(Self, u32)> {
         let mut o = [[0.0f32; PACKET]; 3];
         let mut d = [[0.0f32; PACKET]; 3];
         for (i, r) in rays.iter().enumerate() {
@@ -94,33 +100,55 @@ impl Packet {
         };
         let sign = _mm256_set1_ps(-0.0);
         let inf = _mm256_set1_ps(f32::INFINITY);
-        let mut neg = [false; 3];
-        let mut ov = [[_mm256_setzero_ps(); 2]; 3];
-        let mut iv = [[_mm256_setzero_ps(); 2]; 3];
-        for k in 0..3 {
-            let signs = [0, 1].map(|h| _mm256_movemask_ps(load(&d[k], h)));
-            neg[k] = signs[0] & 1 == 1;
-            let want = if neg[k] { 0xFF } else { 0 };
-            if signs != [want, want] {
-                return None;
+        // Per axis, the rays' direction signs and inverse directions (IEEE division, as the
+        // one-ray kernels' `1 / d`); and the rays with a non-finite |o| or |1/d| (a zero or
+        // tiny d gives an infinite inverse).
+        let inverses = |d: &[[f32; PACKET]; 3], o: &[[f32; PACKET]; 3]| {
+            let mut signs = [0u32; 3];
+            let mut bad = 0u32;
+            let mut iv = [[_mm256_setzero_ps(); 2]; 3];
+            for k in 0..3 {
+                for (h, iv_h) in iv[k].iter_mut().enumerate() {
+                    let dk = load(&d[k], h);
+                    signs[k] |= (_mm256_movemask_ps(dk) as u32) << (8 * h);
+                    let inv = _mm256_div_ps(_mm256_set1_ps(1.0), dk);
+                    let not_finite = _mm256_or_ps(
+                        _mm256_cmp_ps::<_CMP_NLT_UQ>(_mm256_andnot_ps(sign, inv), inf),
+                        _mm256_cmp_ps::<_CMP_NLT_UQ>(_mm256_andnot_ps(sign, load(&o[k], h)), inf),
+                    );
+                    bad |= (_mm256_movemask_ps(not_finite) as u32) << (8 * h);
+                    *iv_h = inv;
+                }
             }
+            (signs, bad, iv)
+        };
+        let all = (1u32 << PACKET) - 1;
+        let (signs, bad, mut iv) = inverses(&d, &o);
+        // The majority sign per axis (ties: positive).
+        let neg = signs.map(|s| s.count_ones() > PACKET as u32 / 2);
+        let traced = (0..3).fold(all & !bad, |m, k| {
+            m & if neg[k] { signs[k] } else { !signs[k] }
+        });
+        if traced.count_ones() < MIN_TRACED {
+            return None;
+        }
+        if traced != all {
+            let j = traced.trailing_zeros() as usize;
+            for i in (0..PACKET).filter(|&i| traced >> i & 1 == 0) {
+                for k in 0..3 {
+                    o[k][i] = o[k][j];
+                    d[k][i] = d[k][j];
+                }
+            }
+            iv = inverses(&d, &o).2;
+        }
+        let mut ov = [[_mm256_setzero_ps(); 2]; 3];
+        for k in 0..3 {
             let flip = if neg[k] { sign } else { _mm256_setzero_ps() };
             for h in 0..2 {
-                // IEEE division, as the one-ray kernels' `1 / d`; mirrored: −o and |1/d|
-                // (exact negations).
-                let inv = _mm256_div_ps(_mm256_set1_ps(1.0), load(&d[k], h));
-                let inv = _mm256_andnot_ps(sign, inv);
-                let o = _mm256_xor_ps(load(&o[k], h), flip);
-                // Finite |o| and |1/d| (a zero or tiny d gives an infinite inverse).
-                let bad = _mm256_or_ps(
-                    _mm256_cmp_ps::<_CMP_NLT_UQ>(inv, inf),
-                    _mm256_cmp_ps::<_CMP_NLT_UQ>(_mm256_andnot_ps(sign, o), inf),
-                );
-                if _mm256_movemask_ps(bad) != 0 {
-                    return None;
-                }
-                ov[k][h] = o;
-                iv[k][h] = inv;
+                // Mirrored: −o and |1/d| (exact negations).
+                iv[k][h] = _mm256_andnot_ps(sign, iv[k][h]);
+                ov[k][h] = _mm256_xor_ps(load(&o[k], h), flip);
             }
         }
         // Horizontal minimum and maximum of the 16 lanes, broadcast.
@@ -140,18 +168,21 @@ impl Packet {
         let (o_lo, o_hi) = (ov.map(hmin), ov.map(hmax));
         let one_origin = (0..3)
             .all(|k| _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(o_lo[k], o_hi[k])) == 0xFF);
-        Some(Self {
-            o: ov,
-            inv: iv,
-            o_lo,
-            o_hi,
-            inv_lo: iv.map(hmin),
-            inv_hi: iv.map(hmax),
-            flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
-            near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
-            far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
-            one_origin,
-        })
+        Some((
+            Self {
+                o: ov,
+                inv: iv,
+                o_lo,
+                o_hi,
+                inv_lo: iv.map(hmin),
+                inv_hi: iv.map(hmax),
+                flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
+                near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
+                far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
+                one_origin,
+            },
+            traced,
+        ))
     }
 
     /// Row `row` of `node`'s bounds, mirrored along axis `k` when the packet is.
@@ -344,6 +375,10 @@ impl Prepared {
     }
 }
 
+/// The least number of rays of one direction octant for a packet to be traced as one; the
+/// others of the 16 are traced one at a time.
+const MIN_TRACED: u32 = 8;
+
 /// Leaves a packet visits before [`Coherence`] may judge it: its first leaves say little,
 /// and giving up after a few wastes little.
 const WARMUP: u32 = 4;
@@ -390,7 +425,8 @@ fn max_of(t: &[f32; PACKET]) -> f32 {
 /// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
 /// rays (bit `i` for ray `i`) the caller must finish one at a time, each from its `best` so
 /// far: all of them when the packet does not suit interval bounds (see [`Packet::new`];
-/// `best` is then untouched), the unresolved ones when it turned out incoherent (see
+/// `best` is then untouched), always those of other octants than the packet's (their `best`
+/// untouched), the unresolved ones when it turned out incoherent (see
 /// [`Coherence`]), none otherwise. The tree's `stack_need` must be below
 /// [`crate::kernel8::STACK`].
 #[inline]
@@ -402,14 +438,21 @@ pub(crate) fn closest(
     best: &mut [Option<GroupHit>; PACKET],
 ) -> u32 {
     let all = (1u32 << PACKET) - 1;
-    let Some(packet) = Packet::new(rays) else {
+    let Some((packet, traced)) = Packet::new(rays) else {
         return all;
     };
-    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
+    // Rays of other octants enter nothing (`t_max = −∞`): the caller traces them alone.
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| {
+        if traced >> i & 1 == 1 {
+            rays[i].t_max
+        } else {
+            f32::NEG_INFINITY
+        }
+    });
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return 0;
+        return all & !traced;
     }
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
@@ -451,7 +494,7 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    0
+    all & !traced
 }
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
@@ -502,21 +545,28 @@ fn finish_alone(
 
 /// The rays of the packet found to hit something, and the rays the caller must finish one
 /// at a time (bit `i` for ray `i`, disjoint): all rays when the packet does not suit interval
-/// bounds, none otherwise (a packet found incoherent, see [`Coherence`], finishes its rays
+/// bounds, the rays of other octants than the packet's otherwise (a packet found incoherent, see [`Coherence`], finishes its rays
 /// one at a time itself, from where it stopped: [`finish_alone`]). The tree's `stack_need` must be below [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u32, u32) {
     let all = (1u32 << PACKET) - 1;
-    let Some(packet) = Packet::new(rays) else {
+    let Some((packet, traced)) = Packet::new(rays) else {
         return (0, all);
     };
-    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
+    // Rays of other octants enter nothing (`t_max = −∞`): the caller traces them alone.
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| {
+        if traced >> i & 1 == 1 {
+            rays[i].t_max
+        } else {
+            f32::NEG_INFINITY
+        }
+    });
     let mut occluded = 0u32;
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return (0, 0);
+        return (0, all & !traced);
     }
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
@@ -539,7 +589,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             return (
                 occluded
                     | finish_alone(nodes, groups, rays, &packet, &stack, &t_max, &mut prepared),
-                0,
+                all & !traced,
             );
         }
         let (first, count) = decode_leaf(child);
@@ -552,8 +602,8 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
                 occluded |= 1 << i;
             }
         }
-        if occluded == all {
-            return (all, 0);
+        if occluded == traced {
+            return (traced, all & !traced);
         }
         if occluded != before {
             // Occluded rays are done: they no longer widen the packet's reach.
@@ -565,7 +615,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             packet_t = max_of(&t_max);
         }
     }
-    (occluded, 0)
+    (occluded, all & !traced)
 }
 
 #[cfg(test)]
@@ -618,6 +668,32 @@ mod tests {
         );
         let mut mixed = tile;
         mixed[3].dir.x = -mixed[3].dir.x;
+        // One ray of another octant is left to the caller; the other 15 are traced.
+        let mut got = [None; PACKET];
+        // SAFETY: as above.
+        assert_eq!(
+            unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) },
+            1 << 3
+        );
+        assert_eq!(got[3], None);
+        for (i, (ray, g)) in mixed.iter().zip(got).enumerate().filter(|&(i, _)| i != 3) {
+            let want = bvh.closest_hit(ray).expect("the grid is hit");
+            assert_eq!(g.map(|g| g.2.to_bits()), Some(want.t.to_bits()), "ray {i}");
+        }
+        // SAFETY: as above.
+        assert_eq!(
+            unsafe { any(bvh.nodes(), bvh.groups(), &mixed) },
+            (0xFFFF & !(1 << 3), 1 << 3)
+        );
+        // Fewer than `MIN_TRACED` rays of one octant: none traced as a packet.
+        // (Four rays in each of four octants.)
+        mixed[3].dir.x = -mixed[3].dir.x;
+        for r in &mut mixed[..8] {
+            r.dir.y = -r.dir.y;
+        }
+        for r in &mut mixed[4..12] {
+            r.dir.x = -r.dir.x;
+        }
         // SAFETY: as above.
         assert_eq!(
             unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) },
@@ -706,7 +782,7 @@ mod tests {
             Ray::segment(o, (light - o).normalize(), (light - o).length())
         });
         // SAFETY: AVX2 was detected above.
-        let packet = unsafe { Packet::new(&rays) }.expect("one octant");
+        let (packet, _) = unsafe { Packet::new(&rays) }.expect("one octant");
         let t_max = rays.map(|r| r.t_max);
         let mut stack = Stack::new();
         let root = &bvh.nodes()[0];
