@@ -150,8 +150,9 @@ proptest! {
 
     /// 16-ray packets answer as the one-ray queries: closest `t` bit for bit (the same
     /// triangle and barycentrics unless another is hit at exactly that `t`) and occlusion, for
-    /// coherent camera tiles, shadow-like packets (scattered origins, one target), random
-    /// packets (mostly traced one ray at a time) and partial packets, with finite segments.
+    /// coherent camera tiles (some with four rays of another octant), shadow-like packets
+    /// (scattered origins, one target), random packets (mostly traced one ray at a time) and
+    /// partial packets, with finite segments.
     #[test]
     fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..6) {
         let mut rng = Rng(seed);
@@ -178,6 +179,8 @@ proptest! {
                         Ray::segment(o, (light - o).normalize(), (light - o).length())
                     }
                     2 => Ray::segment(eye, d, rng.range(0.0, 30.0)),
+                    // Four rays of another octant: the packet traces the other twelve.
+                    1 if i % 5 == 0 => Ray::new(eye, -d),
                     _ => Ray::new(eye, d),
                 }
             }).collect();
