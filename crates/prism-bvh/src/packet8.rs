@@ -424,9 +424,10 @@ fn max_of(t: &[f32; PACKET]) -> f32 {
 
 /// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
 /// rays (bit `i` for ray `i`) the caller must finish one at a time, each from its `best` so
-/// far: all of them when the packet does not suit interval bounds (see [`Packet::new`];
-/// `best` is then untouched), always those of other octants than the packet's (their `best`
-/// untouched), the unresolved ones when it turned out incoherent (see
+/// far: all of them when the packet does not suit interval bounds or holds a ray of another
+/// octant than the rest (see [`Packet::new`]; `best` is then untouched: unlike shadow rays,
+/// rays of scattered directions, such as diffuse bounces, are faster alone than as a partial
+/// packet, measured in `crates/prism-bvh/README.md`), the unresolved ones when it turned out incoherent (see
 /// [`Coherence`]), none otherwise. The tree's `stack_need` must be below
 /// [`crate::kernel8::STACK`].
 #[inline]
@@ -438,7 +439,7 @@ pub(crate) fn closest(
     best: &mut [Option<GroupHit>; PACKET],
 ) -> u32 {
     let all = (1u32 << PACKET) - 1;
-    let Some((packet, traced)) = Packet::new(rays) else {
+    let Some((packet, traced)) = Packet::new(rays).filter(|&(_, t)| t == all) else {
         return all;
     };
     // Rays of other octants enter nothing (`t_max = −∞`): the caller traces them alone.
@@ -668,18 +669,15 @@ mod tests {
         );
         let mut mixed = tile;
         mixed[3].dir.x = -mixed[3].dir.x;
-        // One ray of another octant is left to the caller; the other 15 are traced.
+        // Closest hit: one ray of another octant leaves the whole packet to the caller.
         let mut got = [None; PACKET];
         // SAFETY: as above.
         assert_eq!(
             unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) },
-            1 << 3
+            0xFFFF
         );
-        assert_eq!(got[3], None);
-        for (i, (ray, g)) in mixed.iter().zip(got).enumerate().filter(|&(i, _)| i != 3) {
-            let want = bvh.closest_hit(ray).expect("the grid is hit");
-            assert_eq!(g.map(|g| g.2.to_bits()), Some(want.t.to_bits()), "ray {i}");
-        }
+        assert!(got.iter().all(Option::is_none));
+        // Any hit: that ray is left to the caller; the other 15 are traced.
         // SAFETY: as above.
         assert_eq!(
             unsafe { any(bvh.nodes(), bvh.groups(), &mixed) },

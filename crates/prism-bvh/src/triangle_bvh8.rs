@@ -565,8 +565,9 @@ pub const PACKET: usize = 16;
 /// rays toward one light). Hits are those of the one-ray queries, `t` bit for bit (the same
 /// triangle too, unless two are hit at exactly the same `t`). Rays that interval bounds do
 /// not suit (going another way along an axis than most of the packet, a zero direction
-/// component), packets with fewer than eight rays of one octant, partial packets and CPUs
-/// without AVX2 are traced one ray at a time; so are, from where the packet
+/// component), packets with fewer than eight rays of one octant, closest-hit packets with
+/// any ray of another octant, partial packets and CPUs without AVX2 are traced one ray at a
+/// time; so are, from where the packet
 /// stopped, packets found incoherent during traversal (too few rays per leaf reached).
 impl TriangleBvh8 {
     /// The closest hit of each of `rays` (at most [`PACKET`]) into `hits` (as many).
