@@ -12,11 +12,12 @@
 //! box any ray of the packet enters under the one-ray test is entered by the packet. For this
 //! the packet needs, per axis, one sign of direction for all its rays (then the axis is
 //! mirrored so that all directions are positive; negation is exact, so the mirrored slab
-//! distances are the same numbers) and finite nonzero components. A packet traces the rays
-//! of its majority octant (per axis, the sign most of its rays have), when there are at least
-//! [`MIN_TRACED`] of them; the others (the far side of a light, the middle of a camera's
-//! view) are left to the caller, one ray at a time, and so are whole packets with fewer
-//! (most diffuse ones).
+//! distances are the same numbers) and finite nonzero components. An any-hit packet traces
+//! the rays of its majority octant (per axis, the sign most of its rays have), when there are
+//! at least [`MIN_TRACED`] of them; the others (the far side of a light) are left to the
+//! caller, one ray at a time, and so are whole packets with fewer. A closest-hit packet is
+//! traced only when all its rays share one octant (partial packets of scattered rays, most
+//! diffuse ones, were slower than their rays alone); otherwise all are left to the caller.
 //!
 //! **Leaves: per ray.** A leaf the packet enters is tested against each ray with the one-ray
 //! box test (eight rays per AVX2 step, the same arithmetic as [`crate::kernel8`], with that
