@@ -428,8 +428,8 @@ fn max_of(t: &[f32; PACKET]) -> f32 {
 /// far: all of them when the packet does not suit interval bounds or holds a ray of another
 /// octant than the rest (see [`Packet::new`]; `best` is then untouched: unlike shadow rays,
 /// rays of scattered directions, such as diffuse bounces, are faster alone than as a partial
-/// packet, measured in `crates/prism-bvh/README.md`), the unresolved ones when it turned out incoherent (see
-/// [`Coherence`]), none otherwise. The tree's `stack_need` must be below
+/// packet, measured in `crates/prism-bvh/README.md`), the unresolved ones when it turned out
+/// incoherent (see [`Coherence`]), none otherwise. The tree's `stack_need` must be below
 /// [`crate::kernel8::STACK`].
 #[inline]
 #[target_feature(enable = "avx2")]
@@ -440,21 +440,15 @@ pub(crate) fn closest(
     best: &mut [Option<GroupHit>; PACKET],
 ) -> u32 {
     let all = (1u32 << PACKET) - 1;
-    let Some((packet, traced)) = Packet::new(rays).filter(|&(_, t)| t == all) else {
+    // Only packets whose rays all share one octant (every ray traced).
+    let Some((packet, _)) = Packet::new(rays).filter(|&(_, traced)| traced == all) else {
         return all;
     };
-    // Rays of other octants enter nothing (`t_max = −∞`): the caller traces them alone.
-    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| {
-        if traced >> i & 1 == 1 {
-            rays[i].t_max
-        } else {
-            f32::NEG_INFINITY
-        }
-    });
+    let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
-        return all & !traced;
+        return 0;
     }
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
@@ -496,7 +490,7 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    all & !traced
+    0
 }
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
