@@ -5,9 +5,12 @@
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
 //!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high] [--packet]
+//!     [--build-reps N]
 //! ```
 //! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
-//! one). Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
+//! one); `--build-reps N` reports the best of `N` builds in one process (as the Embree harness
+//! does). `tree_digest` hashes the whole tree (nodes, groups, triangle indices), so two builds
+//! that must agree can be compared on any mesh. Times are in thread CPU time (`/proc/thread-self/schedstat`), so that a busy shared machine
 //! disturbs them less than wall-clock time: the best of `--reps` (default 5) samples of at
 //! least 0.25 s each (`--reps 1`: one pass, for callgrind).
 //! `--packet` traces consecutive runs of 16 rays with the packet queries
@@ -52,6 +55,27 @@ fn read_f32s(path: &str, per: usize) -> Vec<f32> {
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
         .collect()
+}
+
+/// An FNV-1a digest of the whole accelerator (every node's bounds bits and child references,
+/// every group's vertex bits, every lane's triangle index): equal digests mean the same tree,
+/// so a build change that must not change trees can be checked on a large mesh.
+fn tree_digest(bvh: &TriangleBvh8) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |w: u32| {
+        for b in w.to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for n in bvh.nodes() {
+        n.bounds.iter().flatten().for_each(|f| eat(f.to_bits()));
+        n.children.iter().for_each(|&c| eat(c));
+    }
+    for g in bvh.groups() {
+        g.v.iter().flatten().for_each(|f| eat(f.to_bits()));
+    }
+    bvh.group_prims().iter().flatten().for_each(|&p| eat(p));
+    h
 }
 
 /// Every ray once: (hits, sum of t).
@@ -121,7 +145,6 @@ fn main() {
             Ray::segment(o + c[3] * d, d, c[7] - c[3])
         })
         .collect();
-    let start = Instant::now();
     let num = |f: &str| {
         args.iter()
             .position(|a| a == f)
@@ -140,10 +163,19 @@ fn main() {
     if flag("--high") {
         params.quality = prism_bvh::BuildQuality::High;
     }
-    let cpu = process_cpu_ns();
-    let mut bvh = TriangleBvh8::new(&tris, &params).expect("build");
-    let build_ms = start.elapsed().as_secs_f64() * 1e3;
-    let build_cpu_ms = (process_cpu_ns() - cpu) as f64 * 1e-6;
+    // `--build-reps N`: the best of N builds in this process, the previous tree dropped before
+    // each (as the Embree harness releases its scene), so that both reuse freed memory alike.
+    let builds = num("--build-reps").map_or(1, |n| n.max(1.0) as usize);
+    let (mut build_ms, mut build_cpu_ms) = (f64::INFINITY, f64::INFINITY);
+    let mut built = None;
+    for _ in 0..builds {
+        drop(built.take());
+        let (start, cpu) = (Instant::now(), process_cpu_ns());
+        built = Some(TriangleBvh8::new(&tris, &params).expect("build"));
+        build_ms = build_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        build_cpu_ms = build_cpu_ms.min((process_cpu_ns() - cpu) as f64 * 1e-6);
+    }
+    let mut bvh = built.expect("at least one build");
     if flag("--scalar") {
         bvh = bvh.with_kernel(Kernel::Scalar);
     }
@@ -168,7 +200,7 @@ fn main() {
     }
     println!(
         "{{\"engine\":\"prism-bvh\",\"mode\":\"{}\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
-         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
+         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"nodes\":{},\"groups\":{},\"tree_digest\":\"{:016x}\",\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
         if flag("--packet") {
             "packet16"
         } else {
@@ -179,6 +211,9 @@ fn main() {
         rays.len(),
         if any { "any" } else { "closest" },
         bvh.reference_count(),
+        bvh.nodes().len(),
+        bvh.groups().len(),
+        tree_digest(&bvh),
         rays.len() as f64 / best / 1e6,
         result.0,
         result.1
