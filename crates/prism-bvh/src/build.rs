@@ -13,10 +13,12 @@
 //!
 //! Subtrees over more than [`BuildParams::parallel_threshold`] primitives are built in parallel
 //! with rayon, and so is the binning of large nodes. The result does not depend on the number of
-//! threads: bin merging uses only `min`, `max` and integer sums (exact and associative), each
-//! subtree writes into a node range fixed by its primitive count alone (a subtree over `n`
-//! primitives has at most `2n − 1` nodes), and a final sequential pass packs the nodes in
-//! depth-first order.
+//! threads: bin merging uses only `min`, `max` and integer sums (exact and associative), and
+//! the nodes are laid out in one order defined by the tree alone: depth first, siblings
+//! adjacent, the pair of a node's children placed when the node is split (pre-order), so a
+//! subtree's descendants are one contiguous run. A sequential build appends to the final array
+//! directly; a right subtree built in parallel appends to its own array, which is moved behind
+//! the left subtree's run with its child indices shifted.
 
 use prism_math::{Aabb, Vec3A};
 use rayon::prelude::*;
@@ -350,20 +352,21 @@ pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
     let builder = Builder::new(params);
     let mut prims: Vec<u32> = (0..n as u32).collect();
     let (root_bounds, root_centroids) = bounds_of(&refs);
-    let mut slots = vec![BvhNode::UNUSED; 2 * n - 1];
-    let (root, desc) = slots.split_first_mut().expect("n > 0");
-    builder.build_node(
+    // At most `2n − 1` nodes; the capacity is only address space until nodes are written.
+    let mut nodes = Vec::with_capacity(2 * n - 1);
+    nodes.push(BvhNode::UNUSED);
+    let parallel = rayon::current_num_threads() > 1;
+    let (root, depth) = builder.build_node(
         &mut refs,
         &mut prims,
         0,
         root_bounds,
         root_centroids,
         0,
-        root,
-        desc,
-        1,
+        &mut nodes,
+        parallel,
     );
-    let (nodes, depth) = compact(&slots);
+    nodes[0] = root;
     Built {
         nodes,
         prims,
@@ -545,9 +548,10 @@ impl Builder {
         (i, lc, rc)
     }
 
-    /// Builds the subtree over `prims` (which start at `first` in the final primitive array)
-    /// into `node`; its descendants go into `desc` (length `2·len − 2`), whose first slot has
-    /// index `desc_base` in the node array.
+    /// Builds the subtree over `prims` (which start at `first` in the final primitive array):
+    /// returns its root node and the depth of its deepest leaf, and appends its descendants to
+    /// `out` in depth-first order (child indices are positions in `out`). `parallel`: build
+    /// large subtrees under `rayon::join` (the nodes are the same either way).
     #[allow(clippy::too_many_arguments)]
     fn build_node(
         &self,
@@ -557,12 +561,10 @@ impl Builder {
         bounds: Box3,
         centroids: Box3,
         depth: u32,
-        node: &mut BvhNode,
-        desc: &mut [BvhNode],
-        desc_base: u32,
-    ) {
+        out: &mut Vec<BvhNode>,
+        parallel: bool,
+    ) -> (BvhNode, u32) {
         let n = prims.len();
-        debug_assert_eq!(desc.len(), 2 * n - 2);
         let p = &self.params;
         let must_split = n as u32 > p.max_leaf_size;
         // A node of at most `leaf_block` primitives is one block as a leaf (cost `C_i·A`), and
@@ -598,65 +600,45 @@ impl Builder {
             None => None,
         };
         let Some((nl, lb, lc, rb, rc)) = parts else {
-            *node = BvhNode::leaf(bounds.to_aabb(), first, n as u32);
-            return;
+            return (BvhNode::leaf(bounds.to_aabb(), first, n as u32), depth);
         };
-        *node = BvhNode::inner(bounds.to_aabb(), desc_base);
         let nr = n - nl;
-        let (pair, rest) = desc.split_at_mut(2);
-        let (ln, rn) = pair.split_at_mut(1);
-        let (ld, rd) = rest.split_at_mut(2 * nl - 2);
+        // The children's pair, filled in once both are built.
+        let at = out.len();
+        out.extend([BvhNode::UNUSED; 2]);
         let (lp, rp) = prims.split_at_mut(nl);
         let (lr, rr) = refs.split_at_mut(nl);
-        let l_base = desc_base + 2;
-        let r_base = l_base + (2 * nl - 2) as u32;
-        let mut left = || self.build_node(lr, lp, first, lb, lc, depth + 1, &mut ln[0], ld, l_base);
-        let mut right = || {
-            self.build_node(
-                rr,
-                rp,
-                first + nl as u32,
-                rb,
-                rc,
-                depth + 1,
-                &mut rn[0],
-                rd,
-                r_base,
-            )
-        };
-        if nl.min(nr) >= p.parallel_threshold {
-            rayon::join(left, right);
+        let d = depth + 1;
+        let r_first = first + nl as u32;
+        let ((l, dl), (r, dr)) = if parallel && nl.min(nr) >= p.parallel_threshold {
+            let (left, (right, below)) = rayon::join(
+                || self.build_node(lr, lp, first, lb, lc, d, out, true),
+                || {
+                    let mut below = Vec::with_capacity(2 * nr - 2);
+                    let right = self.build_node(rr, rp, r_first, rb, rc, d, &mut below, true);
+                    (right, below)
+                },
+            );
+            // The right subtree's run goes behind the left one's: its inner nodes' child
+            // indices move by as much.
+            let shift = out.len() as u32;
+            let moved = |mut node: BvhNode| {
+                if node.count == 0 {
+                    node.left_or_first += shift;
+                }
+                node
+            };
+            out.extend(below.into_iter().map(moved));
+            (left, (moved(right.0), right.1))
         } else {
-            left();
-            right();
-        }
+            let left = self.build_node(lr, lp, first, lb, lc, d, out, parallel);
+            let right = self.build_node(rr, rp, r_first, rb, rc, d, out, parallel);
+            (left, right)
+        };
+        out[at] = l;
+        out[at + 1] = r;
+        (BvhNode::inner(bounds.to_aabb(), at as u32), dl.max(dr))
     }
-}
-
-/// Packs the reachable nodes of `slots` in depth-first order with siblings adjacent; returns
-/// them and the depth of the tree (a root leaf has depth 0).
-pub(crate) fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
-    let mut nodes = Vec::with_capacity(slots.len());
-    nodes.push(slots[0]);
-    // (old index, new index, depth) of inner nodes whose children are still to be placed.
-    let mut todo = vec![(0u32, 0u32, 0u32)];
-    let mut depth = 0;
-    while let Some((old, new, d)) = todo.pop() {
-        depth = depth.max(d);
-        let node = slots[old as usize];
-        if node.is_leaf() {
-            continue;
-        }
-        let l = node.left_or_first;
-        let at = nodes.len() as u32;
-        nodes.push(slots[l as usize]);
-        nodes.push(slots[l as usize + 1]);
-        nodes[new as usize].left_or_first = at;
-        // Right first on the stack, so the left subtree is laid out first.
-        todo.push((l + 1, at + 1, d + 1));
-        todo.push((l, at, d + 1));
-    }
-    (nodes, depth)
 }
 
 #[cfg(test)]

@@ -577,3 +577,32 @@ fn diagonal_planks(n: usize) -> Vec<Triangle> {
     }
     tris
 }
+
+/// The fast build gives the same accelerator for any thread count: one thread lays the nodes
+/// out directly, more threads build right subtrees into their own arrays and move them behind
+/// the left ones; both give the same nodes, groups and triangle order.
+#[test]
+fn fast_build_is_the_same_for_any_thread_count() {
+    let mut rng = Rng(5);
+    let tris = soup(&mut rng, 20_000);
+    let params = BuildParams {
+        parallel_threshold: 64,
+        ..TriangleBvh8::params()
+    };
+    let build = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| TriangleBvh8::new(&tris, &params).unwrap())
+    };
+    let one = build(1);
+    one.validate(&tris).unwrap();
+    assert!(one.nodes().len() > 100, "{} nodes", one.nodes().len());
+    for threads in [2, 3] {
+        let many = build(threads);
+        assert_eq!(one.nodes(), many.nodes(), "{threads} threads");
+        assert_eq!(one.groups(), many.groups(), "{threads} threads");
+        assert_eq!(one.group_prims(), many.group_prims(), "{threads} threads");
+    }
+}
