@@ -323,9 +323,38 @@ pub(crate) fn check(params: &BuildParams, count: usize) -> Result<(), BuildError
     Ok(())
 }
 
+/// The builder's box of a primitive box: a box with a NaN corner is treated as empty (it can
+/// hold no hit anyway).
+#[inline]
+fn to_box(b: &Aabb) -> Box3 {
+    if b.min.is_nan() || b.max.is_nan() {
+        Box3::EMPTY
+    } else {
+        Box3 {
+            min: b.min.into(),
+            max: b.max.into(),
+        }
+    }
+}
+
+/// The builder's boxes of `items`, `bounds` applied to each (in parallel for large inputs).
+pub(crate) fn boxes_of<T: Sync>(items: &[T], bounds: impl Fn(&T) -> Aabb + Sync) -> Vec<Box3> {
+    if items.len() >= PARALLEL_BINNING {
+        items.par_iter().map(|t| to_box(&bounds(t))).collect()
+    } else {
+        items.iter().map(|t| to_box(&bounds(t))).collect()
+    }
+}
+
 /// Builds over primitive boxes. `params` must have passed [`check`].
 pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
-    let n = prim_bounds.len();
+    build_boxes(boxes_of(prim_bounds, |b| *b), params)
+}
+
+/// Builds over the builder's boxes ([`boxes_of`]), which it reorders. `params` must have
+/// passed [`check`].
+pub(crate) fn build_boxes(mut refs: Vec<Box3>, params: &BuildParams) -> Built {
+    let n = refs.len();
     if n == 0 {
         return Built {
             nodes: vec![BvhNode::leaf(Aabb::EMPTY, 0, 0)],
@@ -333,22 +362,6 @@ pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
             depth: 0,
         };
     }
-    let to_box = |b: &Aabb| {
-        // A box with a NaN corner is treated as empty: it can hold no hit anyway.
-        if b.min.is_nan() || b.max.is_nan() {
-            Box3::EMPTY
-        } else {
-            Box3 {
-                min: b.min.into(),
-                max: b.max.into(),
-            }
-        }
-    };
-    let mut refs: Vec<Box3> = if n >= PARALLEL_BINNING {
-        prim_bounds.par_iter().map(to_box).collect()
-    } else {
-        prim_bounds.iter().map(to_box).collect()
-    };
     let builder = Builder::new(params);
     let mut prims: Vec<u32> = (0..n as u32).collect();
     let (root_bounds, root_centroids) = bounds_of(&refs);

@@ -19,6 +19,7 @@ use prism_math::{Aabb, Ray, Vec3};
 use crate::build::{self, BuildError, BuildParams, BuildQuality};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
 use crate::tally::Tally;
+use crate::triangle_bvh::{Triangle, triangle_bounds};
 use crate::validate::{self, ValidateError};
 
 /// A BVH2 node; see the [module docs](self) for the layout.
@@ -104,6 +105,22 @@ impl Bvh {
             ));
         }
         Ok(Self::from_built(build::build(prim_bounds, params)))
+    }
+
+    /// [`Bvh::build`] over the boxes of `triangles` (`triangle_bounds`), computed straight
+    /// into the builder's working array (no intermediate array of boxes).
+    pub(crate) fn build_triangles(
+        triangles: &[Triangle],
+        params: &BuildParams,
+    ) -> Result<Self, BuildError> {
+        build::check(params, triangles.len())?;
+        if params.quality != BuildQuality::Fast {
+            return Err(BuildError::InvalidParams(
+                "spatial splits (BuildQuality::High) need the triangles: build a TriangleBvh8",
+            ));
+        }
+        let refs = build::boxes_of(triangles, triangle_bounds);
+        Ok(Self::from_built(build::build_boxes(refs, params)))
     }
 
     /// The tree of a build; with spatial splits ([`crate::sbvh`]) a primitive may appear in

@@ -96,9 +96,7 @@ impl TriangleBvh {
 
     /// Builds over a triangle soup; `Hit::prim` is an index into `triangles`.
     pub fn new(triangles: &[Triangle], params: &BuildParams) -> Result<Self, BuildError> {
-        crate::build::check(params, triangles.len())?;
-        let bounds: Vec<Aabb> = triangles.iter().map(triangle_bounds).collect();
-        let bvh = Bvh::build(&bounds, params)?;
+        let bvh = Bvh::build_triangles(triangles, params)?;
         let tris = bvh
             .prim_indices()
             .iter()

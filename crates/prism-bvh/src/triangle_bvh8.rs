@@ -59,10 +59,7 @@ impl TriangleBvh8 {
         }
         crate::build::check(params, triangles.len())?;
         let bvh2 = match params.quality {
-            BuildQuality::Fast => {
-                let bounds: Vec<Aabb> = triangles.iter().map(triangle_bounds).collect();
-                Bvh::build(&bounds, params)?
-            }
+            BuildQuality::Fast => Bvh::build_triangles(triangles, params)?,
             BuildQuality::High => Bvh::from_built(crate::sbvh::build(triangles, params)),
         };
         let mut bvh = Self::from_bvh2(&bvh2, triangles);
