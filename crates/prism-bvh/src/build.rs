@@ -20,7 +20,8 @@
 //! directly; a right subtree built in parallel appends to its own array, which is moved behind
 //! the left subtree's run with its child indices shifted.
 
-use prism_math::{Aabb, Vec3A};
+use glam::IVec4;
+use prism_math::{Aabb, Vec3A, Vec4};
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -156,6 +157,44 @@ impl<const K: usize> Bins<K> {
     }
 }
 
+/// The bins of one plane position on the three axes, transposed: lane `a` of each vector
+/// belongs to axis `a`'s bin (lane 3 is unused), so the SAH sweep treats the axes at once.
+#[derive(Clone, Copy)]
+struct BinsSoa {
+    /// Rows `min.x, min.y, min.z`.
+    min: [Vec4; 3],
+    /// Rows `max.x, max.y, max.z`.
+    max: [Vec4; 3],
+    count: IVec4,
+}
+
+impl BinsSoa {
+    const EMPTY: BinsSoa = BinsSoa {
+        min: [Vec4::INFINITY; 3],
+        max: [Vec4::NEG_INFINITY; 3],
+        count: IVec4::ZERO,
+    };
+
+    /// Lane-wise [`Box3::union`] (the same operations in the same operand order) and the sum
+    /// of the counts.
+    #[inline(always)]
+    fn union(&self, o: &BinsSoa) -> BinsSoa {
+        BinsSoa {
+            min: [0, 1, 2].map(|c| self.min[c].min(o.min[c])),
+            max: [0, 1, 2].map(|c| self.max[c].max(o.max[c])),
+            count: self.count + o.count,
+        }
+    }
+
+    /// Lane-wise [`Box3::half_area`]: `e.x·e.y + e.y·e.z + e.z·e.x` with `e` the extent
+    /// clamped at 0, in that order.
+    #[inline(always)]
+    fn half_area(&self) -> Vec4 {
+        let e = [0, 1, 2].map(|c| (self.max[c] - self.min[c]).max(Vec4::ZERO));
+        e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+    }
+}
+
 /// A box as two `Vec3A`, the builder's working form.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Box3 {
@@ -230,7 +269,8 @@ pub(crate) struct Frame {
     scale: Vec3A,
     /// Axes with a usable extent.
     usable: [bool; 3],
-    k: usize,
+    /// The last bin, `K − 1`, in every lane.
+    last: Vec3A,
 }
 
 impl Frame {
@@ -249,7 +289,7 @@ impl Frame {
             origin: centroids.min,
             scale,
             usable,
-            k,
+            last: Vec3A::splat((k - 1) as f32),
         }
     }
 
@@ -257,11 +297,11 @@ impl Frame {
     /// expression (lane-wise IEEE arithmetic, the same whichever lane is read), so they agree.
     #[inline]
     fn bins(&self, c: Vec3A) -> [usize; 3] {
-        // `c ≥ origin`, so `f ≥ 0`; a NaN (from an empty primitive box) lands in some fixed
-        // bin, the same in binning and partition.
-        let i = trunc3((c - self.origin) * self.scale);
-        let k = self.k as u32 - 1;
-        i.map(|i| (i as u32).min(k) as usize)
+        // `c ≥ origin`, so `f ≥ 0`, clamped to the last bin before the truncation (which then
+        // equals clamping after it, in one operation for the three lanes); a NaN (from an
+        // empty primitive box) lands in the last bin, the same in binning and partition.
+        let f = ((c - self.origin) * self.scale).min(self.last);
+        trunc3(f).map(|i| i as u32 as usize)
     }
 
     /// The bin of a centroid along `axis`.
@@ -339,11 +379,13 @@ fn to_box(b: &Aabb) -> Box3 {
 
 /// The builder's boxes of `items`, `bounds` applied to each (in parallel for large inputs).
 pub(crate) fn boxes_of<T: Sync>(items: &[T], bounds: impl Fn(&T) -> Aabb + Sync) -> Vec<Box3> {
+    let mut refs = Vec::with_capacity(items.len());
     if items.len() >= PARALLEL_BINNING {
-        items.par_iter().map(|t| to_box(&bounds(t))).collect()
+        refs.par_extend(items.par_iter().map(|t| to_box(&bounds(t))));
     } else {
-        items.iter().map(|t| to_box(&bounds(t))).collect()
+        refs.extend(items.iter().map(|t| to_box(&bounds(t))));
     }
+    refs
 }
 
 /// Builds over primitive boxes. `params` must have passed [`check`].
@@ -488,33 +530,16 @@ impl Builder {
         // SAFETY: all `3·K` bins, which are all of `Bins<K>`'s fields, were written above.
         let bins = unsafe { bins.assume_init_mut() };
         self.bin_prims(prims, &frame, bins);
+        let plane = self.sweep(bins);
         let mut best: Option<(usize, usize, f32)> = None;
         for axis in 0..3 {
             if !frame.usable[axis] {
                 continue;
             }
-            let bins = &bins.axes[axis];
-            // Left-to-right sweep: area·blocks of bins `..i`; then right to left, costing each
-            // plane `i` (between bins `i − 1` and `i`).
-            let mut left_cost = [0.0f32; K];
-            let mut left_n = [0u32; K];
-            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
-            for i in 1..K {
-                acc = acc.union(bins[i - 1].b);
-                n += bins[i - 1].count;
-                left_n[i] = n;
-                left_cost[i] = acc.half_area() * self.blocks(n);
-            }
-            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
             for i in (1..K).rev() {
-                acc = acc.union(bins[i].b);
-                n += bins[i].count;
-                if n == 0 || left_n[i] == 0 {
-                    continue;
-                }
-                let cost = left_cost[i] + acc.half_area() * self.blocks(n);
-                if best.is_none_or(|b| cost < b.2) {
-                    best = Some((axis, i, cost));
+                let (cost, both_sides) = plane[i];
+                if both_sides[axis] && best.is_none_or(|b| cost[axis] < b.2) {
+                    best = Some((axis, i, cost[axis]));
                 }
             }
         }
@@ -534,6 +559,58 @@ impl Builder {
             },
             frame,
         ))
+    }
+
+    /// The SAH cost `A_L·B(N_L) + A_R·B(N_R)` of every plane `i` (between bins `i − 1` and
+    /// `i`, `1 ≤ i < K`) on all three axes, and whether both its sides hold primitives: a
+    /// left-to-right sweep accumulating `A_L·B(N_L)`, then a right-to-left one adding
+    /// `A_R·B(N_R)`. The three axes run in the lanes of one vector (the bins transposed into
+    /// structure-of-arrays form first); each lane performs exactly the scalar operations of
+    /// [`Box3::union`], [`Box3::half_area`] and [`Builder::blocks`] in their order, so the
+    /// costs are those of one axis at a time, bit for bit.
+    #[inline(always)]
+    fn sweep<const K: usize>(&self, bins: &Bins<K>) -> [([f32; 4], [bool; 3]); K] {
+        // Lane `a` of row `c`: component `c` of the bin's box on axis `a`.
+        let soa: [BinsSoa; K] = std::array::from_fn(|i| {
+            let [x, y, z] = [&bins.axes[0][i], &bins.axes[1][i], &bins.axes[2][i]];
+            let row = |f: fn(&Bin) -> f32| Vec4::new(f(x), f(y), f(z), 0.0);
+            BinsSoa {
+                min: [row(|b| b.b.min.x), row(|b| b.b.min.y), row(|b| b.b.min.z)],
+                max: [row(|b| b.b.max.x), row(|b| b.b.max.y), row(|b| b.b.max.z)],
+                count: IVec4::new(x.count as i32, y.count as i32, z.count as i32, 0),
+            }
+        });
+        let mut out = [([0.0; 4], [false; 3]); K];
+        let mut left_cost = [Vec4::ZERO; K];
+        let mut left_n = [IVec4::ZERO; K];
+        let mut acc = BinsSoa::EMPTY;
+        for i in 1..K {
+            acc = acc.union(&soa[i - 1]);
+            left_n[i] = acc.count;
+            left_cost[i] = acc.half_area() * self.blocks4(acc.count);
+        }
+        let mut acc = BinsSoa::EMPTY;
+        for i in (1..K).rev() {
+            acc = acc.union(&soa[i]);
+            let cost = left_cost[i] + acc.half_area() * self.blocks4(acc.count);
+            let both = acc.count.cmpne(IVec4::ZERO) & left_n[i].cmpne(IVec4::ZERO);
+            out[i] = (cost.to_array(), [both.x, both.y, both.z]);
+        }
+        out
+    }
+
+    /// [`Builder::blocks`] of four counts (each below 2³¹), lane by lane.
+    #[inline(always)]
+    fn blocks4(&self, n: IVec4) -> Vec4 {
+        let b = self.params.leaf_block;
+        if b.is_power_of_two() {
+            // `(n + b − 1) >> log2(b)`, converted exactly as the scalar `u32 as f32` (the
+            // values are below 2³¹, where signed and unsigned conversion agree).
+            ((n + IVec4::splat(b as i32 - 1)) >> IVec4::splat(b.trailing_zeros() as i32)).as_vec4()
+        } else {
+            let a = n.to_array().map(|n| self.blocks(n as u32));
+            Vec4::from_array(a)
+        }
     }
 
     /// Partitions `prims` by `split`, returning the left count and both sides' centroid bounds.
