@@ -379,7 +379,7 @@ fn to_box(b: &Aabb) -> Box3 {
 
 /// The builder's boxes of `items`, `bounds` applied to each (in parallel for large inputs).
 pub(crate) fn boxes_of<T: Sync>(items: &[T], bounds: impl Fn(&T) -> Aabb + Sync) -> Vec<Box3> {
-    let mut refs = Vec::with_capacity(items.len());
+    let mut refs = crate::hugepage::vec_with_capacity(items.len());
     if items.len() >= PARALLEL_BINNING {
         refs.par_extend(items.par_iter().map(|t| to_box(&bounds(t))));
     } else {
@@ -405,10 +405,11 @@ pub(crate) fn build_boxes(mut refs: Vec<Box3>, params: &BuildParams) -> Built {
         };
     }
     let builder = Builder::new(params);
-    let mut prims: Vec<u32> = (0..n as u32).collect();
+    let mut prims: Vec<u32> = crate::hugepage::vec_with_capacity(n);
+    prims.extend(0..n as u32);
     let (root_bounds, root_centroids) = bounds_of(&refs);
     // At most `2n − 1` nodes; the capacity is only address space until nodes are written.
-    let mut nodes = Vec::with_capacity(2 * n - 1);
+    let mut nodes = crate::hugepage::vec_with_capacity(2 * n - 1);
     nodes.push(BvhNode::UNUSED);
     let parallel = rayon::current_num_threads() > 1;
     let (root, depth) = builder.build_node(

@@ -26,6 +26,7 @@
 pub mod build;
 pub mod bvh;
 pub mod f32x4;
+mod hugepage;
 #[cfg(target_arch = "x86_64")]
 mod kernel8;
 #[cfg(target_arch = "x86_64")]

@@ -79,8 +79,8 @@ impl TriangleBvh8 {
     /// Collapses a BVH2 built over `triangles` (leaves of at most 32, no triangle twice in
     /// one leaf).
     fn from_bvh2(bvh2: &Bvh, triangles: &[Triangle]) -> Self {
-        let mut groups = Vec::with_capacity(triangles.len() / 3 + 1);
-        let mut group_prims = Vec::with_capacity(triangles.len() / 3 + 1);
+        let mut groups = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
+        let mut group_prims = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let prims = bvh2.prim_indices();
         let nodes = collapse(bvh2, |n| {
             let first = groups.len() as u32;

@@ -153,7 +153,9 @@ pub(crate) struct Nodes8 {
 /// the leaves are placed, and returns that leaf's reference (from [`leaf_ref`]).
 pub(crate) fn collapse(bvh2: &Bvh, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nodes8 {
     let n2 = bvh2.nodes();
-    let mut nodes = vec![Node8::EMPTY];
+    // Each wide node but the root stands for at least one inner BVH2 node of its own.
+    let mut nodes = crate::hugepage::vec_with_capacity(n2.len() / 2 + 1);
+    nodes.push(Node8::EMPTY);
     if n2[0].is_leaf() {
         if n2[0].count > 0 {
             nodes[0].children[0] = leaf(&n2[0]);
