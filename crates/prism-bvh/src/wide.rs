@@ -167,22 +167,25 @@ pub(crate) fn collapse(bvh2: &Bvh, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nod
     while let Some((i2, i8)) = todo.pop() {
         let l = n2[i2].left_or_first as usize;
         let mut kids = [0usize; 8];
+        // The surface area of each inner kid (computed once per kid), `None` for leaves.
+        let area = |k: usize| (!n2[k].is_leaf()).then(|| n2[k].bounds().surface_area());
+        let mut areas = [None; 8];
         kids[0] = l;
         kids[1] = l + 1;
+        areas[0] = area(l);
+        areas[1] = area(l + 1);
         let mut len = 2;
         while len < 8 {
+            // The last of equally wide kids, as `max_by` picks.
             let widest = (0..len)
-                .filter(|&k| !n2[kids[k]].is_leaf())
-                .max_by(|&a, &b| {
-                    n2[kids[a]]
-                        .bounds()
-                        .surface_area()
-                        .total_cmp(&n2[kids[b]].bounds().surface_area())
-                });
-            let Some(k) = widest else { break };
+                .filter_map(|k| Some((k, areas[k]?)))
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            let Some((k, _)) = widest else { break };
             let c = n2[kids[k]].left_or_first as usize;
             kids[k] = c;
             kids[len] = c + 1;
+            areas[k] = area(c);
+            areas[len] = area(c + 1);
             len += 1;
         }
         for (lane, &k) in kids[..len].iter().enumerate() {
