@@ -2,7 +2,8 @@
  * files"), builds a BVH over the triangle soup and traces the rays with one ray per call
  * (rtcIntersect1 / rtcOccluded1) and with 16-ray packets (rtcIntersect16 / rtcOccluded16),
  * single-threaded. Prints one JSON object per mode with the same keys as `prism bench rays
- * --json`, so the figures and checksums compare directly.
+ * --json`, so the figures and checksums compare directly; `build_ms` / `build_cpu_ms` are the
+ * best of three builds in this process, wall clock / thread CPU time.
  *
  * Usage: trace MESH.tri RAYS closest|any [high]
  * Measurement only: not part of the product, built by bench/embree/run.sh. */
@@ -16,6 +17,14 @@
 static double now(void) {
   struct timespec t;
   clock_gettime(CLOCK_MONOTONIC, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* This thread's CPU time (with "threads=1" Embree builds on the calling thread), which other
+ * processes on a busy machine disturb less than the wall clock. */
+static double thread_cpu(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -42,11 +51,11 @@ int main(int argc, char **argv) {
   float *ray = read_floats(argv[2], 8, &nray);
 
   RTCDevice dev = rtcNewDevice("threads=1");
-  double best_build = 1e30;
+  double best_build = 1e30, best_build_cpu = 1e30;
   RTCScene scene = NULL;
   for (int rep = 0; rep < 3; rep++) {
     if (scene) rtcReleaseScene(scene);
-    double t0 = now();
+    double t0 = now(), c0 = thread_cpu();
     scene = rtcNewScene(dev);
     rtcSetSceneBuildQuality(scene, high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
     RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -58,8 +67,9 @@ int main(int argc, char **argv) {
     rtcAttachGeometry(scene, g);
     rtcReleaseGeometry(g);
     rtcCommitScene(scene);
-    double dt = now() - t0;
+    double dt = now() - t0, dc = thread_cpu() - c0;
     if (dt < best_build) best_build = dt;
+    if (dc < best_build_cpu) best_build_cpu = dc;
   }
   struct RTCIntersectContext ctx;
   for (int packet = 0; packet < 2; packet++) {
@@ -116,9 +126,9 @@ int main(int argc, char **argv) {
       if (dt < best) best = dt;
     }
     printf("{\"engine\":\"embree3\",\"mode\":\"%s\",\"quality\":\"%s\",\"triangles\":%zu,\"rays\":%zu,"
-           "\"query\":\"%s\",\"threads\":1,\"build_ms\":%.3f,\"mrays_per_second\":%.3f,\"hits\":%lu,\"sum_t\":%.6f}\n",
+           "\"query\":\"%s\",\"threads\":1,\"build_ms\":%.3f,\"build_cpu_ms\":%.3f,\"mrays_per_second\":%.3f,\"hits\":%lu,\"sum_t\":%.6f}\n",
            packet ? "packet16" : "single", high ? "high" : "medium", ntri, nray, any ? "any" : "closest",
-           best_build * 1e3, nray / best / 1e6, hits, sum_t);
+           best_build * 1e3, best_build_cpu * 1e3, nray / best / 1e6, hits, sum_t);
   }
   rtcReleaseScene(scene);
   rtcReleaseDevice(dev);
