@@ -4,8 +4,8 @@
 //! builder's boxes, the BVH2 nodes, the wide nodes, the triangle groups). In 4 KiB pages that
 //! is some 28 000 page faults, each of which zeroes its page in the kernel: about a tenth of
 //! the build's CPU time. Linux maps a region advised `MADV_HUGEPAGE` (`madvise(2)`) with
-//! 2 MiB pages where it can, 512 times fewer faults for the same bytes; Embree advises its
-//! allocations the same way. The advice is a hint: memory contents and validity do not change,
+//! 2 MiB pages where it can, 512 times fewer faults for the same bytes (Embree's allocator
+//! advises its large blocks the same way). The advice is a hint: memory contents and validity do not change,
 //! and where it is refused (or off Linux) the vector is an ordinary one.
 
 /// The size of an x86-64 (and most aarch64) transparent huge page.
