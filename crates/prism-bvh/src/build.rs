@@ -121,36 +121,34 @@ pub enum BuildError {
 /// Nodes below this size bin sequentially.
 const PARALLEL_BINNING: usize = 1 << 16;
 
-#[derive(Clone, Copy)]
-pub(crate) struct Bin {
-    b: Box3,
-    count: u32,
-}
-
-const EMPTY_BIN: Bin = Bin {
-    b: Box3::EMPTY,
-    count: 0,
-};
 const MAX_BINS: usize = 32;
 
 /// `K` bins per axis. `K` is a constant so that small nodes can use few bins (and clear and
-/// sweep only those).
+/// sweep only those). Boxes and counts apart: a bin's box is 32 bytes, one shift to index.
 struct Bins<const K: usize> {
-    axes: [[Bin; K]; 3],
+    /// Per axis, the box of each bin's primitives.
+    boxes: [[Box3; K]; 3],
+    /// Per axis, the number of primitives in each bin.
+    counts: [[u32; K]; 3],
 }
 
 impl<const K: usize> Bins<K> {
     fn new() -> Self {
         Self {
-            axes: [[EMPTY_BIN; K]; 3],
+            boxes: [[Box3::EMPTY; K]; 3],
+            counts: [[0; K]; 3],
         }
     }
 
     fn merge(mut self, other: Self) -> Self {
-        for (da, sa) in self.axes.iter_mut().zip(&other.axes) {
+        for (da, sa) in self.boxes.iter_mut().zip(&other.boxes) {
             for (d, s) in da.iter_mut().zip(sa) {
-                d.b = d.b.union(s.b);
-                d.count += s.count;
+                *d = d.union(*s);
+            }
+        }
+        for (da, sa) in self.counts.iter_mut().zip(&other.counts) {
+            for (d, s) in da.iter_mut().zip(sa) {
+                *d += s;
             }
         }
         self
@@ -468,10 +466,10 @@ impl Builder {
         let fill = |bins: &mut Bins<K>, chunk: &[Box3]| {
             for &b in chunk {
                 let idx = frame.bins(centroid(&b));
-                for (axis, &i) in bins.axes.iter_mut().zip(&idx) {
-                    let bin = &mut axis[i];
-                    bin.b = bin.b.union(b);
-                    bin.count += 1;
+                for (axis, &i) in idx.iter().enumerate() {
+                    let bin = &mut bins.boxes[axis][i];
+                    *bin = bin.union(b);
+                    bins.counts[axis][i] += 1;
                 }
             }
         };
@@ -523,12 +521,15 @@ impl Builder {
         for axis in 0..3 {
             for i in 0..K {
                 // SAFETY: `p` points to writable, suitably aligned storage for a `Bins<K>`;
-                // each bin is written (not read or dropped: `Bin` is plain `Copy` data) through
-                // a raw place, so no reference to uninitialised memory is formed.
-                unsafe { std::ptr::addr_of_mut!((*p).axes[axis][i]).write(EMPTY_BIN) };
+                // each box is written (not read or dropped: `Box3` is plain `Copy` data)
+                // through a raw place, so no reference to uninitialised memory is formed.
+                unsafe { std::ptr::addr_of_mut!((*p).boxes[axis][i]).write(Box3::EMPTY) };
             }
         }
-        // SAFETY: all `3·K` bins, which are all of `Bins<K>`'s fields, were written above.
+        // SAFETY: as above, for the counts (plain integers), all at once.
+        unsafe { std::ptr::addr_of_mut!((*p).counts).write([[0; K]; 3]) };
+        // SAFETY: all `3·K` boxes and counts, which are all of `Bins<K>`'s fields, were
+        // written above.
         let bins = unsafe { bins.assume_init_mut() };
         self.bin_prims(prims, &frame, bins);
         let plane = self.sweep(bins);
@@ -546,9 +547,9 @@ impl Builder {
         }
         let (axis, bin, cost) = best?;
         let side = |r: std::ops::Range<usize>| {
-            bins.axes[axis][r]
+            bins.boxes[axis][r]
                 .iter()
-                .fold(Box3::EMPTY, |a, b| a.union(b.b))
+                .fold(Box3::EMPTY, |a, b| a.union(*b))
         };
         Some((
             Split {
@@ -573,12 +574,13 @@ impl Builder {
     fn sweep<const K: usize>(&self, bins: &Bins<K>) -> [([f32; 4], [bool; 3]); K] {
         // Lane `a` of row `c`: component `c` of the bin's box on axis `a`.
         let soa: [BinsSoa; K] = std::array::from_fn(|i| {
-            let [x, y, z] = [&bins.axes[0][i], &bins.axes[1][i], &bins.axes[2][i]];
-            let row = |f: fn(&Bin) -> f32| Vec4::new(f(x), f(y), f(z), 0.0);
+            let [x, y, z] = [&bins.boxes[0][i], &bins.boxes[1][i], &bins.boxes[2][i]];
+            let row = |f: fn(&Box3) -> f32| Vec4::new(f(x), f(y), f(z), 0.0);
+            let n = |axis: usize| bins.counts[axis][i] as i32;
             BinsSoa {
-                min: [row(|b| b.b.min.x), row(|b| b.b.min.y), row(|b| b.b.min.z)],
-                max: [row(|b| b.b.max.x), row(|b| b.b.max.y), row(|b| b.b.max.z)],
-                count: IVec4::new(x.count as i32, y.count as i32, z.count as i32, 0),
+                min: [row(|b| b.min.x), row(|b| b.min.y), row(|b| b.min.z)],
+                max: [row(|b| b.max.x), row(|b| b.max.y), row(|b| b.max.z)],
+                count: IVec4::new(n(0), n(1), n(2), 0),
             }
         });
         let mut out = [([0.0; 4], [false; 3]); K];
