@@ -40,7 +40,7 @@ pub struct BvhNode {
 const _: () = assert!(size_of::<BvhNode>() == 32);
 
 impl BvhNode {
-    /// A slot the builder has not filled.
+    /// A placeholder: the builder reserves a pair of children with it and fills it in later.
     pub(crate) const UNUSED: BvhNode = BvhNode {
         min: [0.0; 3],
         left_or_first: u32::MAX,
