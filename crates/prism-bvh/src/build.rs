@@ -13,12 +13,15 @@
 //!
 //! Subtrees over more than [`BuildParams::parallel_threshold`] primitives are built in parallel
 //! with rayon, and so is the binning of large nodes. The result does not depend on the number of
-//! threads: bin merging uses only `min`, `max` and integer sums (exact and associative), each
-//! subtree writes into a node range fixed by its primitive count alone (a subtree over `n`
-//! primitives has at most `2n − 1` nodes), and a final sequential pass packs the nodes in
-//! depth-first order.
+//! threads: bin merging uses only `min`, `max` and integer sums (exact and associative), and
+//! the nodes are laid out in one order defined by the tree alone: depth first, siblings
+//! adjacent, the pair of a node's children placed when the node is split (pre-order), so a
+//! subtree's descendants are one contiguous run. A sequential build appends to the final array
+//! directly; a right subtree built in parallel appends to its own array, which is moved behind
+//! the left subtree's run with its child indices shifted.
 
-use prism_math::{Aabb, Vec3A};
+use glam::IVec4;
+use prism_math::{Aabb, Vec3A, Vec4};
 use rayon::prelude::*;
 use thiserror::Error;
 
@@ -118,39 +121,75 @@ pub enum BuildError {
 /// Nodes below this size bin sequentially.
 const PARALLEL_BINNING: usize = 1 << 16;
 
-#[derive(Clone, Copy)]
-pub(crate) struct Bin {
-    b: Box3,
-    count: u32,
-}
-
-const EMPTY_BIN: Bin = Bin {
-    b: Box3::EMPTY,
-    count: 0,
-};
 const MAX_BINS: usize = 32;
 
 /// `K` bins per axis. `K` is a constant so that small nodes can use few bins (and clear and
-/// sweep only those).
+/// sweep only those). Boxes and counts apart: a bin's box is 32 bytes, one shift to index.
 struct Bins<const K: usize> {
-    axes: [[Bin; K]; 3],
+    /// Per axis, the box of each bin's primitives.
+    boxes: [[Box3; K]; 3],
+    /// Per axis, the number of primitives in each bin.
+    counts: [[u32; K]; 3],
 }
 
 impl<const K: usize> Bins<K> {
     fn new() -> Self {
         Self {
-            axes: [[EMPTY_BIN; K]; 3],
+            boxes: [[Box3::EMPTY; K]; 3],
+            counts: [[0; K]; 3],
         }
     }
 
     fn merge(mut self, other: Self) -> Self {
-        for (da, sa) in self.axes.iter_mut().zip(&other.axes) {
+        for (da, sa) in self.boxes.iter_mut().zip(&other.boxes) {
             for (d, s) in da.iter_mut().zip(sa) {
-                d.b = d.b.union(s.b);
-                d.count += s.count;
+                *d = d.union(*s);
+            }
+        }
+        for (da, sa) in self.counts.iter_mut().zip(&other.counts) {
+            for (d, s) in da.iter_mut().zip(sa) {
+                *d += s;
             }
         }
         self
+    }
+}
+
+/// The bins of one plane position on the three axes, transposed: lane `a` of each vector
+/// belongs to axis `a`'s bin (lane 3 is unused), so the SAH sweep treats the axes at once.
+#[derive(Clone, Copy)]
+struct BinsSoa {
+    /// Rows `min.x, min.y, min.z`.
+    min: [Vec4; 3],
+    /// Rows `max.x, max.y, max.z`.
+    max: [Vec4; 3],
+    count: IVec4,
+}
+
+impl BinsSoa {
+    const EMPTY: BinsSoa = BinsSoa {
+        min: [Vec4::INFINITY; 3],
+        max: [Vec4::NEG_INFINITY; 3],
+        count: IVec4::ZERO,
+    };
+
+    /// Lane-wise [`Box3::union`] (the same operations in the same operand order) and the sum
+    /// of the counts.
+    #[inline(always)]
+    fn union(&self, o: &BinsSoa) -> BinsSoa {
+        BinsSoa {
+            min: [0, 1, 2].map(|c| self.min[c].min(o.min[c])),
+            max: [0, 1, 2].map(|c| self.max[c].max(o.max[c])),
+            count: self.count + o.count,
+        }
+    }
+
+    /// Lane-wise [`Box3::half_area`]: `e.x·e.y + e.y·e.z + e.z·e.x` with `e` the extent
+    /// clamped at 0, in that order.
+    #[inline(always)]
+    fn half_area(&self) -> Vec4 {
+        let e = [0, 1, 2].map(|c| (self.max[c] - self.min[c]).max(Vec4::ZERO));
+        e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
     }
 }
 
@@ -228,7 +267,8 @@ pub(crate) struct Frame {
     scale: Vec3A,
     /// Axes with a usable extent.
     usable: [bool; 3],
-    k: usize,
+    /// The last bin, `K − 1`, in every lane.
+    last: Vec3A,
 }
 
 impl Frame {
@@ -247,7 +287,7 @@ impl Frame {
             origin: centroids.min,
             scale,
             usable,
-            k,
+            last: Vec3A::splat((k - 1) as f32),
         }
     }
 
@@ -255,11 +295,11 @@ impl Frame {
     /// expression (lane-wise IEEE arithmetic, the same whichever lane is read), so they agree.
     #[inline]
     fn bins(&self, c: Vec3A) -> [usize; 3] {
-        // `c ≥ origin`, so `f ≥ 0`; a NaN (from an empty primitive box) lands in some fixed
-        // bin, the same in binning and partition.
-        let i = trunc3((c - self.origin) * self.scale);
-        let k = self.k as u32 - 1;
-        i.map(|i| (i as u32).min(k) as usize)
+        // `c ≥ origin`, so `f ≥ 0`, clamped to the last bin before the truncation (which then
+        // equals clamping after it, in one operation for the three lanes); a NaN (from an
+        // empty primitive box) lands in the last bin, the same in binning and partition.
+        let f = ((c - self.origin) * self.scale).min(self.last);
+        trunc3(f).map(|i| i as u32 as usize)
     }
 
     /// The bin of a centroid along `axis`.
@@ -321,9 +361,40 @@ pub(crate) fn check(params: &BuildParams, count: usize) -> Result<(), BuildError
     Ok(())
 }
 
+/// The builder's box of a primitive box: a box with a NaN corner is treated as empty (it can
+/// hold no hit anyway).
+#[inline]
+fn to_box(b: &Aabb) -> Box3 {
+    if b.min.is_nan() || b.max.is_nan() {
+        Box3::EMPTY
+    } else {
+        Box3 {
+            min: b.min.into(),
+            max: b.max.into(),
+        }
+    }
+}
+
+/// The builder's boxes of `items`, `bounds` applied to each (in parallel for large inputs).
+pub(crate) fn boxes_of<T: Sync>(items: &[T], bounds: impl Fn(&T) -> Aabb + Sync) -> Vec<Box3> {
+    let mut refs = crate::hugepage::vec_with_capacity(items.len());
+    if items.len() >= PARALLEL_BINNING {
+        refs.par_extend(items.par_iter().map(|t| to_box(&bounds(t))));
+    } else {
+        refs.extend(items.iter().map(|t| to_box(&bounds(t))));
+    }
+    refs
+}
+
 /// Builds over primitive boxes. `params` must have passed [`check`].
 pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
-    let n = prim_bounds.len();
+    build_boxes(boxes_of(prim_bounds, |b| *b), params)
+}
+
+/// Builds over the builder's boxes ([`boxes_of`]), which it reorders. `params` must have
+/// passed [`check`].
+pub(crate) fn build_boxes(mut refs: Vec<Box3>, params: &BuildParams) -> Built {
+    let n = refs.len();
     if n == 0 {
         return Built {
             nodes: vec![BvhNode::leaf(Aabb::EMPTY, 0, 0)],
@@ -331,39 +402,25 @@ pub(crate) fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Built {
             depth: 0,
         };
     }
-    let to_box = |b: &Aabb| {
-        // A box with a NaN corner is treated as empty: it can hold no hit anyway.
-        if b.min.is_nan() || b.max.is_nan() {
-            Box3::EMPTY
-        } else {
-            Box3 {
-                min: b.min.into(),
-                max: b.max.into(),
-            }
-        }
-    };
-    let mut refs: Vec<Box3> = if n >= PARALLEL_BINNING {
-        prim_bounds.par_iter().map(to_box).collect()
-    } else {
-        prim_bounds.iter().map(to_box).collect()
-    };
     let builder = Builder::new(params);
-    let mut prims: Vec<u32> = (0..n as u32).collect();
+    let mut prims: Vec<u32> = crate::hugepage::vec_with_capacity(n);
+    prims.extend(0..n as u32);
     let (root_bounds, root_centroids) = bounds_of(&refs);
-    let mut slots = vec![BvhNode::UNUSED; 2 * n - 1];
-    let (root, desc) = slots.split_first_mut().expect("n > 0");
-    builder.build_node(
+    // At most `2n − 1` nodes; the capacity is only address space until nodes are written.
+    let mut nodes = crate::hugepage::vec_with_capacity(2 * n - 1);
+    nodes.push(BvhNode::UNUSED);
+    let parallel = rayon::current_num_threads() > 1;
+    let (root, depth) = builder.build_node(
         &mut refs,
         &mut prims,
         0,
         root_bounds,
         root_centroids,
         0,
-        root,
-        desc,
-        1,
+        &mut nodes,
+        parallel,
     );
-    let (nodes, depth) = compact(&slots);
+    nodes[0] = root;
     Built {
         nodes,
         prims,
@@ -409,10 +466,10 @@ impl Builder {
         let fill = |bins: &mut Bins<K>, chunk: &[Box3]| {
             for &b in chunk {
                 let idx = frame.bins(centroid(&b));
-                for (axis, &i) in bins.axes.iter_mut().zip(&idx) {
-                    let bin = &mut axis[i];
-                    bin.b = bin.b.union(b);
-                    bin.count += 1;
+                for (axis, &i) in idx.iter().enumerate() {
+                    let bin = &mut bins.boxes[axis][i];
+                    *bin = bin.union(b);
+                    bins.counts[axis][i] += 1;
                 }
             }
         };
@@ -464,49 +521,35 @@ impl Builder {
         for axis in 0..3 {
             for i in 0..K {
                 // SAFETY: `p` points to writable, suitably aligned storage for a `Bins<K>`;
-                // each bin is written (not read or dropped: `Bin` is plain `Copy` data) through
-                // a raw place, so no reference to uninitialised memory is formed.
-                unsafe { std::ptr::addr_of_mut!((*p).axes[axis][i]).write(EMPTY_BIN) };
+                // each box is written (not read or dropped: `Box3` is plain `Copy` data)
+                // through a raw place, so no reference to uninitialised memory is formed.
+                unsafe { std::ptr::addr_of_mut!((*p).boxes[axis][i]).write(Box3::EMPTY) };
             }
         }
-        // SAFETY: all `3·K` bins, which are all of `Bins<K>`'s fields, were written above.
+        // SAFETY: as above, for the counts (plain integers), all at once.
+        unsafe { std::ptr::addr_of_mut!((*p).counts).write([[0; K]; 3]) };
+        // SAFETY: all `3·K` boxes and counts, which are all of `Bins<K>`'s fields, were
+        // written above.
         let bins = unsafe { bins.assume_init_mut() };
         self.bin_prims(prims, &frame, bins);
+        let plane = self.sweep(bins);
         let mut best: Option<(usize, usize, f32)> = None;
         for axis in 0..3 {
             if !frame.usable[axis] {
                 continue;
             }
-            let bins = &bins.axes[axis];
-            // Left-to-right sweep: area·blocks of bins `..i`; then right to left, costing each
-            // plane `i` (between bins `i − 1` and `i`).
-            let mut left_cost = [0.0f32; K];
-            let mut left_n = [0u32; K];
-            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
-            for i in 1..K {
-                acc = acc.union(bins[i - 1].b);
-                n += bins[i - 1].count;
-                left_n[i] = n;
-                left_cost[i] = acc.half_area() * self.blocks(n);
-            }
-            let (mut acc, mut n) = (Box3::EMPTY, 0u32);
             for i in (1..K).rev() {
-                acc = acc.union(bins[i].b);
-                n += bins[i].count;
-                if n == 0 || left_n[i] == 0 {
-                    continue;
-                }
-                let cost = left_cost[i] + acc.half_area() * self.blocks(n);
-                if best.is_none_or(|b| cost < b.2) {
-                    best = Some((axis, i, cost));
+                let (cost, both_sides) = plane[i];
+                if both_sides[axis] && best.is_none_or(|b| cost[axis] < b.2) {
+                    best = Some((axis, i, cost[axis]));
                 }
             }
         }
         let (axis, bin, cost) = best?;
         let side = |r: std::ops::Range<usize>| {
-            bins.axes[axis][r]
+            bins.boxes[axis][r]
                 .iter()
-                .fold(Box3::EMPTY, |a, b| a.union(b.b))
+                .fold(Box3::EMPTY, |a, b| a.union(*b))
         };
         Some((
             Split {
@@ -518,6 +561,59 @@ impl Builder {
             },
             frame,
         ))
+    }
+
+    /// The SAH cost `A_L·B(N_L) + A_R·B(N_R)` of every plane `i` (between bins `i − 1` and
+    /// `i`, `1 ≤ i < K`) on all three axes, and whether both its sides hold primitives: a
+    /// left-to-right sweep accumulating `A_L·B(N_L)`, then a right-to-left one adding
+    /// `A_R·B(N_R)`. The three axes run in the lanes of one vector (the bins transposed into
+    /// structure-of-arrays form first); each lane performs exactly the scalar operations of
+    /// [`Box3::union`], [`Box3::half_area`] and [`Builder::blocks`] in their order, so the
+    /// costs are those of one axis at a time, bit for bit.
+    #[inline(always)]
+    fn sweep<const K: usize>(&self, bins: &Bins<K>) -> [([f32; 4], [bool; 3]); K] {
+        // Lane `a` of row `c`: component `c` of the bin's box on axis `a`.
+        let soa: [BinsSoa; K] = std::array::from_fn(|i| {
+            let [x, y, z] = [&bins.boxes[0][i], &bins.boxes[1][i], &bins.boxes[2][i]];
+            let row = |f: fn(&Box3) -> f32| Vec4::new(f(x), f(y), f(z), 0.0);
+            let n = |axis: usize| bins.counts[axis][i] as i32;
+            BinsSoa {
+                min: [row(|b| b.min.x), row(|b| b.min.y), row(|b| b.min.z)],
+                max: [row(|b| b.max.x), row(|b| b.max.y), row(|b| b.max.z)],
+                count: IVec4::new(n(0), n(1), n(2), 0),
+            }
+        });
+        let mut out = [([0.0; 4], [false; 3]); K];
+        let mut left_cost = [Vec4::ZERO; K];
+        let mut left_n = [IVec4::ZERO; K];
+        let mut acc = BinsSoa::EMPTY;
+        for i in 1..K {
+            acc = acc.union(&soa[i - 1]);
+            left_n[i] = acc.count;
+            left_cost[i] = acc.half_area() * self.blocks4(acc.count);
+        }
+        let mut acc = BinsSoa::EMPTY;
+        for i in (1..K).rev() {
+            acc = acc.union(&soa[i]);
+            let cost = left_cost[i] + acc.half_area() * self.blocks4(acc.count);
+            let both = acc.count.cmpne(IVec4::ZERO) & left_n[i].cmpne(IVec4::ZERO);
+            out[i] = (cost.to_array(), [both.x, both.y, both.z]);
+        }
+        out
+    }
+
+    /// [`Builder::blocks`] of four counts (each below 2³¹), lane by lane.
+    #[inline(always)]
+    fn blocks4(&self, n: IVec4) -> Vec4 {
+        let b = self.params.leaf_block;
+        if b.is_power_of_two() {
+            // `(n + b − 1) >> log2(b)`, converted exactly as the scalar `u32 as f32` (the
+            // values are below 2³¹, where signed and unsigned conversion agree).
+            ((n + IVec4::splat(b as i32 - 1)) >> IVec4::splat(b.trailing_zeros() as i32)).as_vec4()
+        } else {
+            let a = n.to_array().map(|n| self.blocks(n as u32));
+            Vec4::from_array(a)
+        }
     }
 
     /// Partitions `prims` by `split`, returning the left count and both sides' centroid bounds.
@@ -545,9 +641,10 @@ impl Builder {
         (i, lc, rc)
     }
 
-    /// Builds the subtree over `prims` (which start at `first` in the final primitive array)
-    /// into `node`; its descendants go into `desc` (length `2·len − 2`), whose first slot has
-    /// index `desc_base` in the node array.
+    /// Builds the subtree over `prims` (which start at `first` in the final primitive array):
+    /// returns its root node and the depth of its deepest leaf, and appends its descendants to
+    /// `out` in depth-first order (child indices are positions in `out`). `parallel`: build
+    /// large subtrees under `rayon::join` (the nodes are the same either way).
     #[allow(clippy::too_many_arguments)]
     fn build_node(
         &self,
@@ -557,12 +654,10 @@ impl Builder {
         bounds: Box3,
         centroids: Box3,
         depth: u32,
-        node: &mut BvhNode,
-        desc: &mut [BvhNode],
-        desc_base: u32,
-    ) {
+        out: &mut Vec<BvhNode>,
+        parallel: bool,
+    ) -> (BvhNode, u32) {
         let n = prims.len();
-        debug_assert_eq!(desc.len(), 2 * n - 2);
         let p = &self.params;
         let must_split = n as u32 > p.max_leaf_size;
         // A node of at most `leaf_block` primitives is one block as a leaf (cost `C_i·A`), and
@@ -598,65 +693,45 @@ impl Builder {
             None => None,
         };
         let Some((nl, lb, lc, rb, rc)) = parts else {
-            *node = BvhNode::leaf(bounds.to_aabb(), first, n as u32);
-            return;
+            return (BvhNode::leaf(bounds.to_aabb(), first, n as u32), depth);
         };
-        *node = BvhNode::inner(bounds.to_aabb(), desc_base);
         let nr = n - nl;
-        let (pair, rest) = desc.split_at_mut(2);
-        let (ln, rn) = pair.split_at_mut(1);
-        let (ld, rd) = rest.split_at_mut(2 * nl - 2);
+        // The children's pair, filled in once both are built.
+        let at = out.len();
+        out.extend([BvhNode::UNUSED; 2]);
         let (lp, rp) = prims.split_at_mut(nl);
         let (lr, rr) = refs.split_at_mut(nl);
-        let l_base = desc_base + 2;
-        let r_base = l_base + (2 * nl - 2) as u32;
-        let mut left = || self.build_node(lr, lp, first, lb, lc, depth + 1, &mut ln[0], ld, l_base);
-        let mut right = || {
-            self.build_node(
-                rr,
-                rp,
-                first + nl as u32,
-                rb,
-                rc,
-                depth + 1,
-                &mut rn[0],
-                rd,
-                r_base,
-            )
-        };
-        if nl.min(nr) >= p.parallel_threshold {
-            rayon::join(left, right);
+        let d = depth + 1;
+        let r_first = first + nl as u32;
+        let ((l, dl), (r, dr)) = if parallel && nl.min(nr) >= p.parallel_threshold {
+            let (left, (right, below)) = rayon::join(
+                || self.build_node(lr, lp, first, lb, lc, d, out, true),
+                || {
+                    let mut below = Vec::with_capacity(2 * nr - 2);
+                    let right = self.build_node(rr, rp, r_first, rb, rc, d, &mut below, true);
+                    (right, below)
+                },
+            );
+            // The right subtree's run goes behind the left one's: its inner nodes' child
+            // indices move by as much.
+            let shift = out.len() as u32;
+            let moved = |mut node: BvhNode| {
+                if node.count == 0 {
+                    node.left_or_first += shift;
+                }
+                node
+            };
+            out.extend(below.into_iter().map(moved));
+            (left, (moved(right.0), right.1))
         } else {
-            left();
-            right();
-        }
+            let left = self.build_node(lr, lp, first, lb, lc, d, out, parallel);
+            let right = self.build_node(rr, rp, r_first, rb, rc, d, out, parallel);
+            (left, right)
+        };
+        out[at] = l;
+        out[at + 1] = r;
+        (BvhNode::inner(bounds.to_aabb(), at as u32), dl.max(dr))
     }
-}
-
-/// Packs the reachable nodes of `slots` in depth-first order with siblings adjacent; returns
-/// them and the depth of the tree (a root leaf has depth 0).
-pub(crate) fn compact(slots: &[BvhNode]) -> (Vec<BvhNode>, u32) {
-    let mut nodes = Vec::with_capacity(slots.len());
-    nodes.push(slots[0]);
-    // (old index, new index, depth) of inner nodes whose children are still to be placed.
-    let mut todo = vec![(0u32, 0u32, 0u32)];
-    let mut depth = 0;
-    while let Some((old, new, d)) = todo.pop() {
-        depth = depth.max(d);
-        let node = slots[old as usize];
-        if node.is_leaf() {
-            continue;
-        }
-        let l = node.left_or_first;
-        let at = nodes.len() as u32;
-        nodes.push(slots[l as usize]);
-        nodes.push(slots[l as usize + 1]);
-        nodes[new as usize].left_or_first = at;
-        // Right first on the stack, so the left subtree is laid out first.
-        todo.push((l + 1, at + 1, d + 1));
-        todo.push((l, at, d + 1));
-    }
-    (nodes, depth)
 }
 
 #[cfg(test)]

@@ -59,10 +59,7 @@ impl TriangleBvh8 {
         }
         crate::build::check(params, triangles.len())?;
         let bvh2 = match params.quality {
-            BuildQuality::Fast => {
-                let bounds: Vec<Aabb> = triangles.iter().map(triangle_bounds).collect();
-                Bvh::build(&bounds, params)?
-            }
+            BuildQuality::Fast => Bvh::build_triangles(triangles, params)?,
             BuildQuality::High => Bvh::from_built(crate::sbvh::build(triangles, params)),
         };
         let mut bvh = Self::from_bvh2(&bvh2, triangles);
@@ -82,8 +79,8 @@ impl TriangleBvh8 {
     /// Collapses a BVH2 built over `triangles` (leaves of at most 32, no triangle twice in
     /// one leaf).
     fn from_bvh2(bvh2: &Bvh, triangles: &[Triangle]) -> Self {
-        let mut groups = Vec::with_capacity(triangles.len() / 3 + 1);
-        let mut group_prims = Vec::with_capacity(triangles.len() / 3 + 1);
+        let mut groups = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
+        let mut group_prims = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let prims = bvh2.prim_indices();
         let nodes = collapse(bvh2, |n| {
             let first = groups.len() as u32;
