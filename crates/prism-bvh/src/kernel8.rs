@@ -15,19 +15,27 @@
 //!   barycentrics are computed once, at the end, by the scalar kernel, which is bit-identical
 //!   to the SIMD kernel ([`crate::tri4`]).
 //!
-//! Both kernels answer exactly as the portable traversal in [`crate::wide`] does: same box
-//! test (octant-ordered slabs, far distance widened by `ROBUST_FAR`), same triangle kernel,
-//! same pop-time cull; the tests compare them with brute force, hit for hit.
+//! - **The FMA box test** ([`closest_fma`], [`any_fma`], on CPUs with FMA3): below the root,
+//!   each slab is one fused `bound·inv − q` with the origin term `q` rounded outwards per ray
+//!   ([`FmaRay`]; the proof that it is conservative is in [`crate::raybox`]), instead of the
+//!   subtraction and multiplication of `(bound − origin)·inv`. Rays with a zero, tiny or huge
+//!   direction component keep the subtract form.
+//!
+//! Both kernels answer exactly as the portable traversal in [`crate::wide`] does: same
+//! triangle kernel, same pop-time cull, and a box test that never culls a box the exact ray
+//! enters (the subtract form is the portable test's arithmetic, bit for bit, so it visits the
+//! same nodes; the FMA form may visit a few more); the tests compare them with brute force,
+//! hit for hit.
 
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
 use prism_math::Ray;
 
-use crate::raybox::{INLINE_STACK, ROBUST_FAR};
+use crate::raybox::{FMA_ABS, FMA_REL, INLINE_STACK, ROBUST_FAR};
 use crate::tally::GroupTally;
 use crate::tri4::Tri4;
-use crate::tri4::sse::{self, Ray4, closest_lane};
+use crate::tri4::sse::{self, Ray4, closest_lane, closest_lane_fma};
 use crate::triangle::WatertightRay;
 use crate::wide::{LEAF_BIT, Node8, decode_leaf, farthest_lane, sort_keys};
 
@@ -122,33 +130,106 @@ impl BoxRay {
     }
 }
 
-/// The mask of lanes of `$node` that the [`BoxRay`] `$br` enters before `$t_max`, and the
-/// entry distances (a macro, so that it is expanded inside each AVX2 function: a
-/// `#[target_feature]` function cannot be forced inline).
-macro_rules! node_test {
-    ($br:expr, $node:expr, $t_max:expr) => {{
-        let (br, node, t_max): (&BoxRay, &Node8, f32) = ($br, $node, $t_max);
+/// Whether this CPU has FMA3, for the FMA box test ([`FmaRay`]); every caller also checks
+/// AVX2.
+pub(crate) fn fma_detected() -> bool {
+    std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The ray prepared for the FMA box test (`bound·inv − q` in one rounding; the proof that it
+/// is conservative is in [`crate::raybox`]'s module docs, "The FMA form").
+#[derive(Clone, Copy)]
+struct FmaRay {
+    inv: [__m256; 3],
+    /// Per axis, `q_near ≥ origin·inv` and `q_far ≤ origin·inv` (exact products).
+    q_near: [__m256; 3],
+    q_far: [__m256; 3],
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl FmaRay {
+    /// The prepared ray, or `None` when the FMA form does not apply: some `1/d` is not a
+    /// normal number (a zero, tiny or huge direction component) or some `q` overflows. Those
+    /// rays take the subtract form ([`BoxRay`]).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn new(ray: &Ray) -> Option<Self> {
+        let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0);
+        let o = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0);
+        let abs = |v: __m128| _mm_andnot_ps(_mm_set1_ps(-0.0), v);
+        // IEEE division, as `BoxRay::new` (the same `1/d` bits).
+        let inv = _mm_div_ps(_mm_set1_ps(1.0), d);
+        let p = _mm_mul_ps(o, inv);
+        // `e = |p|·FMA_REL + FMA_ABS`, `q = p ± e`: the operations of `raybox::fma_terms`.
+        let e = _mm_add_ps(
+            _mm_mul_ps(abs(p), _mm_set1_ps(FMA_REL)),
+            _mm_set1_ps(FMA_ABS),
+        );
+        let (q_near, q_far) = (_mm_add_ps(p, e), _mm_sub_ps(p, e));
+        let ok = _mm_and_ps(
+            _mm_and_ps(
+                _mm_cmp_ps::<_CMP_GE_OQ>(abs(inv), _mm_set1_ps(f32::MIN_POSITIVE)),
+                _mm_cmp_ps::<_CMP_LE_OQ>(abs(inv), _mm_set1_ps(f32::MAX)),
+            ),
+            _mm_and_ps(
+                _mm_cmp_ps::<_CMP_LE_OQ>(abs(q_near), _mm_set1_ps(f32::MAX)),
+                _mm_cmp_ps::<_CMP_LE_OQ>(abs(q_far), _mm_set1_ps(f32::MAX)),
+            ),
+        );
+        if _mm_movemask_ps(ok) & 7 != 7 {
+            return None;
+        }
+        let mut a = [[0.0f32; 4]; 3];
+        for (out, v) in a.iter_mut().zip([inv, q_near, q_far]) {
+            // SAFETY: `out` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+            unsafe { _mm_storeu_ps(out.as_mut_ptr(), v) };
+        }
+        let [inv, q_near, q_far] = [0, 1, 2].map(|i| {
+            [
+                _mm256_set1_ps(a[i][0]),
+                _mm256_set1_ps(a[i][1]),
+                _mm256_set1_ps(a[i][2]),
+            ]
+        });
+        // A normal `1/d` has the sign of `d`, and `d` is not zero.
+        let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d < 0.0));
+        Some(Self {
+            inv,
+            q_near,
+            q_far,
+            near: [neg[0], 2 + neg[1], 4 + neg[2]],
+            far: [1 - neg[0], 3 - neg[1], 5 - neg[2]],
+        })
+    }
+}
+
+/// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`; one
+/// closure for both in the subtract form) into the hit mask and the entry distances.
+macro_rules! fold_slabs {
+    ($br:expr, $node:expr, $t_max:expr, $slab:expr) => {
+        fold_slabs!($br, $node, $t_max, $slab, $slab)
+    };
+    ($br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr) => {{
+        let (node, t_max): (&Node8, f32) = ($node, $t_max);
+        let (near_rows, far_rows) = ($br.near, $br.far);
         let b = &node.bounds;
-        let slab = |row: usize, k: usize| {
-            // SAFETY: `b[row]` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
-            let v = unsafe { _mm256_loadu_ps(b[row].as_ptr()) };
-            _mm256_mul_ps(_mm256_sub_ps(v, br.o[k]), br.inv[k])
-        };
+        let (near, far) = (&$near, &$far);
         // `max_ps`/`min_ps` return their second operand when one is NaN (a ray lying in a
-        // slab's plane): the accumulator goes second, so NaN distances are ignored, exactly as
-        // in `wide::traverse_scalar`.
+        // slab's plane, subtract form only): the accumulator goes second, so NaN distances
+        // are ignored, exactly as in `wide::traverse_scalar`.
         let t0 = _mm256_max_ps(
-            slab(br.near[2], 2),
+            near(&b[near_rows[2]], 2),
             _mm256_max_ps(
-                slab(br.near[1], 1),
-                _mm256_max_ps(slab(br.near[0], 0), _mm256_setzero_ps()),
+                near(&b[near_rows[1]], 1),
+                _mm256_max_ps(near(&b[near_rows[0]], 0), _mm256_setzero_ps()),
             ),
         );
         let t1 = _mm256_min_ps(
-            slab(br.far[2], 2),
+            far(&b[far_rows[2]], 2),
             _mm256_min_ps(
-                slab(br.far[1], 1),
-                _mm256_min_ps(slab(br.far[0], 0), _mm256_set1_ps(t_max)),
+                far(&b[far_rows[1]], 1),
+                _mm256_min_ps(far(&b[far_rows[0]], 0), _mm256_set1_ps(t_max)),
             ),
         );
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
@@ -156,6 +237,37 @@ macro_rules! node_test {
         // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
         unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
         (_mm256_movemask_ps(hit) as u32, tn)
+    }};
+}
+
+/// The mask of lanes of `$node` that the [`BoxRay`] `$br` enters before `$t_max`, and the
+/// entry distances: the subtract form `(bound − origin)·inv` (a macro, so that it is expanded
+/// inside each AVX2 function: a `#[target_feature]` function cannot be forced inline).
+macro_rules! node_test {
+    ($br:expr, $node:expr, $t_max:expr) => {{
+        let br: &BoxRay = $br;
+        let slab = |row: &[f32; 8], k: usize| {
+            // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
+            let v = unsafe { _mm256_loadu_ps(row.as_ptr()) };
+            _mm256_mul_ps(_mm256_sub_ps(v, br.o[k]), br.inv[k])
+        };
+        fold_slabs!(br, $node, $t_max, slab)
+    }};
+}
+
+/// [`node_test`] for an [`FmaRay`]: the FMA form `bound·inv − q`, one fused operation per
+/// slab (`q_near` for the near planes, `q_far` for the far ones; see [`crate::raybox`]).
+macro_rules! node_test_fma {
+    ($br:expr, $node:expr, $t_max:expr) => {{
+        let br: &FmaRay = $br;
+        let slab = |row: &[f32; 8], k: usize, q: &[__m256; 3]| {
+            // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
+            let v = unsafe { _mm256_loadu_ps(row.as_ptr()) };
+            _mm256_fmsub_ps(v, br.inv[k], q[k])
+        };
+        let near = |row: &[f32; 8], k: usize| slab(row, k, &br.q_near);
+        let far = |row: &[f32; 8], k: usize| slab(row, k, &br.q_far);
+        fold_slabs!(br, $node, $t_max, near, far)
     }};
 }
 
@@ -212,7 +324,8 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
 
 /// The closest hit among `groups`, as `(group, lane, t)`; the caller computes the
 /// barycentrics of the winner. `stack_need` of the tree must be below [`STACK`]. The work
-/// goes to `tally` (`()` for the plain query: no cost).
+/// goes to `tally` (`()` for the plain query: no cost). The subtract form of the box test
+/// (the scalar kernel's arithmetic, so the scalar kernel's visits and counts).
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn closest<T: GroupTally>(
@@ -232,6 +345,72 @@ pub(crate) fn closest<T: GroupTally>(
     closest_from_root(nodes, groups, ray, &br, mask, tn, tally)
 }
 
+/// [`closest`] with the FMA form of the box test below the root for every ray it applies to
+/// ([`FmaRay::new`]; the others take [`closest`]'s loop). The root is tested in the subtract
+/// form, so that a ray that misses it costs what it costs in [`closest`]. Both forms are
+/// conservative, so the hit is the same; the FMA form may visit a few more boxes (those the
+/// ray misses by less than its error bound) and order children entered at nearly the same
+/// distance differently.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) fn closest_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> Option<GroupHit> {
+    let br = BoxRay::new(ray);
+    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
+    if mask == 0 {
+        return None;
+    }
+    closest_from_root_fma(nodes, groups, ray, &br, mask, tn)
+}
+
+/// The closest-hit traversal loop below the root, whose hit lanes are `$mask` (entry
+/// distances `$tn`), with the box test `$test` on the prepared ray `$br` and the group test
+/// `$lane` (a macro, for the reason given at [`node_test`]); evaluates to the answer.
+macro_rules! closest_loop {
+    ($test:ident, $lane:ident, $nodes:expr, $groups:expr, $ray:expr, $br:expr, $mask:expr, $tn:expr, $tally:expr) => {{
+        let (nodes, groups, ray): (&[Node8], &[Tri4], &Ray) = ($nodes, $groups, $ray);
+        let (br, tally) = ($br, $tally);
+        let mut t_max = ray.t_max;
+        let mut best: Option<GroupHit> = None;
+        let r4 = &Ray4::new(&WatertightRay::new(ray));
+        let mut stack = Stack::new();
+        let mut cur = order::<false>(&nodes[0], $mask, &$tn, &mut stack);
+        'query: loop {
+            while cur & LEAF_BIT == 0 {
+                let node = &nodes[cur as usize];
+                tally.node();
+                let (mask, tn) = $test!(br, node, t_max);
+                if mask == 0 {
+                    match stack.pop_within(t_max) {
+                        Some(c) => {
+                            cur = c;
+                            continue;
+                        }
+                        None => break 'query best,
+                    }
+                }
+                cur = order::<false>(node, mask, &tn, &mut stack);
+            }
+            // `black_box`: the triangle test reads the prepared ray from memory at each leaf
+            // instead of keeping it in registers the box test needs across the whole loop
+            // (fewer instructions for closest hit; more for any hit, which keeps it in
+            // registers).
+            let r4 = std::hint::black_box(r4);
+            let (first, count) = decode_leaf(cur);
+            for gi in first..first + count {
+                tally.group(gi);
+                if let Some((lane, t)) = $lane(&groups[gi as usize], r4, t_max) {
+                    t_max = t;
+                    best = Some((gi, lane, t));
+                }
+            }
+            match stack.pop_within(t_max) {
+                Some(c) => cur = c,
+                None => break 'query best,
+            }
+        }
+    }};
+}
+
 #[inline(never)]
 #[target_feature(enable = "avx2")]
 fn closest_from_root<T: GroupTally>(
@@ -244,59 +423,61 @@ fn closest_from_root<T: GroupTally>(
     tally: &mut T,
 ) -> Option<GroupHit> {
     let br = &BoxRay { ..*br };
-    let mut t_max = ray.t_max;
-    let mut best: Option<GroupHit> = None;
-    let r4 = &Ray4::new(&WatertightRay::new(ray));
-    let mut stack = Stack::new();
-    let mut cur = order::<false>(&nodes[0], mask, &tn, &mut stack);
-    loop {
-        while cur & LEAF_BIT == 0 {
-            let node = &nodes[cur as usize];
-            tally.node();
-            let (mask, tn) = node_test!(br, node, t_max);
-            if mask == 0 {
-                match stack.pop_within(t_max) {
-                    Some(c) => {
-                        cur = c;
-                        continue;
-                    }
-                    None => return best,
-                }
-            }
-            cur = order::<false>(node, mask, &tn, &mut stack);
-        }
-        // `black_box`: the triangle test reads the prepared ray from memory at each leaf
-        // instead of keeping it in registers the box test needs across the whole loop (fewer
-        // instructions for closest hit; more for any hit, which keeps it in registers).
-        let r4 = std::hint::black_box(r4);
-        let (first, count) = decode_leaf(cur);
-        for gi in first..first + count {
-            tally.group(gi);
-            if let Some((lane, t)) = closest_lane(&groups[gi as usize], r4, t_max) {
-                t_max = t;
-                best = Some((gi, lane, t));
-            }
-        }
-        match stack.pop_within(t_max) {
-            Some(c) => cur = c,
-            None => return best,
-        }
-    }
+    closest_loop!(
+        node_test,
+        closest_lane,
+        nodes,
+        groups,
+        ray,
+        br,
+        mask,
+        tn,
+        tally
+    )
+}
+
+/// The loop of [`closest_fma`] below the root (the subtract form's for a ray the FMA form
+/// does not apply to).
+#[inline(never)]
+#[target_feature(enable = "avx2,fma")]
+fn closest_from_root_fma(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    ray: &Ray,
+    br: &BoxRay,
+    mask: u32,
+    tn: [f32; 8],
+) -> Option<GroupHit> {
+    let Some(br) = FmaRay::new(ray) else {
+        return closest_from_root(nodes, groups, ray, br, mask, tn, &mut ());
+    };
+    closest_loop!(
+        node_test_fma,
+        closest_lane_fma,
+        nodes,
+        groups,
+        ray,
+        &br,
+        mask,
+        tn,
+        &mut ()
+    )
 }
 
 /// The any-hit traversal loop from the child reference `$cur`, the rest of the work on
-/// `$stack` (a macro, for the reason given at [`node_test`]); it returns from the enclosing
-/// function with the answer.
+/// `$stack`, with the box test `$test` (a macro, for the reason given at [`node_test`]); it
+/// returns from the enclosing function with the answer.
 macro_rules! any_loop {
-    ($nodes:expr, $groups:expr, $br:expr, $r4:expr, $t_max:expr, $stack:expr, $cur:expr) => {{
-        let (nodes, groups, br, r4, t_max): (&[Node8], &[Tri4], &BoxRay, &Ray4, f32) =
-            ($nodes, $groups, $br, $r4, $t_max);
+    ($test:ident, $nodes:expr, $groups:expr, $br:expr, $r4:expr, $t_max:expr, $stack:expr, $cur:expr) => {{
+        let (nodes, groups, r4, t_max): (&[Node8], &[Tri4], &Ray4, f32) =
+            ($nodes, $groups, $r4, $t_max);
+        let br = $br;
         let stack: &mut Stack = $stack;
         let mut cur: u32 = $cur;
         loop {
             while cur & LEAF_BIT == 0 {
                 let node = &nodes[cur as usize];
-                let (mask, tn) = node_test!(br, node, t_max);
+                let (mask, tn) = $test!(br, node, t_max);
                 if mask == 0 {
                     match stack.pop_within(t_max) {
                         Some(c) => {
@@ -323,12 +504,23 @@ macro_rules! any_loop {
 }
 
 /// Whether any triangle of `groups` is hit; `stack_need` of the tree must be below [`STACK`].
+/// The subtract form of the box test.
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let br = BoxRay::new(ray);
     let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
     mask != 0 && any_from_root(nodes, groups, ray, &br, mask, tn)
+}
+
+/// [`any`] with the FMA form of the box test below the root where it applies to `ray` (see
+/// [`closest_fma`]).
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) fn any_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
+    let br = BoxRay::new(ray);
+    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
+    mask != 0 && any_from_root_fma(nodes, groups, ray, &br, mask, tn)
 }
 
 #[inline(never)]
@@ -346,14 +538,38 @@ fn any_from_root(
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
-    any_loop!(nodes, groups, br, r4, t_max, &mut stack, cur)
+    any_loop!(node_test, nodes, groups, br, r4, t_max, &mut stack, cur)
+}
+
+/// The loop of [`any_fma`] below the root (the subtract form's for a ray the FMA form does
+/// not apply to).
+#[inline(never)]
+#[target_feature(enable = "avx2,fma")]
+fn any_from_root_fma(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    ray: &Ray,
+    br: &BoxRay,
+    mask: u32,
+    tn: [f32; 8],
+) -> bool {
+    let Some(br) = FmaRay::new(ray) else {
+        return any_from_root(nodes, groups, ray, br, mask, tn);
+    };
+    let br = &br;
+    let t_max = ray.t_max;
+    let r4 = &Ray4::new(&WatertightRay::new(ray));
+    let mut stack = Stack::new();
+    let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
+    any_loop!(node_test_fma, nodes, groups, br, r4, t_max, &mut stack, cur)
 }
 
 /// Whether `ray` hits any triangle under the child references `entries` (subtrees or
 /// leaves of `nodes`, searched last to first): the one-ray any-hit traversal resumed where a
 /// packet left off ([`crate::packet8::any`]). Every entry is searched in full (no box test
 /// of its own), so the answer is the one-ray query's over those subtrees. `entries` must hold
-/// at most one more reference than `stack_need`, which must be below [`STACK`].
+/// at most one more reference than `stack_need`, which must be below [`STACK`]. (The
+/// subtract form: the packet traversal's box test is that one.)
 #[inline(never)]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any_from_entries(
@@ -372,12 +588,230 @@ pub(crate) fn any_from_entries(
         // Distance 0: never culled by `pop_within` (a ray's `t_max` is positive).
         stack.push(e, 0.0);
     }
-    any_loop!(nodes, groups, br, r4, ray.t_max, &mut stack, cur)
+    any_loop!(node_test, nodes, groups, br, r4, ray.t_max, &mut stack, cur)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raybox::fma_terms;
+    use prism_math::{Aabb, Vec3};
+
+    /// A node test's answer: the hit mask and the eight entry distances.
+    type Lanes8 = (u32, [f32; 8]);
+
+    /// The node test of `ray` in both forms (`None` for the FMA form where it does not apply).
+    #[target_feature(enable = "avx2,fma")]
+    fn both_forms(node: &Node8, ray: &Ray) -> (Lanes8, Option<Lanes8>) {
+        let sub = node_test!(&BoxRay::new(ray), node, ray.t_max);
+        let fma = FmaRay::new(ray).map(|br| node_test_fma!(&br, node, ray.t_max));
+        (sub, fma)
+    }
+
+    /// The slab test in `f64`: entry and exit distance of the box `[lo, hi]` (clipped to
+    /// `[0, t_max]`) for the exact ray (the `f32` origin and direction; coordinate differences
+    /// are exact in `f64` for the magnitudes used below, and each distance is rounded once,
+    /// monotonically, so an exact hit is an `f64` hit).
+    fn slabs_f64(ray: &Ray, lo: [f32; 3], hi: [f32; 3]) -> (f64, f64) {
+        let (mut t0, mut t1) = (0.0f64, f64::from(ray.t_max));
+        for k in 0..3 {
+            let (o, d) = (f64::from(ray.origin[k]), f64::from(ray.dir[k]));
+            if d == 0.0 {
+                // Parallel to the slab: inside it (boundaries included) or a miss.
+                if o < f64::from(lo[k]) || o > f64::from(hi[k]) {
+                    return (f64::INFINITY, 0.0);
+                }
+                continue;
+            }
+            let (a, b) = ((f64::from(lo[k]) - o) / d, (f64::from(hi[k]) - o) / d);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+        (t0, t1)
+    }
+
+    /// The FMA form's origin terms bracket the exact product `o·(1/d)`, checked in `f64`
+    /// (where the product of two `f32` is exact), down to subnormal products.
+    #[test]
+    fn fma_terms_bracket_the_exact_origin_product() {
+        let mut s = 0x2545_F491_4F6C_DD1Du64;
+        let mut bits = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s as u32
+        };
+        let mut checked = 0;
+        while checked < 200_000 {
+            // Any finite bit patterns: all exponents, subnormals included.
+            let (o, d) = (f32::from_bits(bits()), f32::from_bits(bits()));
+            let inv = 1.0 / d;
+            let (qn, qf) = fma_terms(o, inv);
+            if !(o.is_finite() && inv.is_normal() && qn.is_finite() && qf.is_finite()) {
+                continue;
+            }
+            let exact = f64::from(o) * f64::from(inv);
+            assert!(
+                f64::from(qn) >= exact && f64::from(qf) <= exact,
+                "{o:e} {d:e}"
+            );
+            checked += 1;
+        }
+    }
+
+    /// `FmaRay::new` computes `fma_terms` bit for bit, and declines rays with a zero, tiny
+    /// or huge direction component.
+    #[test]
+    fn fma_ray_is_the_scalar_terms_and_declines_what_it_must() {
+        if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
+            return;
+        }
+        let lane0 = |v: __m256| {
+            let mut a = [0.0f32; 8];
+            // SAFETY: `a` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
+            unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+            a[0]
+        };
+        let o = Vec3::new(1.0e4, -3.5, 7.0e-3);
+        let d = Vec3::new(0.3, -1.0e-5, 2.0);
+        // SAFETY: AVX2 and FMA were detected above.
+        let br = unsafe { FmaRay::new(&Ray::new(o, d)) }.unwrap();
+        for k in 0..3 {
+            let inv = 1.0 / d[k];
+            let (qn, qf) = fma_terms(o[k], inv);
+            assert_eq!(lane0(br.inv[k]).to_bits(), inv.to_bits());
+            assert_eq!(lane0(br.q_near[k]).to_bits(), qn.to_bits());
+            assert_eq!(lane0(br.q_far[k]).to_bits(), qf.to_bits());
+        }
+        assert_eq!((br.near, br.far), ([0, 3, 4], [1, 2, 5]));
+        for d in [
+            Vec3::new(0.0, 1.0, 1.0),
+            Vec3::new(1.0, -0.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0e-39),
+            Vec3::new(1.0, 3.0e38, 1.0),
+        ] {
+            // SAFETY: as above.
+            assert!(unsafe { FmaRay::new(&Ray::new(o, d)) }.is_none(), "{d:?}");
+        }
+        // `q = o·inv ± e` overflows.
+        let ray = Ray::new(Vec3::new(3.0e38, 0.0, 0.0), Vec3::new(0.1, 1.0, 1.0));
+        // SAFETY: as above.
+        assert!(unsafe { FmaRay::new(&ray) }.is_none());
+    }
+
+    /// Both forms of the node test never cull a box the exact ray passes through (the `f64`
+    /// slab test), and their entry distances are at most the exact one widened by a few ulps
+    /// (the pop-time cull relies on it). The boxes are aimed at the FMA form's error: origins
+    /// far from 0 (so `|o·inv|` is large), box planes through the origin or within a few
+    /// ulps of it (rays leaving a surface), boxes touching the ray at one point, flat boxes,
+    /// steep directions (large `1/d`) and `t_max` at a box's entry.
+    #[test]
+    fn both_node_tests_are_conservative_near_the_origin() {
+        if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
+            return;
+        }
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let ulps = |x: f32, n: i32| {
+            let mut x = x;
+            for _ in 0..n.abs() {
+                x = if n > 0 { x.next_up() } else { x.next_down() };
+            }
+            x
+        };
+        let (mut hits, mut misses, mut fma_rays) = (0u32, 0u32, 0u32);
+        for case in 0..20_000 {
+            let base = [0.0f32, 1.0, 1.0e3, -1.0e4, 3.0e4][case % 5];
+            let o = Vec3::new(
+                base + f() * 4.0 - 2.0,
+                -base + f() * 4.0 - 2.0,
+                0.5 * base + f() - 0.5,
+            );
+            let mut d = Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5);
+            if case % 7 == 0 {
+                d.y *= 1.0e-4;
+            }
+            if case % 11 == 0 {
+                d.x = 0.0;
+            }
+            if d.x == 0.0 && d.y == 0.0 && d.z == 0.0 {
+                d = Vec3::Z;
+            }
+            let point = |t: f32| o + d * t;
+            let mut node = Node8::EMPTY;
+            let mut boxes = [([0.0f32; 3], [0.0f32; 3]); 8];
+            for (lane, b) in boxes.iter_mut().enumerate() {
+                let size = [1.0e-3, 0.1, 2.0, 0.0][(case + lane) % 4];
+                let c = match lane % 4 {
+                    // Around the origin.
+                    0 => o,
+                    // Around a point on the ray, near or far.
+                    1 => point([1.0e-6, 1.0e-3, 1.0, 30.0][case % 4] * f()),
+                    // Anywhere near the ray.
+                    2 => point(f() * 3.0) + Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5),
+                    // A box the ray touches at one point.
+                    _ => point(f() * 2.0),
+                };
+                let mut lo = (c - Vec3::splat(size * f())).to_array();
+                let mut hi = (c + Vec3::splat(size * f())).to_array();
+                // A plane through the origin, or a few ulps off it.
+                let k = (case + lane) % 3;
+                let off = (case % 7) as i32 - 3;
+                match (case / 3 + lane) % 4 {
+                    0 => lo[k] = ulps(o[k], off),
+                    1 => hi[k] = ulps(o[k], off),
+                    _ => {}
+                }
+                if lo[k] > hi[k] {
+                    std::mem::swap(&mut lo[k], &mut hi[k]);
+                }
+                *b = (lo, hi);
+                node.set_lane_bounds(lane, Aabb::new(lo.into(), hi.into()));
+            }
+            let t_max = match case % 5 {
+                0 => slabs_f64(&Ray::new(o, d), boxes[1].0, boxes[1].1).0 as f32,
+                1 => f() * 4.0,
+                _ => f32::INFINITY,
+            };
+            let ray = Ray::segment(o, d, t_max.max(f32::MIN_POSITIVE));
+            // SAFETY: AVX2 and FMA were detected above.
+            let ((sub_mask, sub_tn), fma) = unsafe { both_forms(&node, &ray) };
+            fma_rays += u32::from(fma.is_some());
+            for (lane, &(lo, hi)) in boxes.iter().enumerate() {
+                let (t0, t1) = slabs_f64(&ray, lo, hi);
+                for (form, mask, tn) in [("sub", sub_mask, sub_tn)]
+                    .into_iter()
+                    .chain(fma.map(|(m, tn)| ("fma", m, tn)))
+                {
+                    let hit = mask >> lane & 1 == 1;
+                    if t0 <= t1 {
+                        assert!(
+                            hit,
+                            "{form} culls: case {case} lane {lane} {ray:?} {lo:?} {hi:?}"
+                        );
+                        let bound = t0 * (1.0 + 4.0 * f64::from(f32::EPSILON));
+                        assert!(
+                            f64::from(tn[lane]) <= bound,
+                            "{form} entry {} > {t0}: case {case} lane {lane}",
+                            tn[lane]
+                        );
+                        hits += 1;
+                    } else if !hit {
+                        misses += 1;
+                    }
+                }
+            }
+        }
+        // The cases are not all trivial: both outcomes come up, and most rays take the FMA
+        // form.
+        assert!(hits > 50_000 && misses > 50_000, "{hits} {misses}");
+        assert!(fma_rays > 15_000, "{fma_rays}");
+    }
 
     #[test]
     fn stack_is_lifo_and_culls_far_entries() {

@@ -16,6 +16,51 @@
 //! triangle lying in the box's entry face): every accelerator then finds exactly the
 //! brute-force closest `t`. The cost is the visit of boxes entered at most 16 ulps beyond the
 //! closest hit — none in practice.
+//!
+//! ## The FMA form (the AVX2 kernels of [`crate::kernel8`] on CPUs with FMA3)
+//!
+//! Embree's slab distance `bound·inv − origin·inv`, one FMA per slab with `origin·inv`
+//! precomputed per ray, saves a subtraction and a register per slab, but is not conservative:
+//! the rounding of `p = fl(o·inv)` is an absolute error of up to `u·|p|` (`u = 2⁻²⁴`), relative
+//! to the origin's coordinate, not to the distance, so a box just ahead of an origin far from
+//! 0 can be culled. We precompute instead, per ray and axis, `inv = fl(1/d)`, `p = fl(o·inv)`,
+//! `e = fl(fl(|p|·4u) + 2⁻¹²⁶)` ([`FMA_REL`], [`FMA_ABS`]) and
+//! `q_near = fl(p + e)`, `q_far = fl(p − e)`, and per node
+//! `t_near = fma(bound_near, inv, −q_near)`, `t_far = fma(bound_far, inv, −q_far)` (one
+//! rounding each). Write `P = o·inv` for the exact product, `T = (bound − o)·inv = bound·inv − P`
+//! for the exact slab distance with the rounded reciprocal, and `E = (bound − o)/d` for the
+//! exact one.
+//!
+//! 1. `q_near ≥ P ≥ q_far`. Rounding to nearest gives `|P − p| ≤ u|p| + 2⁻¹⁵⁰` (the second
+//!    term for a subnormal `p`); `fl(|p|·4u) ≥ 4u|p| − 2⁻¹⁵⁰` (a multiplication by a power of
+//!    two is exact unless it underflows); so `e ≥ (4u|p| + 2⁻¹²⁶ − 2⁻¹⁵⁰)(1 − u)` and
+//!    (`e` is normal) and, the sum's rounding being at most `u|p + e| + 2⁻¹⁵⁰`,
+//!    `q_near ≥ p + e(1 − u) − u|p| − 2⁻¹⁵⁰ ≥ p + (3 − 8u)u|p| + 2⁻¹²⁷ − 2⁻¹⁵⁰ ≥ P`;
+//!    `q_far` likewise. (`fma_terms_bracket_the_exact_origin_product` checks it in `f64` over
+//!    all exponents.)
+//! 2. The FMA computes `bound·inv − q` exactly and rounds once, and rounding is monotone, so
+//!    `t_near = fl(bound·inv − q_near) ≤ fl(T)` and `t_far ≥ fl(T)` for the far plane: the
+//!    origin term moves the near distance only down and the far one only up.
+//! 3. What is left is relative: `T = E(1 + δ₁)` (the rounding of `1/d`, `|δ₁| ≤ u` as `inv` is
+//!    a normal number) and `fl(T) = T(1 + δ₂)`. So for a box the exact ray passes through
+//!    within `[0, t_max]` (`t0* = max(0, E_near) ≤ t1* = min(t_max, E_far)`, hence every
+//!    `E_far ≥ 0`): `t0 ≤ (1 + u)²·t0*` and `t1 ≥ (1 − u)²·t1*`, and `fl(t1·ROBUST_FAR) ≥
+//!    (1 − u)³·ROBUST_FAR·t1* ≥ (1 + u)²·t1* ≥ t0` as `ROBUST_FAR ≥ (1 + u)²/(1 − u)³ ≈ 1 + 5u`.
+//!    The subtract form's bound is `(1 + γ₃)/(1 − γ₃)`, about `1 + 6u` before the widening, so
+//!    the FMA form leaves at least as much of [`ROBUST_FAR`] to the triangle kernel's rounding
+//!    of `t` as the subtract form does, and its entry distances (`≤ (1 + u)²·t0*`) keep the
+//!    pop-time cull conservative too.
+//!
+//! The FMA form applies only where every `inv` is a normal number and `q_near`, `q_far` are
+//! finite: a zero direction component (`inv = ±∞`, where `bound·∞ − o·∞` is NaN instead of
+//! the subtract form's `±∞`), a tiny one (`inv` overflows) or a huge one (`inv` subnormal, its
+//! rounding no longer relative) sends the ray to the subtract form, chosen once per ray, so
+//! the NaN rules above still hold for it. For an FMA-form ray no slab distance is NaN: `inv`
+//! and `q` are finite and non-zero resp. finite, and the empty lanes' `±∞` bounds give `±∞`
+//! with the subtract form's signs. Its looseness: a box missed by less than about `5u·|o·inv|`
+//! (in distance units) may be visited; no box is culled that the subtract form keeps by more
+//! than rounding. Distances in the subnormal range (below `2⁻¹²⁶`) are outside both
+//! analyses, as before.
 
 use std::mem::MaybeUninit;
 
@@ -27,6 +72,24 @@ pub(crate) const ROBUST_FAR: f32 = 1.0 + 16.0 * f32::EPSILON;
 
 const _: () =
     assert!(ROBUST_FAR > 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5));
+
+/// The relative part of the FMA form's origin term, `e = |p|·FMA_REL + FMA_ABS`: `4u = 2⁻²²`
+/// (see the module docs, "The FMA form").
+pub(crate) const FMA_REL: f32 = 2.0 * f32::EPSILON;
+/// The absolute part of the origin term, `2⁻¹²⁶` (the smallest normal `f32`): covers the
+/// rounding of `p` and of `|p|·FMA_REL` when they are subnormal.
+pub(crate) const FMA_ABS: f32 = f32::MIN_POSITIVE;
+
+/// The FMA form's per-axis terms `(q_near, q_far)` for the origin coordinate `o` and the
+/// reciprocal direction `inv` (`fl(p ± e)`, `p = fl(o·inv)`): `q_near ≥ o·inv ≥ q_far` for
+/// the exact product whenever both are finite (the module docs prove it). The AVX2 kernel
+/// performs the same operations.
+#[cfg(test)]
+pub(crate) fn fma_terms(o: f32, inv: f32) -> (f32, f32) {
+    let p = o * inv;
+    let e = p.abs() * FMA_REL + FMA_ABS;
+    (p + e, p - e)
+}
 
 /// A ray prepared for octant-ordered slab tests.
 #[derive(Clone, Copy, Debug)]

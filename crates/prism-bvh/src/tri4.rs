@@ -254,23 +254,41 @@ pub(crate) mod sse {
         }
     }
 
+    /// The body of [`closest_lane`] and [`closest_lane_fma`] (a macro: two copies of one
+    /// function body, so that each traversal loop of [`crate::kernel8`] has a callee of its
+    /// own, which LLVM inlines; a `#[target_feature]` function cannot be forced inline).
+    macro_rules! closest_lane {
+        ($g:expr, $r:expr, $t_max:expr) => {{
+            let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
+            let Some((mask, ok, t, ..)) = lanes!(g, r, t_max) else {
+                return closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1));
+            };
+            if mask == 0 {
+                return None;
+            }
+            // Lanes not hit become +∞; then the minimum over the four lanes in two shuffles.
+            let t = _mm_blendv_ps(_mm_set1_ps(f32::INFINITY), t, ok);
+            let m = _mm_min_ps(t, _mm_shuffle_ps::<0b10_11_00_01>(t, t));
+            let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+            let lane = (_mm_movemask_ps(_mm_cmpeq_ps(t, m)) as u32 & mask).trailing_zeros();
+            Some((lane, _mm_cvtss_f32(m)))
+        }};
+    }
+
     /// The lane of `g` with the smallest `t` in `(0, t_max)` (the lowest such lane on a tie, as
     /// the scalar kernel), and that `t`.
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn closest_lane(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
-        let Some((mask, ok, t, ..)) = lanes!(g, r, t_max) else {
-            return closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1));
-        };
-        if mask == 0 {
-            return None;
-        }
-        // Lanes not hit become +∞; then the minimum over the four lanes in two shuffles.
-        let t = _mm_blendv_ps(_mm_set1_ps(f32::INFINITY), t, ok);
-        let m = _mm_min_ps(t, _mm_shuffle_ps::<0b10_11_00_01>(t, t));
-        let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
-        let lane = (_mm_movemask_ps(_mm_cmpeq_ps(t, m)) as u32 & mask).trailing_zeros();
-        Some((lane, _mm_cvtss_f32(m)))
+        closest_lane!(g, r, t_max)
+    }
+
+    /// [`closest_lane`] for the FMA-form traversal of [`crate::kernel8`]: the same operations
+    /// (Rust never fuses a multiplication and an addition into an FMA), so the same bits.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn closest_lane_fma(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
+        closest_lane!(g, r, t_max)
     }
 }
 

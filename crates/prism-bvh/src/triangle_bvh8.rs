@@ -19,6 +19,14 @@ use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bo
 use crate::validate::{Seen, ValidateError};
 use crate::wide::{Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
 
+/// Whether the AVX2 kernels may use the FMA box test on this CPU.
+fn fma_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return crate::kernel8::fma_detected();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Triangles a leaf may hold: eight groups of four.
 const MAX_LEAF_TRIANGLES: u32 = 4 * MAX_LEAF_ITEMS;
 
@@ -31,6 +39,8 @@ pub struct TriangleBvh8 {
     /// The caller's triangle index of each lane of each group.
     group_prims: Vec<[u32; 4]>,
     kernel: Kernel,
+    /// The AVX2 kernels test boxes in the FMA form (the CPU has FMA3; see [`crate::raybox`]).
+    fma: bool,
     /// Triangles built over (references may outnumber them with spatial splits).
     triangles: usize,
     /// Built with spatial splits: a triangle may sit in several leaves, each lane box bounding
@@ -103,6 +113,7 @@ impl TriangleBvh8 {
             groups,
             group_prims,
             kernel: Kernel::detect(),
+            fma: fma_detected(),
             triangles: triangles.len(),
             spatial: false,
         }
@@ -374,6 +385,17 @@ impl TriangleBvh8 {
         self.closest_avx2_generic(ray)
     }
 
+    /// [`Self::closest_avx2`] with the FMA box test ([`crate::kernel8::closest_fma`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn closest_avx2_fma(&self, ray: &Ray) -> Option<Hit> {
+        if self.nodes.stack_need < crate::kernel8::STACK {
+            let (g, lane, t) = crate::kernel8::closest_fma(&self.nodes.nodes, &self.groups, ray)?;
+            return Some(self.finish_hit(ray, g as usize, lane as usize, t));
+        }
+        self.closest_avx2_generic(ray)
+    }
+
     /// [`Self::closest_avx2`] through the generic traversal ([`Nodes8::traverse_avx2`]), whose
     /// stack has no fixed capacity.
     #[cfg(target_arch = "x86_64")]
@@ -409,6 +431,16 @@ impl TriangleBvh8 {
         self.any_avx2_generic(ray)
     }
 
+    /// [`Self::any_avx2`] with the FMA box test ([`crate::kernel8::any_fma`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn any_avx2_fma(&self, ray: &Ray) -> bool {
+        if self.nodes.stack_need < crate::kernel8::STACK {
+            return crate::kernel8::any_fma(&self.nodes.nodes, &self.groups, ray);
+        }
+        self.any_avx2_generic(ray)
+    }
+
     /// [`Self::any_avx2`] through the generic traversal.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
@@ -431,6 +463,7 @@ impl TriangleBvh8 {
             tally,
             lanes: &self.group_prims,
         };
+        // The subtract form: the counts are those of the scalar kernel, the same on every CPU.
         let (g, lane, t) = crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, lanes)?;
         Some(self.finish_hit(ray, g as usize, lane as usize, t))
     }
@@ -637,8 +670,14 @@ impl RayQuery for TriangleBvh8 {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::Avx2 {
             // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2 (`or_supported`,
-            // `detect`).
-            return unsafe { self.closest_avx2(ray) };
+            // `detect`), `fma` only when it has FMA3 too.
+            return unsafe {
+                if self.fma {
+                    self.closest_avx2_fma(ray)
+                } else {
+                    self.closest_avx2(ray)
+                }
+            };
         }
         let wray = WatertightRay::new(ray);
         let mut best: Option<(usize, usize, f32, f32, f32)> = None;
@@ -664,7 +703,13 @@ impl RayQuery for TriangleBvh8 {
         #[cfg(target_arch = "x86_64")]
         if self.kernel == Kernel::Avx2 {
             // SAFETY: as in `closest_hit`.
-            return unsafe { self.any_avx2(ray) };
+            return unsafe {
+                if self.fma {
+                    self.any_avx2_fma(ray)
+                } else {
+                    self.any_avx2(ray)
+                }
+            };
         }
         let wray = WatertightRay::new(ray);
         self.nodes
@@ -684,7 +729,7 @@ mod tests {
     /// The flat-stack kernel ([`crate::kernel8`]) answers exactly as the generic AVX2 traversal
     /// (same triangle, same `t`, `b1`, `b2` bits: the visiting order is the same) and as brute
     /// force, on soups with tiny, huge and axis-aligned triangles and rays with zero direction
-    /// components and finite ends.
+    /// components and finite ends; so does its FMA form where the CPU has FMA3.
     #[test]
     fn flat_stack_kernel_equals_the_generic_traversal_and_brute_force() {
         if !std::arch::is_x86_feature_detected!("avx2") {
@@ -748,6 +793,14 @@ mod tests {
                 );
                 assert_eq!(fast_any, want.is_some());
                 assert_eq!(generic_any, fast_any);
+                if crate::kernel8::fma_detected() {
+                    // SAFETY: AVX2 and FMA were detected.
+                    let (fma, fma_any) =
+                        unsafe { (bvh.closest_avx2_fma(&ray), bvh.any_avx2_fma(&ray)) };
+                    // The same t; the same triangle but at exact ties (none in these soups).
+                    assert_eq!(bits(fma), bits(fast), "fma: case {case} ray {r}");
+                    assert_eq!(fma_any, fast_any, "fma: case {case} ray {r}");
+                }
             }
         }
     }

@@ -577,3 +577,90 @@ fn diagonal_planks(n: usize) -> Vec<Triangle> {
     }
     tris
 }
+
+/// The twelve triangles of the axis-aligned box `[lo, hi]`.
+fn box_triangles(lo: Vec3, hi: Vec3) -> Vec<Triangle> {
+    let corner = |i: usize| {
+        Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    // Each face as four corner indices in cyclic order.
+    let faces = [
+        [0, 2, 6, 4],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 1, 3, 2],
+        [4, 5, 7, 6],
+    ];
+    faces
+        .iter()
+        .flat_map(|f| {
+            [
+                [corner(f[0]), corner(f[1]), corner(f[2])],
+                [corner(f[0]), corner(f[2]), corner(f[3])],
+            ]
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(48), ..ProptestConfig::default() })]
+
+    /// Rays leaving a surface, aimed at the box test's error terms (the FMA form's is relative
+    /// to `|origin·(1/d)|`, not to the distance): a city of axis-aligned boxes far from the
+    /// origin (so node boxes share the faces' planes and `|o·inv|` is large), rays starting
+    /// exactly on a face or a few ulps off it, leaving it, grazing it (a tiny direction
+    /// component across it), lying in it (a zero component: the subtract-form fallback) or
+    /// axis-parallel; closest and any hit equal brute force for both kernels.
+    #[test]
+    fn rays_leaving_surfaces_far_from_the_origin_equal_brute_force(
+        seed in any::<u64>(),
+        base in prop::sample::select(vec![0.0f32, 1.0e3, -1.0e4, 3.0e4]),
+    ) {
+        let mut rng = Rng(seed);
+        let origin = Vec3::new(base, -0.5 * base, 0.25 * base);
+        let mut tris = Vec::new();
+        for _ in 0..24 {
+            let lo = origin + rng.vec(-8.0, 8.0);
+            let size = Vec3::new(rng.range(0.05, 3.0), rng.range(0.05, 3.0), rng.range(0.05, 3.0));
+            tris.extend(box_triangles(lo, lo + size));
+        }
+        let mut rays = Vec::new();
+        for i in 0..96 {
+            let t = tris[rng.below(tris.len() as u64) as usize];
+            let (u, v) = (rng.f() * 0.5, rng.f() * 0.5);
+            // On the face: the face's constant coordinate is exact.
+            let mut o = t[0] + u * (t[1] - t[0]) + v * (t[2] - t[0]);
+            let n = (t[1] - t[0]).cross(t[2] - t[0]);
+            let k = n.abs().max_position();
+            let ulps = (i % 9) as i32 - 4;
+            for _ in 0..ulps.abs() {
+                o[k] = if ulps > 0 { o[k].next_up() } else { o[k].next_down() };
+            }
+            let mut d = rng.dir();
+            match i % 6 {
+                // Grazing: a tiny component across the face.
+                0 => d[k] = 1.0e-6 * d[k].signum(),
+                // In the face's plane.
+                1 => d[k] = 0.0,
+                // Axis-parallel, along the face's normal or along the face.
+                2 => {
+                    d = Vec3::ZERO;
+                    d[(k + i / 6) % 3] = if rng.f() < 0.5 { 1.0 } else { -1.0 };
+                }
+                _ => {}
+            }
+            let ray = if i % 4 == 3 { Ray::segment(o, d, rng.range(0.0, 10.0)) } else { Ray::new(o, d) };
+            rays.push(ray);
+        }
+        for p in [TriangleBvh8::params(), high()] {
+            for bvh in both_kernels(&tris, &p) {
+                check_queries(&bvh, &tris, &rays, &format!("bvh8 {:?} base {base}", bvh.kernel()));
+            }
+        }
+    }
+}
