@@ -108,7 +108,10 @@ proptest! {
             prop_assert_eq!(ha, fast.closest_hit(ray));
             prop_assert_eq!(hb, scalar.closest_hit(ray));
             prop_assert_eq!(a, b);
-            prop_assert!(a.nodes >= 1 && a.prims <= n as u32 * a.nodes);
+            // A node visit tests at most every lane of every group: the tree's references,
+            // which spatial splits make more than `n`.
+            let lanes = 4 * fast.group_prims().len() as u32;
+            prop_assert!(a.nodes >= 1 && a.prims <= lanes * a.nodes);
             if ha.is_some() {
                 prop_assert!(a.prims >= 1);
             }
