@@ -54,12 +54,13 @@ use crate::triangle::WatertightRay;
 use crate::triangle_bvh8::PACKET;
 use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
 
-/// The closest triangle of one ray: `(group, lane, t)`.
-pub(crate) type GroupHit = (u32, u32, f32);
+/// The closest triangle of one ray: `(group, lane, t, b1, b2)`, `b1`, `b2` the barycentric
+/// weights of its vertices 1 and 2.
+pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 
-/// A packet prepared for the box tests: per axis (mirrored so that every direction is
-/// positive), the rays' origins and inverse directions in two halves of eight, their
-/// intervals broadcast, and the bounds rows of the near and far planes.
+/// A packet prepared for the box tests: per axis, the rays' origins and inverse directions
+/// in two halves of eight (for the per-ray test), their intervals mirrored so that every
+/// direction is positive and broadcast (for the interval test), and the octant.
 struct Packet {
     o: [[__m256; 2]; 3],
     inv: [[__m256; 2]; 3],
@@ -69,8 +70,8 @@ struct Packet {
     inv_hi: [__m256; 3],
     /// `-0.0` on a mirrored axis (XOR flips the bounds), `0.0` otherwise.
     flip: [__m256; 3],
-    near: [usize; 3],
-    far: [usize; 3],
+    /// Per axis: the directions are negative (enter through the `max` plane).
+    neg: [bool; 3],
     /// Whether all rays start at one point (camera rays): then the shared box test is loose
     /// only by the directions' spread, and the packet never gives up (see [`Coherence`]).
     one_origin: bool,
@@ -143,13 +144,15 @@ impl Packet {
             }
             iv = inverses(&d, &o).2;
         }
-        let mut ov = [[_mm256_setzero_ps(); 2]; 3];
+        let ov = o.map(|ok| [load(&ok, 0), load(&ok, 1)]);
+        // Mirrored: −o and |1/d| (exact negations).
+        let mut iv_m = iv;
+        let mut ov_m = ov;
         for k in 0..3 {
             let flip = if neg[k] { sign } else { _mm256_setzero_ps() };
             for h in 0..2 {
-                // Mirrored: −o and |1/d| (exact negations).
-                iv[k][h] = _mm256_andnot_ps(sign, iv[k][h]);
-                ov[k][h] = _mm256_xor_ps(load(&o[k], h), flip);
+                iv_m[k][h] = _mm256_andnot_ps(sign, iv[k][h]);
+                ov_m[k][h] = _mm256_xor_ps(ov[k][h], flip);
             }
         }
         // Horizontal minimum and maximum of the 16 lanes, broadcast.
@@ -165,8 +168,7 @@ impl Packet {
             let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
             _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
         };
-        let neg_i = neg.map(usize::from);
-        let (o_lo, o_hi) = (ov.map(hmin), ov.map(hmax));
+        let (o_lo, o_hi) = (ov_m.map(hmin), ov_m.map(hmax));
         let one_origin = (0..3)
             .all(|k| _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(o_lo[k], o_hi[k])) == 0xFF);
         Some((
@@ -175,15 +177,22 @@ impl Packet {
                 inv: iv,
                 o_lo,
                 o_hi,
-                inv_lo: iv.map(hmin),
-                inv_hi: iv.map(hmax),
+                inv_lo: iv_m.map(hmin),
+                inv_hi: iv_m.map(hmax),
                 flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
-                near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
-                far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
+                neg,
                 one_origin,
             },
             traced,
         ))
+    }
+
+    /// The bounds rows of the near and far planes of axis `k` (`min`, `max` row; swapped
+    /// when the packet's directions are negative along it).
+    #[inline(always)]
+    fn rows(&self, k: usize) -> (usize, usize) {
+        let neg = usize::from(self.neg[k]);
+        (2 * k + neg, 2 * k + 1 - neg)
     }
 
     /// Row `row` of `node`'s bounds, mirrored along axis `k` when the packet is.
@@ -207,7 +216,8 @@ impl Packet {
         for k in 0..3 {
             // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
             // largest when negative.
-            let n = _mm256_sub_ps(self.row(node, self.near[k], k), self.o_hi[k]);
+            let (near, far) = self.rows(k);
+            let n = _mm256_sub_ps(self.row(node, near, k), self.o_hi[k]);
             let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
             let lower = _mm256_blendv_ps(
                 _mm256_mul_ps(n, self.inv_hi[k]),
@@ -215,7 +225,7 @@ impl Packet {
                 ge,
             );
             // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
-            let f = _mm256_sub_ps(self.row(node, self.far[k], k), self.o_lo[k]);
+            let f = _mm256_sub_ps(self.row(node, far, k), self.o_lo[k]);
             let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
             let upper = _mm256_blendv_ps(
                 _mm256_mul_ps(f, self.inv_lo[k]),
@@ -234,47 +244,42 @@ impl Packet {
 
     /// The rays (bit `i` for ray `i`) that enter lane `lane` of `node` before their own
     /// `t_max[i]`: the one-ray box test of [`crate::kernel8`], eight rays per step (same
-    /// operations in the same order: the same answer).
+    /// operations in the same order on the same, unmirrored, origins and inverse directions:
+    /// the same answer). The plane rows come from the octant's signs, so the compiler sees
+    /// they are in bounds.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn rays_entering(&self, node: &Node8, lane: usize, t_max: &[f32; PACKET]) -> u32 {
-        let mut mask = 0;
-        for h in 0..2 {
-            let plane = |row: usize, k: usize| {
-                let b = node.bounds[row][lane];
-                let b = if self.flip_axis(k) { -b } else { b };
-                _mm256_mul_ps(
-                    _mm256_sub_ps(_mm256_set1_ps(b), self.o[k][h]),
-                    self.inv[k][h],
-                )
-            };
+        let b = &node.bounds;
+        let planes = |k: usize| {
+            let (near, far) = self.rows(k);
+            (_mm256_set1_ps(b[near][lane]), _mm256_set1_ps(b[far][lane]))
+        };
+        let [(n0, f0), (n1, f1), (n2, f2)] = [planes(0), planes(1), planes(2)];
+        // Whether the rays of half `h` enter, from their slab distances.
+        let enter = |h: usize, [n0, n1, n2]: [__m256; 3], [f0, f1, f2]: [__m256; 3]| {
             // SAFETY: `t_max[8h..8h + 8]` is in bounds (h < 2): the 32 bytes `loadu` reads.
             let tm = unsafe { _mm256_loadu_ps(t_max[8 * h..].as_ptr()) };
             let t0 = _mm256_max_ps(
-                plane(self.near[2], 2),
-                _mm256_max_ps(
-                    plane(self.near[1], 1),
-                    _mm256_max_ps(plane(self.near[0], 0), _mm256_setzero_ps()),
-                ),
+                n2,
+                _mm256_max_ps(n1, _mm256_max_ps(n0, _mm256_setzero_ps())),
             );
-            let t1 = _mm256_min_ps(
-                plane(self.far[2], 2),
-                _mm256_min_ps(
-                    plane(self.far[1], 1),
-                    _mm256_min_ps(plane(self.far[0], 0), tm),
-                ),
-            );
+            let t1 = _mm256_min_ps(f2, _mm256_min_ps(f1, _mm256_min_ps(f0, tm)));
             let hit =
                 _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-            mask |= (_mm256_movemask_ps(hit) as u32) << (8 * h);
+            (_mm256_movemask_ps(hit) as u32) << (8 * h)
+        };
+        let (o, inv) = (&self.o, &self.inv);
+        let mut mask = 0;
+        for h in 0..2 {
+            let d = |b: __m256, k: usize| _mm256_mul_ps(_mm256_sub_ps(b, o[k][h]), inv[k][h]);
+            mask |= enter(
+                h,
+                [d(n0, 0), d(n1, 1), d(n2, 2)],
+                [d(f0, 0), d(f1, 1), d(f2, 2)],
+            );
         }
         mask
-    }
-
-    /// Whether axis `k` is mirrored.
-    #[inline]
-    fn flip_axis(&self, k: usize) -> bool {
-        self.near[k] % 2 == 1
     }
 }
 
@@ -303,6 +308,12 @@ impl Stack {
         // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
         self.items[self.len] = u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane);
         self.len += 1;
+    }
+
+    /// The entries, bottom first.
+    #[inline(always)]
+    fn entries(&self) -> &[u64] {
+        &self.items[..self.len]
     }
 
     /// Pops entries until one is entered (by some ray) no later than `t_max` (widened).
@@ -453,6 +464,8 @@ pub(crate) fn closest(
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
+    // Each ray's closest triangle so far, `(group, lane)` (its `t` is `t_max`).
+    let mut found = [None; PACKET];
     stack.push_sorted::<false>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
@@ -467,6 +480,7 @@ pub(crate) fn closest(
         let mut active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
+            finish_hits(groups, rays, &mut prepared, &found, &t_max, best);
             return all;
         }
         if active == 0 {
@@ -481,7 +495,7 @@ pub(crate) fn closest(
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
-                    best[i] = Some((gi, l, t));
+                    found[i] = Some((gi, l));
                     improved = true;
                 }
             }
@@ -490,7 +504,36 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
+    finish_hits(groups, rays, &mut prepared, &found, &t_max, best);
     0
+}
+
+/// `best[i]` for each ray with a closest triangle `found[i]` (hit at `t[i]`): with its
+/// barycentrics, from the SIMD group kernel run again on that group with the ray as already
+/// prepared. That kernel is bit-identical to the scalar one the one-ray queries finish their
+/// winner with, and with no `t_max` it returns the same lane at the same `t` (the group's
+/// nearest lane, the lowest on a tie, as `closest_lane` chose it). A quarter of the cost of
+/// the scalar kernel on a freshly prepared ray, which the packets used before (see the
+/// crate README).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn finish_hits(
+    groups: &[Tri4],
+    rays: &[Ray; PACKET],
+    prepared: &mut Prepared,
+    found: &[Option<(u32, u32)>; PACKET],
+    t: &[f32; PACKET],
+    best: &mut [Option<GroupHit>; PACKET],
+) {
+    for (i, f) in found.iter().enumerate() {
+        if let &Some((g, lane)) = f {
+            let (l, th, b1, b2) =
+                sse::closest(&groups[g as usize], prepared.get(rays, i), f32::INFINITY)
+                    .expect("the group kernel hits the triangle it hit before");
+            debug_assert_eq!((l as u32, th.to_bits()), (lane, t[i].to_bits()));
+            best[i] = Some((g, lane, t[i], b1, b2));
+        }
+    }
 }
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
@@ -509,7 +552,7 @@ fn finish_alone(
     t_max: &[f32; PACKET],
     prepared: &mut Prepared,
 ) -> u32 {
-    let entries = &stack.items[..stack.len];
+    let entries = stack.entries();
     let mut children = [0u32; STACK];
     let mut entered = [0u32; STACK];
     let mut left = 0;

@@ -584,8 +584,9 @@ impl TriangleBvh8 {
                 crate::packet8::closest(&self.nodes.nodes, &self.groups, full, &mut found)
             };
             for (i, ((h, f), ray)) in hits.iter_mut().zip(found).zip(rays).enumerate() {
-                let packet_hit =
-                    f.map(|(g, lane, t)| self.finish_hit(ray, g as usize, lane as usize, t));
+                let packet_hit = f.map(|(g, lane, t, b1, b2)| {
+                    self.hit_from(g as usize, lane as usize, t, b1, b2)
+                });
                 *h = if left >> i & 1 == 0 {
                     packet_hit
                 } else {
