@@ -45,7 +45,7 @@
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use prism_math::Ray;
+use prism_math::{Ray, Vec3};
 
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
@@ -508,13 +508,8 @@ pub(crate) fn closest(
     0
 }
 
-/// `best[i]` for each ray with a closest triangle `found[i]` (hit at `t[i]`): with its
-/// barycentrics, from the SIMD group kernel run again on that group with the ray as already
-/// prepared. That kernel is bit-identical to the scalar one the one-ray queries finish their
-/// winner with, and with no `t_max` it returns the same lane at the same `t` (the group's
-/// nearest lane, the lowest on a tie, as `closest_lane` chose it). A quarter of the cost of
-/// the scalar kernel on a freshly prepared ray, which the packets used before (see the
-/// crate README).
+/// `best[i]` for each ray with a closest triangle `found[i]` (hit at `t[i]`), with its
+/// barycentrics ([`barycentrics`], from the ray as already prepared).
 #[inline]
 #[target_feature(enable = "avx2")]
 fn finish_hits(
@@ -527,13 +522,54 @@ fn finish_hits(
 ) {
     for (i, f) in found.iter().enumerate() {
         if let &Some((g, lane)) = f {
-            let (l, th, b1, b2) =
-                sse::closest(&groups[g as usize], prepared.get(rays, i), f32::INFINITY)
-                    .expect("the group kernel hits the triangle it hit before");
-            debug_assert_eq!((l as u32, th.to_bits()), (lane, t[i].to_bits()));
+            let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
+            let (b1, b2) = barycentrics(&prepared.get(rays, i).ray, v0, v1, v2);
+            debug_assert_eq!(
+                crate::triangle::intersect_triangle(
+                    &prepared.get(rays, i).ray,
+                    f32::INFINITY,
+                    v0,
+                    v1,
+                    v2
+                )
+                .map(|h| (h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits())),
+                Some((t[i].to_bits(), b1.to_bits(), b2.to_bits()))
+            );
             best[i] = Some((g, lane, t[i], b1, b2));
         }
     }
+}
+
+/// The barycentric weights `(b1, b2)` of [`crate::triangle::intersect_triangle`] for a
+/// triangle the ray is known to hit: the same operations up to the edge functions `u, v, w`
+/// (recomputed in `f64` when one is exactly zero) and `1/det`, so the same numbers bit for
+/// bit, without the tests and the distance (a third of the kernel's instructions; the one-ray
+/// queries run the whole kernel on their winner). A helper the one-ray queries could share.
+#[inline(always)]
+fn barycentrics(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> (f32, f32) {
+    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
+    let a = (v0 - ray.origin).to_array();
+    let b = (v1 - ray.origin).to_array();
+    let c = (v2 - ray.origin).to_array();
+    let ax = a[kx] - ray.sx * a[kz];
+    let ay = a[ky] - ray.sy * a[kz];
+    let bx = b[kx] - ray.sx * b[kz];
+    let by = b[ky] - ray.sy * b[kz];
+    let cx = c[kx] - ray.sx * c[kz];
+    let cy = c[ky] - ray.sy * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
+        u = (cx * by - cy * bx) as f32;
+        v = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    let inv_det = 1.0 / (u + v + w);
+    (v * inv_det, w * inv_det)
 }
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
