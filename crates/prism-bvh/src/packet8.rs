@@ -358,14 +358,16 @@ impl Stack {
     }
 }
 
-/// The rays prepared for the triangle kernel, each on its first leaf.
+/// The rays prepared for the triangle kernel, each on its first leaf. Made only by
+/// [`Prepared::new`], an AVX2 function: holding one proves the CPU has AVX2.
 struct Prepared {
     ready: u32,
     r4: [MaybeUninit<Ray4>; PACKET],
 }
 
 impl Prepared {
-    #[inline(always)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
     fn new() -> Self {
         Self {
             ready: 0,
@@ -377,11 +379,39 @@ impl Prepared {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn get(&mut self, rays: &[Ray; PACKET], i: usize) -> &Ray4 {
-        if self.ready >> i & 1 == 0 {
-            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
-            self.ready |= 1 << i;
+        self.prepare(rays, 1 << i);
+        self.ray(i)
+    }
+
+    /// Prepares the rays in `mask` not prepared yet. The leaf loops call it once per leaf,
+    /// before testing the leaf's rays: the loop over rays and groups then reads prepared
+    /// rays (`ray`) with no preparation path, and no call, inside it.
+    #[inline(always)]
+    fn prepare(&mut self, rays: &[Ray; PACKET], mask: u32) {
+        if mask & !self.ready != 0 {
+            // SAFETY: `self` exists, so the CPU has AVX2 (see the type's docs).
+            unsafe { self.prepare_new(rays, mask) };
         }
-        // SAFETY: bit `i` of `ready` is set only just after `r4[i]` was written (above), and
+    }
+
+    /// [`Prepared::prepare`] once some ray in `mask` is not prepared.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn prepare_new(&mut self, rays: &[Ray; PACKET], mask: u32) {
+        let mut new = mask & !self.ready;
+        while new != 0 {
+            let i = new.trailing_zeros() as usize;
+            new &= new - 1;
+            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
+        }
+        self.ready |= mask;
+    }
+
+    /// Ray `i`, prepared (by [`Prepared::prepare`]; panics otherwise).
+    #[inline(always)]
+    fn ray(&self, i: usize) -> &Ray4 {
+        assert!(self.ready >> i & 1 == 1, "ray {i} not prepared");
+        // SAFETY: bit `i` of `ready` is set only after `r4[i]` was written (`prepare`), and
         // `Ray4` is plain `Copy` data with no drop.
         unsafe { self.r4[i].assume_init_ref() }
     }
@@ -480,7 +510,7 @@ pub(crate) fn closest(
         let mut active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
-            finish_hits(groups, rays, &mut prepared, &found, &t_max, best);
+            finish_hits(groups, &prepared, &found, &t_max, best);
             return all;
         }
         if active == 0 {
@@ -488,10 +518,11 @@ pub(crate) fn closest(
         }
         let (first, count) = decode_leaf(child);
         let mut improved = false;
+        prepared.prepare(rays, active);
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
-            let r4 = prepared.get(rays, i);
+            let r4 = prepared.ray(i);
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
@@ -504,7 +535,7 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    finish_hits(groups, rays, &mut prepared, &found, &t_max, best);
+    finish_hits(groups, &prepared, &found, &t_max, best);
     0
 }
 
@@ -514,8 +545,7 @@ pub(crate) fn closest(
 #[target_feature(enable = "avx2")]
 fn finish_hits(
     groups: &[Tri4],
-    rays: &[Ray; PACKET],
-    prepared: &mut Prepared,
+    prepared: &Prepared,
     found: &[Option<(u32, u32)>; PACKET],
     t: &[f32; PACKET],
     best: &mut [Option<GroupHit>; PACKET],
@@ -523,10 +553,11 @@ fn finish_hits(
     for (i, f) in found.iter().enumerate() {
         if let &Some((g, lane)) = f {
             let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
-            let (b1, b2) = barycentrics(&prepared.get(rays, i).ray, v0, v1, v2);
+            // Every ray with a hit was prepared for its leaf.
+            let (b1, b2) = barycentrics(&prepared.ray(i).ray, v0, v1, v2);
             debug_assert_eq!(
                 crate::triangle::intersect_triangle(
-                    &prepared.get(rays, i).ray,
+                    &prepared.ray(i).ray,
                     f32::INFINITY,
                     v0,
                     v1,
@@ -669,10 +700,11 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
+        prepared.prepare(rays, active);
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
-            let r4 = prepared.get(rays, i);
+            let r4 = prepared.ray(i);
             if (first..first + count).any(|gi| sse::any(&groups[gi as usize], r4, t_max[i])) {
                 occluded |= 1 << i;
             }
@@ -861,7 +893,8 @@ mod tests {
         for lane in (0..8).filter(|&l| root.children[l] != u32::MAX) {
             stack.push(0, lane as u32, 0.0);
         }
-        let mut prepared = Prepared::new();
+        // SAFETY: as above.
+        let mut prepared = unsafe { Prepared::new() };
         // SAFETY: as above.
         let got = unsafe {
             finish_alone(
