@@ -728,8 +728,103 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raybox::RayBox;
     use crate::{RayQuery, TriangleBvh8};
-    use prism_math::Vec3;
+    use proptest::prelude::{ProptestConfig, prop_assert_eq, proptest};
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// Far from the origin (up to 10⁶), with ray origins exactly on, or one ulp off, the
+        /// planes of axis-aligned boxes (the faces of small cubes), and rays parallel to an
+        /// axis or nearly so: the per-ray leaf test (`rays_entering`) is the one-ray box test
+        /// (`RayBox::hit_box`) for every traced ray, lane and node of the tree, and the packet
+        /// queries answer as the one-ray queries (same `t`, triangle, barycentrics; same
+        /// occlusion), including for the axis-parallel rays, which no packet traces.
+        #[test]
+        fn box_planes_far_from_zero(seed in proptest::prelude::any::<u64>(), scale in 0i32..7, dirs in 0usize..4) {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return Ok(());
+            }
+            let mut s = seed | 1;
+            let mut f = move || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let c = Vec3::splat(10f32.powi(scale)) * Vec3::new(1.0, -0.7, 0.4);
+            // Twelve unit cubes near `c`, on a 3-unit grid (so gaps between them).
+            let corners: Vec<Vec3> = (0..12)
+                .map(|i| c + Vec3::new((i % 3) as f32 * 3.0, (i / 3 % 2) as f32 * 3.0, (i / 6) as f32 * 3.0))
+                .collect();
+            let mut tris = Vec::new();
+            for &m in &corners {
+                let p = |x: f32, y: f32, z: f32| m + Vec3::new(x, y, z);
+                for (a, b, cc, d) in [
+                    (p(0., 0., 0.), p(1., 0., 0.), p(1., 1., 0.), p(0., 1., 0.)),
+                    (p(0., 0., 1.), p(1., 0., 1.), p(1., 1., 1.), p(0., 1., 1.)),
+                    (p(0., 0., 0.), p(0., 1., 0.), p(0., 1., 1.), p(0., 0., 1.)),
+                    (p(1., 0., 0.), p(1., 1., 0.), p(1., 1., 1.), p(1., 0., 1.)),
+                    (p(0., 0., 0.), p(1., 0., 0.), p(1., 0., 1.), p(0., 0., 1.)),
+                    (p(0., 1., 0.), p(1., 1., 0.), p(1., 1., 1.), p(0., 1., 1.)),
+                ] {
+                    tris.push([a, b, cc]);
+                    tris.push([a, cc, d]);
+                }
+            }
+            let bvh = TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap();
+            // Origins on a cube's face plane (exactly, or one ulp either side), elsewhere on the
+            // cube; directions toward a common target (shadow-like) or one camera direction
+            // with a small spread, with every fourth ray along an axis (a zero component) or
+            // with a tiny component.
+            let target = c + Vec3::new(4.0 + 8.0 * f(), 4.0 + 8.0 * f(), 4.0 + 8.0 * f());
+            let rays: [Ray; PACKET] = std::array::from_fn(|i| {
+                let m = corners[(f() * 12.0) as usize % 12];
+                let mut o = m + Vec3::new(f(), f(), f());
+                let k = i % 3;
+                o[k] = m[k] + [0.0, 1.0][i / 3 % 2];
+                o[k] = match i % 4 {
+                    0 => o[k].next_up(),
+                    1 => o[k].next_down(),
+                    _ => o[k],
+                };
+                let mut d = match dirs {
+                    0 | 1 => target - o,
+                    _ => Vec3::new(0.3, 0.5, 0.8) + 0.1 * Vec3::new(f(), f(), f()),
+                };
+                if i % 4 == 3 {
+                    d[(i / 4) % 3] = if dirs % 2 == 0 { 0.0 } else { 1e-30 };
+                }
+                let d = d.normalize();
+                if dirs == 1 { Ray::segment(o, d, (target - o).length()) } else { Ray::new(o, d) }
+            });
+            // SAFETY: AVX2 was detected above.
+            if let Some((packet, traced)) = unsafe { Packet::new(&rays) } {
+                let t_max = rays.map(|r| r.t_max);
+                for node in bvh.nodes() {
+                    for lane in 0..8 {
+                        // SAFETY: as above.
+                        let got = unsafe { packet.rays_entering(node, lane, &t_max) };
+                        let b = node.lane_bounds(lane);
+                        for i in (0..PACKET).filter(|&i| traced >> i & 1 == 1) {
+                            let want = RayBox::new(&rays[i])
+                                .hit_box(&b.min.to_array(), &b.max.to_array(), t_max[i])
+                                .is_some();
+                            prop_assert_eq!(got >> i & 1 == 1, want, "ray {} lane {}", i, lane);
+                        }
+                    }
+                }
+            }
+            let mut hits = [None; PACKET];
+            bvh.closest_hit_packet(&rays, &mut hits);
+            let occluded = bvh.any_hit_packet(&rays);
+            for (i, (ray, got)) in rays.iter().zip(hits).enumerate() {
+                prop_assert_eq!(got, bvh.closest_hit(ray), "ray {}", i);
+                prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+            }
+        }
+    }
 
     /// A coherent camera tile takes the packet path (and a mixed one does not); the hits are
     /// the one-ray kernel's.
