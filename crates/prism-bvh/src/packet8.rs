@@ -24,7 +24,12 @@
 //! ray's closest hit so far), and the rays that enter it test its triangle groups with the
 //! one-ray SIMD triangle kernel. Every ray therefore tests, among others, every triangle its
 //! one-ray traversal tests, with the same kernel: it finds the same closest `t`, bit for bit,
-//! and the same triangle unless two are hit at exactly that `t`.
+//! and the same triangle unless two are hit at exactly that `t`. Each ray is prepared for the
+//! triangle kernel at the first leaf it enters ([`Prepared`], once per leaf for its new rays,
+//! outside the loop over rays and groups), and a closest hit's barycentrics are computed once,
+//! at the end, from the edge functions alone ([`barycentrics`], the kernel's own operations).
+//! The FMA form of the per-ray box test (Embree's `b·inv − o·inv`, made conservative) was
+//! measured and dropped: the crate README has its proof and figures.
 //!
 //! **Incoherent packets give up.** The shared box test pays off only while many rays enter
 //! the leaves it reaches; a packet of rays from scattered origins (shadow rays from scattered hit points,
