@@ -24,7 +24,12 @@
 //! ray's closest hit so far), and the rays that enter it test its triangle groups with the
 //! one-ray SIMD triangle kernel. Every ray therefore tests, among others, every triangle its
 //! one-ray traversal tests, with the same kernel: it finds the same closest `t`, bit for bit,
-//! and the same triangle unless two are hit at exactly that `t`.
+//! and the same triangle unless two are hit at exactly that `t`. Each ray is prepared for the
+//! triangle kernel at the first leaf it enters ([`Prepared`], once per leaf for its new rays,
+//! outside the loop over rays and groups), and a closest hit's barycentrics are computed once,
+//! at the end, from the edge functions alone ([`barycentrics`], the kernel's own operations).
+//! The FMA form of the per-ray box test (Embree's `b·inv − o·inv`, made conservative) was
+//! measured and dropped: the crate README has its proof and figures.
 //!
 //! **Incoherent packets give up.** The shared box test pays off only while many rays enter
 //! the leaves it reaches; a packet of rays from scattered origins (shadow rays from scattered hit points,
@@ -45,7 +50,7 @@
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use prism_math::Ray;
+use prism_math::{Ray, Vec3};
 
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
@@ -54,12 +59,13 @@ use crate::triangle::WatertightRay;
 use crate::triangle_bvh8::PACKET;
 use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
 
-/// The closest triangle of one ray: `(group, lane, t)`.
-pub(crate) type GroupHit = (u32, u32, f32);
+/// The closest triangle of one ray: `(group, lane, t, b1, b2)`, `b1`, `b2` the barycentric
+/// weights of its vertices 1 and 2.
+pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 
-/// A packet prepared for the box tests: per axis (mirrored so that every direction is
-/// positive), the rays' origins and inverse directions in two halves of eight, their
-/// intervals broadcast, and the bounds rows of the near and far planes.
+/// A packet prepared for the box tests: per axis, the rays' origins and inverse directions
+/// in two halves of eight (for the per-ray test), their intervals mirrored so that every
+/// direction is positive and broadcast (for the interval test), and the octant.
 struct Packet {
     o: [[__m256; 2]; 3],
     inv: [[__m256; 2]; 3],
@@ -69,8 +75,8 @@ struct Packet {
     inv_hi: [__m256; 3],
     /// `-0.0` on a mirrored axis (XOR flips the bounds), `0.0` otherwise.
     flip: [__m256; 3],
-    near: [usize; 3],
-    far: [usize; 3],
+    /// Per axis: the directions are negative (enter through the `max` plane).
+    neg: [bool; 3],
     /// Whether all rays start at one point (camera rays): then the shared box test is loose
     /// only by the directions' spread, and the packet never gives up (see [`Coherence`]).
     one_origin: bool,
@@ -143,13 +149,15 @@ impl Packet {
             }
             iv = inverses(&d, &o).2;
         }
-        let mut ov = [[_mm256_setzero_ps(); 2]; 3];
+        let ov = o.map(|ok| [load(&ok, 0), load(&ok, 1)]);
+        // Mirrored: −o and |1/d| (exact negations).
+        let mut iv_m = iv;
+        let mut ov_m = ov;
         for k in 0..3 {
             let flip = if neg[k] { sign } else { _mm256_setzero_ps() };
             for h in 0..2 {
-                // Mirrored: −o and |1/d| (exact negations).
-                iv[k][h] = _mm256_andnot_ps(sign, iv[k][h]);
-                ov[k][h] = _mm256_xor_ps(load(&o[k], h), flip);
+                iv_m[k][h] = _mm256_andnot_ps(sign, iv[k][h]);
+                ov_m[k][h] = _mm256_xor_ps(ov[k][h], flip);
             }
         }
         // Horizontal minimum and maximum of the 16 lanes, broadcast.
@@ -165,8 +173,7 @@ impl Packet {
             let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
             _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
         };
-        let neg_i = neg.map(usize::from);
-        let (o_lo, o_hi) = (ov.map(hmin), ov.map(hmax));
+        let (o_lo, o_hi) = (ov_m.map(hmin), ov_m.map(hmax));
         let one_origin = (0..3)
             .all(|k| _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(o_lo[k], o_hi[k])) == 0xFF);
         Some((
@@ -175,15 +182,22 @@ impl Packet {
                 inv: iv,
                 o_lo,
                 o_hi,
-                inv_lo: iv.map(hmin),
-                inv_hi: iv.map(hmax),
+                inv_lo: iv_m.map(hmin),
+                inv_hi: iv_m.map(hmax),
                 flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
-                near: [neg_i[0], 2 + neg_i[1], 4 + neg_i[2]],
-                far: [1 - neg_i[0], 3 - neg_i[1], 5 - neg_i[2]],
+                neg,
                 one_origin,
             },
             traced,
         ))
+    }
+
+    /// The bounds rows of the near and far planes of axis `k` (`min`, `max` row; swapped
+    /// when the packet's directions are negative along it).
+    #[inline(always)]
+    fn rows(&self, k: usize) -> (usize, usize) {
+        let neg = usize::from(self.neg[k]);
+        (2 * k + neg, 2 * k + 1 - neg)
     }
 
     /// Row `row` of `node`'s bounds, mirrored along axis `k` when the packet is.
@@ -207,7 +221,8 @@ impl Packet {
         for k in 0..3 {
             // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
             // largest when negative.
-            let n = _mm256_sub_ps(self.row(node, self.near[k], k), self.o_hi[k]);
+            let (near, far) = self.rows(k);
+            let n = _mm256_sub_ps(self.row(node, near, k), self.o_hi[k]);
             let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
             let lower = _mm256_blendv_ps(
                 _mm256_mul_ps(n, self.inv_hi[k]),
@@ -215,7 +230,7 @@ impl Packet {
                 ge,
             );
             // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
-            let f = _mm256_sub_ps(self.row(node, self.far[k], k), self.o_lo[k]);
+            let f = _mm256_sub_ps(self.row(node, far, k), self.o_lo[k]);
             let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
             let upper = _mm256_blendv_ps(
                 _mm256_mul_ps(f, self.inv_lo[k]),
@@ -234,47 +249,42 @@ impl Packet {
 
     /// The rays (bit `i` for ray `i`) that enter lane `lane` of `node` before their own
     /// `t_max[i]`: the one-ray box test of [`crate::kernel8`], eight rays per step (same
-    /// operations in the same order: the same answer).
+    /// operations in the same order on the same, unmirrored, origins and inverse directions:
+    /// the same answer). The plane rows come from the octant's signs, so the compiler sees
+    /// they are in bounds.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn rays_entering(&self, node: &Node8, lane: usize, t_max: &[f32; PACKET]) -> u32 {
-        let mut mask = 0;
-        for h in 0..2 {
-            let plane = |row: usize, k: usize| {
-                let b = node.bounds[row][lane];
-                let b = if self.flip_axis(k) { -b } else { b };
-                _mm256_mul_ps(
-                    _mm256_sub_ps(_mm256_set1_ps(b), self.o[k][h]),
-                    self.inv[k][h],
-                )
-            };
+        let b = &node.bounds;
+        let planes = |k: usize| {
+            let (near, far) = self.rows(k);
+            (_mm256_set1_ps(b[near][lane]), _mm256_set1_ps(b[far][lane]))
+        };
+        let [(n0, f0), (n1, f1), (n2, f2)] = [planes(0), planes(1), planes(2)];
+        // Whether the rays of half `h` enter, from their slab distances.
+        let enter = |h: usize, [n0, n1, n2]: [__m256; 3], [f0, f1, f2]: [__m256; 3]| {
             // SAFETY: `t_max[8h..8h + 8]` is in bounds (h < 2): the 32 bytes `loadu` reads.
             let tm = unsafe { _mm256_loadu_ps(t_max[8 * h..].as_ptr()) };
             let t0 = _mm256_max_ps(
-                plane(self.near[2], 2),
-                _mm256_max_ps(
-                    plane(self.near[1], 1),
-                    _mm256_max_ps(plane(self.near[0], 0), _mm256_setzero_ps()),
-                ),
+                n2,
+                _mm256_max_ps(n1, _mm256_max_ps(n0, _mm256_setzero_ps())),
             );
-            let t1 = _mm256_min_ps(
-                plane(self.far[2], 2),
-                _mm256_min_ps(
-                    plane(self.far[1], 1),
-                    _mm256_min_ps(plane(self.far[0], 0), tm),
-                ),
-            );
+            let t1 = _mm256_min_ps(f2, _mm256_min_ps(f1, _mm256_min_ps(f0, tm)));
             let hit =
                 _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-            mask |= (_mm256_movemask_ps(hit) as u32) << (8 * h);
+            (_mm256_movemask_ps(hit) as u32) << (8 * h)
+        };
+        let (o, inv) = (&self.o, &self.inv);
+        let mut mask = 0;
+        for h in 0..2 {
+            let d = |b: __m256, k: usize| _mm256_mul_ps(_mm256_sub_ps(b, o[k][h]), inv[k][h]);
+            mask |= enter(
+                h,
+                [d(n0, 0), d(n1, 1), d(n2, 2)],
+                [d(f0, 0), d(f1, 1), d(f2, 2)],
+            );
         }
         mask
-    }
-
-    /// Whether axis `k` is mirrored.
-    #[inline]
-    fn flip_axis(&self, k: usize) -> bool {
-        self.near[k] % 2 == 1
     }
 }
 
@@ -303,6 +313,12 @@ impl Stack {
         // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
         self.items[self.len] = u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane);
         self.len += 1;
+    }
+
+    /// The entries, bottom first.
+    #[inline(always)]
+    fn entries(&self) -> &[u64] {
+        &self.items[..self.len]
     }
 
     /// Pops entries until one is entered (by some ray) no later than `t_max` (widened).
@@ -347,14 +363,16 @@ impl Stack {
     }
 }
 
-/// The rays prepared for the triangle kernel, each on its first leaf.
+/// The rays prepared for the triangle kernel, each on its first leaf. Made only by
+/// [`Prepared::new`], an AVX2 function: holding one proves the CPU has AVX2.
 struct Prepared {
     ready: u32,
     r4: [MaybeUninit<Ray4>; PACKET],
 }
 
 impl Prepared {
-    #[inline(always)]
+    #[inline]
+    #[target_feature(enable = "avx2")]
     fn new() -> Self {
         Self {
             ready: 0,
@@ -366,11 +384,39 @@ impl Prepared {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn get(&mut self, rays: &[Ray; PACKET], i: usize) -> &Ray4 {
-        if self.ready >> i & 1 == 0 {
-            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
-            self.ready |= 1 << i;
+        self.prepare(rays, 1 << i);
+        self.ray(i)
+    }
+
+    /// Prepares the rays in `mask` not prepared yet. The leaf loops call it once per leaf,
+    /// before testing the leaf's rays: the loop over rays and groups then reads prepared
+    /// rays (`ray`) with no preparation path, and no call, inside it.
+    #[inline(always)]
+    fn prepare(&mut self, rays: &[Ray; PACKET], mask: u32) {
+        if mask & !self.ready != 0 {
+            // SAFETY: `self` exists, so the CPU has AVX2 (see the type's docs).
+            unsafe { self.prepare_new(rays, mask) };
         }
-        // SAFETY: bit `i` of `ready` is set only just after `r4[i]` was written (above), and
+    }
+
+    /// [`Prepared::prepare`] once some ray in `mask` is not prepared.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    fn prepare_new(&mut self, rays: &[Ray; PACKET], mask: u32) {
+        let mut new = mask & !self.ready;
+        while new != 0 {
+            let i = new.trailing_zeros() as usize;
+            new &= new - 1;
+            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
+        }
+        self.ready |= mask;
+    }
+
+    /// Ray `i`, prepared (by [`Prepared::prepare`]; panics otherwise).
+    #[inline(always)]
+    fn ray(&self, i: usize) -> &Ray4 {
+        assert!(self.ready >> i & 1 == 1, "ray {i} not prepared");
+        // SAFETY: bit `i` of `ready` is set only after `r4[i]` was written (`prepare`), and
         // `Ray4` is plain `Copy` data with no drop.
         unsafe { self.r4[i].assume_init_ref() }
     }
@@ -453,6 +499,8 @@ pub(crate) fn closest(
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
+    // Each ray's closest triangle so far, `(group, lane)` (its `t` is `t_max`).
+    let mut found = [None; PACKET];
     stack.push_sorted::<false>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
@@ -467,6 +515,7 @@ pub(crate) fn closest(
         let mut active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
+            finish_hits(groups, &prepared, &found, &t_max, best);
             return all;
         }
         if active == 0 {
@@ -474,14 +523,15 @@ pub(crate) fn closest(
         }
         let (first, count) = decode_leaf(child);
         let mut improved = false;
+        prepared.prepare(rays, active);
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
-            let r4 = prepared.get(rays, i);
+            let r4 = prepared.ray(i);
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
-                    best[i] = Some((gi, l, t));
+                    found[i] = Some((gi, l));
                     improved = true;
                 }
             }
@@ -490,7 +540,72 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
+    finish_hits(groups, &prepared, &found, &t_max, best);
     0
+}
+
+/// `best[i]` for each ray with a closest triangle `found[i]` (hit at `t[i]`), with its
+/// barycentrics ([`barycentrics`], from the ray as already prepared).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn finish_hits(
+    groups: &[Tri4],
+    prepared: &Prepared,
+    found: &[Option<(u32, u32)>; PACKET],
+    t: &[f32; PACKET],
+    best: &mut [Option<GroupHit>; PACKET],
+) {
+    for (i, f) in found.iter().enumerate() {
+        if let &Some((g, lane)) = f {
+            let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
+            // Every ray with a hit was prepared for its leaf.
+            let (b1, b2) = barycentrics(&prepared.ray(i).ray, v0, v1, v2);
+            debug_assert_eq!(
+                crate::triangle::intersect_triangle(
+                    &prepared.ray(i).ray,
+                    f32::INFINITY,
+                    v0,
+                    v1,
+                    v2
+                )
+                .map(|h| (h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits())),
+                Some((t[i].to_bits(), b1.to_bits(), b2.to_bits()))
+            );
+            best[i] = Some((g, lane, t[i], b1, b2));
+        }
+    }
+}
+
+/// The barycentric weights `(b1, b2)` of [`crate::triangle::intersect_triangle`] for a
+/// triangle the ray is known to hit: the same operations up to the edge functions `u, v, w`
+/// (recomputed in `f64` when one is exactly zero) and `1/det`, so the same numbers bit for
+/// bit, without the tests and the distance (a third of the kernel's instructions; the one-ray
+/// queries run the whole kernel on their winner). A helper the one-ray queries could share.
+#[inline(always)]
+fn barycentrics(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> (f32, f32) {
+    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
+    let a = (v0 - ray.origin).to_array();
+    let b = (v1 - ray.origin).to_array();
+    let c = (v2 - ray.origin).to_array();
+    let ax = a[kx] - ray.sx * a[kz];
+    let ay = a[ky] - ray.sy * a[kz];
+    let bx = b[kx] - ray.sx * b[kz];
+    let by = b[ky] - ray.sy * b[kz];
+    let cx = c[kx] - ray.sx * c[kz];
+    let cy = c[ky] - ray.sy * c[kz];
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let (ax, ay, bx, by, cx, cy) = (
+            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+        );
+        u = (cx * by - cy * bx) as f32;
+        v = (ax * cy - ay * cx) as f32;
+        w = (bx * ay - by * ax) as f32;
+    }
+    let inv_det = 1.0 / (u + v + w);
+    (v * inv_det, w * inv_det)
 }
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
@@ -509,7 +624,7 @@ fn finish_alone(
     t_max: &[f32; PACKET],
     prepared: &mut Prepared,
 ) -> u32 {
-    let entries = &stack.items[..stack.len];
+    let entries = stack.entries();
     let mut children = [0u32; STACK];
     let mut entered = [0u32; STACK];
     let mut left = 0;
@@ -590,10 +705,11 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
+        prepared.prepare(rays, active);
         while active != 0 {
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
-            let r4 = prepared.get(rays, i);
+            let r4 = prepared.ray(i);
             if (first..first + count).any(|gi| sse::any(&groups[gi as usize], r4, t_max[i])) {
                 occluded |= 1 << i;
             }
@@ -617,8 +733,103 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::raybox::RayBox;
     use crate::{RayQuery, TriangleBvh8};
-    use prism_math::Vec3;
+    use proptest::prelude::{ProptestConfig, prop_assert_eq, proptest};
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// Far from the origin (up to 10⁶), with ray origins exactly on, or one ulp off, the
+        /// planes of axis-aligned boxes (the faces of small cubes), and rays parallel to an
+        /// axis or nearly so: the per-ray leaf test (`rays_entering`) is the one-ray box test
+        /// (`RayBox::hit_box`) for every traced ray, lane and node of the tree, and the packet
+        /// queries answer as the one-ray queries (same `t`, triangle, barycentrics; same
+        /// occlusion), including for the axis-parallel rays, which no packet traces.
+        #[test]
+        fn box_planes_far_from_zero(seed in proptest::prelude::any::<u64>(), scale in 0i32..7, dirs in 0usize..4) {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return Ok(());
+            }
+            let mut s = seed | 1;
+            let mut f = move || {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 40) as f32 / (1u64 << 24) as f32
+            };
+            let c = Vec3::splat(10f32.powi(scale)) * Vec3::new(1.0, -0.7, 0.4);
+            // Twelve unit cubes near `c`, on a 3-unit grid (so gaps between them).
+            let corners: Vec<Vec3> = (0..12)
+                .map(|i| c + Vec3::new((i % 3) as f32 * 3.0, (i / 3 % 2) as f32 * 3.0, (i / 6) as f32 * 3.0))
+                .collect();
+            let mut tris = Vec::new();
+            for &m in &corners {
+                let p = |x: f32, y: f32, z: f32| m + Vec3::new(x, y, z);
+                for (a, b, cc, d) in [
+                    (p(0., 0., 0.), p(1., 0., 0.), p(1., 1., 0.), p(0., 1., 0.)),
+                    (p(0., 0., 1.), p(1., 0., 1.), p(1., 1., 1.), p(0., 1., 1.)),
+                    (p(0., 0., 0.), p(0., 1., 0.), p(0., 1., 1.), p(0., 0., 1.)),
+                    (p(1., 0., 0.), p(1., 1., 0.), p(1., 1., 1.), p(1., 0., 1.)),
+                    (p(0., 0., 0.), p(1., 0., 0.), p(1., 0., 1.), p(0., 0., 1.)),
+                    (p(0., 1., 0.), p(1., 1., 0.), p(1., 1., 1.), p(0., 1., 1.)),
+                ] {
+                    tris.push([a, b, cc]);
+                    tris.push([a, cc, d]);
+                }
+            }
+            let bvh = TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap();
+            // Origins on a cube's face plane (exactly, or one ulp either side), elsewhere on the
+            // cube; directions toward a common target (shadow-like) or one camera direction
+            // with a small spread, with every fourth ray along an axis (a zero component) or
+            // with a tiny component.
+            let target = c + Vec3::new(4.0 + 8.0 * f(), 4.0 + 8.0 * f(), 4.0 + 8.0 * f());
+            let rays: [Ray; PACKET] = std::array::from_fn(|i| {
+                let m = corners[(f() * 12.0) as usize % 12];
+                let mut o = m + Vec3::new(f(), f(), f());
+                let k = i % 3;
+                o[k] = m[k] + [0.0, 1.0][i / 3 % 2];
+                o[k] = match i % 4 {
+                    0 => o[k].next_up(),
+                    1 => o[k].next_down(),
+                    _ => o[k],
+                };
+                let mut d = match dirs {
+                    0 | 1 => target - o,
+                    _ => Vec3::new(0.3, 0.5, 0.8) + 0.1 * Vec3::new(f(), f(), f()),
+                };
+                if i % 4 == 3 {
+                    d[(i / 4) % 3] = if dirs % 2 == 0 { 0.0 } else { 1e-30 };
+                }
+                let d = d.normalize();
+                if dirs == 1 { Ray::segment(o, d, (target - o).length()) } else { Ray::new(o, d) }
+            });
+            // SAFETY: AVX2 was detected above.
+            if let Some((packet, traced)) = unsafe { Packet::new(&rays) } {
+                let t_max = rays.map(|r| r.t_max);
+                for node in bvh.nodes() {
+                    for lane in 0..8 {
+                        // SAFETY: as above.
+                        let got = unsafe { packet.rays_entering(node, lane, &t_max) };
+                        let b = node.lane_bounds(lane);
+                        for i in (0..PACKET).filter(|&i| traced >> i & 1 == 1) {
+                            let want = RayBox::new(&rays[i])
+                                .hit_box(&b.min.to_array(), &b.max.to_array(), t_max[i])
+                                .is_some();
+                            prop_assert_eq!(got >> i & 1 == 1, want, "ray {} lane {}", i, lane);
+                        }
+                    }
+                }
+            }
+            let mut hits = [None; PACKET];
+            bvh.closest_hit_packet(&rays, &mut hits);
+            let occluded = bvh.any_hit_packet(&rays);
+            for (i, (ray, got)) in rays.iter().zip(hits).enumerate() {
+                prop_assert_eq!(got, bvh.closest_hit(ray), "ray {}", i);
+                prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+            }
+        }
+    }
 
     /// A coherent camera tile takes the packet path (and a mixed one does not); the hits are
     /// the one-ray kernel's.
@@ -782,7 +993,8 @@ mod tests {
         for lane in (0..8).filter(|&l| root.children[l] != u32::MAX) {
             stack.push(0, lane as u32, 0.0);
         }
-        let mut prepared = Prepared::new();
+        // SAFETY: as above.
+        let mut prepared = unsafe { Prepared::new() };
         // SAFETY: as above.
         let got = unsafe {
             finish_alone(
