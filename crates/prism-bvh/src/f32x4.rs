@@ -86,6 +86,45 @@ impl F32x4 {
     pub fn ge(self, b: Self) -> Mask4 {
         sse!(Mask4(Self(_mm_cmpge_ps(self.0, b.0))))
     }
+    /// Per lane `if a > b { a } else { b }` (`maxps`): a NaN lane of `a` gives `b`'s lane,
+    /// as the scalar `if x > acc { acc = x }` of a running maximum ignores a NaN `x`.
+    #[inline(always)]
+    pub fn greater_or(self, b: Self) -> Self {
+        sse!(Self(_mm_max_ps(self.0, b.0)))
+    }
+    /// Per lane `if a < b { a } else { b }` (`minps`): a NaN lane of `a` gives `b`'s lane.
+    #[inline(always)]
+    pub fn less_or(self, b: Self) -> Self {
+        sse!(Self(_mm_min_ps(self.0, b.0)))
+    }
+    /// The largest lane (no lane may be NaN; of `+0` and `−0` either may come back).
+    #[inline(always)]
+    pub fn max_element(self) -> f32 {
+        sse!(
+            let v = self.0;
+            let m = _mm_max_ps(v, _mm_shuffle_ps::<0b10_11_00_01>(v, v));
+            let m = _mm_max_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+            _mm_cvtss_f32(m)
+        )
+    }
+    /// The smallest lane (no lane may be NaN; of `+0` and `−0` either may come back).
+    #[inline(always)]
+    pub fn min_element(self) -> f32 {
+        sse!(
+            let v = self.0;
+            let m = _mm_min_ps(v, _mm_shuffle_ps::<0b10_11_00_01>(v, v));
+            let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+            _mm_cvtss_f32(m)
+        )
+    }
+    /// The lanes whose sign bit is set ([`f32::is_sign_negative`]: `−0` and negative NaNs
+    /// included).
+    #[inline(always)]
+    pub fn sign_mask(self) -> Mask4 {
+        sse!(Mask4(Self(_mm_castsi128_ps(_mm_srai_epi32::<31>(
+            _mm_castps_si128(self.0)
+        )))))
+    }
     /// The smallest lane and the first lane that holds it (no lane may be NaN).
     #[inline(always)]
     pub fn min_lane(self) -> (f32, usize) {
@@ -178,6 +217,49 @@ impl F32x4 {
     #[inline(always)]
     pub fn ge(self, b: Self) -> Mask4 {
         self.cmp(b, |x, y| x >= y)
+    }
+    /// Per lane `if a > b { a } else { b }`: a NaN lane of `a` gives `b`'s lane, as the
+    /// scalar `if x > acc { acc = x }` of a running maximum ignores a NaN `x`.
+    #[inline(always)]
+    pub fn greater_or(self, b: Self) -> Self {
+        Self(std::array::from_fn(|i| {
+            if self.0[i] > b.0[i] {
+                self.0[i]
+            } else {
+                b.0[i]
+            }
+        }))
+    }
+    /// Per lane `if a < b { a } else { b }`: a NaN lane of `a` gives `b`'s lane.
+    #[inline(always)]
+    pub fn less_or(self, b: Self) -> Self {
+        Self(std::array::from_fn(|i| {
+            if self.0[i] < b.0[i] {
+                self.0[i]
+            } else {
+                b.0[i]
+            }
+        }))
+    }
+    /// The largest lane (no lane may be NaN; of `+0` and `−0` either may come back).
+    #[inline(always)]
+    pub fn max_element(self) -> f32 {
+        self.0
+            .into_iter()
+            .fold(f32::NEG_INFINITY, |m, x| if x > m { x } else { m })
+    }
+    /// The smallest lane (no lane may be NaN; of `+0` and `−0` either may come back).
+    #[inline(always)]
+    pub fn min_element(self) -> f32 {
+        self.0
+            .into_iter()
+            .fold(f32::INFINITY, |m, x| if x < m { x } else { m })
+    }
+    /// The lanes whose sign bit is set ([`f32::is_sign_negative`]: `−0` and negative NaNs
+    /// included).
+    #[inline(always)]
+    pub fn sign_mask(self) -> Mask4 {
+        self.cmp(self, |x, _| x.is_sign_negative())
     }
     /// The smallest lane and the first lane that holds it (no lane may be NaN).
     #[inline(always)]
@@ -313,5 +395,22 @@ mod tests {
         assert!(a.gt(b).and_not(a.lt(b)).any());
         assert_eq!(F32x4::new([3.0, 1.0, 2.0, 1.0]).min_lane(), (1.0, 1));
         assert_eq!(F32x4::new([5.0, 5.0, 5.0, 4.0]).min_lane(), (4.0, 3));
+        let nan = F32x4::new([f32::NAN, 2.0, -1.0, f32::NAN]);
+        let acc = F32x4::new([0.5, 1.0, 0.0, -3.0]);
+        assert_eq!(
+            bits(nan.greater_or(acc)),
+            [0.5f32, 2.0, 0.0, -3.0].map(f32::to_bits)
+        );
+        assert_eq!(
+            bits(nan.less_or(acc)),
+            [0.5f32, 1.0, -1.0, -3.0].map(f32::to_bits)
+        );
+        assert_eq!(F32x4::new([1.0, 7.0, -2.0, 3.0]).max_element(), 7.0);
+        assert_eq!(F32x4::new([1.0, 7.0, -2.0, 3.0]).min_element(), -2.0);
+        let signs = F32x4::new([-0.0, 0.0, -5.0, f32::INFINITY]).sign_mask();
+        let picked = signs
+            .select(F32x4::splat(1.0), F32x4::splat(0.0))
+            .to_array();
+        assert_eq!(picked, [1.0, 0.0, 1.0, 0.0]);
     }
 }

@@ -17,7 +17,7 @@
 //! keeps the first it visits (its near-child order); the flat loop keeps the first in its own
 //! order: the spheres in scene order, then the other items in scene order.
 
-use prism_bvh::F32x4;
+use prism_bvh::{F32x4, Mask4};
 use prism_math::{Aabb, Ray, Vec3};
 
 /// The most top-level items (spheres and others together) for which the flat loop replaces
@@ -168,12 +168,13 @@ pub trait FlatItems {
     fn occluded(&self, item: FlatItem, ray: &Ray) -> bool;
 }
 
-/// A non-sphere item and its world bounds.
+/// A non-sphere item and its world bounds, `x, y, z` in the first three lanes and NaN in the
+/// last (which the slab test then ignores, see [`SlabRay::hits`]).
 #[derive(Clone, Copy, Debug)]
 struct Boxed {
+    min: F32x4,
+    max: F32x4,
     item: FlatItem,
-    min: [f32; 3],
-    max: [f32; 3],
 }
 
 /// The flat top level: spheres in lane groups, the other items behind their boxes.
@@ -183,46 +184,57 @@ pub struct FlatTop {
     others: Vec<Boxed>,
 }
 
-/// A ray prepared for the slab tests of [`FlatTop`] (octant form, as `prism_bvh::raybox`).
+/// A ray prepared for the slab tests of [`FlatTop`] (octant form, as `prism_bvh::raybox`),
+/// the three axes in the first three SIMD lanes: one division for the three reciprocals, and
+/// no per-axis choice of which bound is near (that was most of a test's instructions, once
+/// per query, for a floor box that most rays miss).
 struct SlabRay {
-    origin: [f32; 3],
-    inv_dir: [f32; 3],
-    neg: [bool; 3],
+    origin: F32x4,
+    inv_dir: F32x4,
+    /// The axes the ray goes down (sign bit of the direction, `−0` included).
+    neg: Mask4,
 }
 
 impl SlabRay {
     #[inline(always)]
     fn new(ray: &Ray) -> Self {
-        let d = ray.dir.to_array();
+        let (o, d) = (ray.origin, ray.dir);
+        let dir = F32x4::new([d.x, d.y, d.z, 1.0]);
         Self {
-            origin: ray.origin.to_array(),
-            inv_dir: d.map(|d| 1.0 / d),
-            neg: d.map(f32::is_sign_negative),
+            origin: F32x4::new([o.x, o.y, o.z, 0.0]),
+            inv_dir: F32x4::splat(1.0) / dir,
+            neg: dir.sign_mask(),
         }
     }
 
     /// Whether the ray enters `[min, max]` before `t_max` (Kay & Kajiya's slab test, the far
     /// distance widened by [`ROBUST_FAR`]). A NaN slab distance (a ray in a boundary plane,
-    /// `0·∞`) fails its comparison and is ignored: boundaries are inclusive.
+    /// `0·∞`) is ignored: boundaries are inclusive. Per axis the scalar loop's `if tn > t0
+    /// { t0 = tn }` from `t0 = 0` (and `if tf < t1 { t1 = tf }` from `t1 = t_max`); over the
+    /// lanes that is the maximum of `0` and the non-NaN `tn` (the minimum of `t_max` and the
+    /// non-NaN `tf`), which is what [`F32x4::greater_or`] and [`F32x4::max_element`] compute,
+    /// the box's NaN fourth lane dropping out like a NaN distance.
     #[inline(always)]
     fn hits(&self, b: &Boxed, t_max: f32) -> bool {
-        let (mut t0, mut t1) = (0.0f32, t_max);
-        for k in 0..3 {
-            let (near, far) = if self.neg[k] {
-                (b.max[k], b.min[k])
-            } else {
-                (b.min[k], b.max[k])
-            };
-            let tn = (near - self.origin[k]) * self.inv_dir[k];
-            let tf = (far - self.origin[k]) * self.inv_dir[k];
-            if tn > t0 {
-                t0 = tn;
-            }
-            if tf < t1 {
-                t1 = tf;
-            }
-        }
+        let lo = (b.min - self.origin) * self.inv_dir;
+        let hi = (b.max - self.origin) * self.inv_dir;
+        let (near, far) = (self.neg.select(hi, lo), self.neg.select(lo, hi));
+        let t0 = near.greater_or(F32x4::splat(0.0)).max_element();
+        let t1 = far.less_or(F32x4::splat(t_max)).min_element();
         t0 <= t1 * ROBUST_FAR
+    }
+
+    /// Bit `i` set for each box `boxes[i]` the ray enters before `t_max` ([`SlabRay::hits`];
+    /// at most [`MAX_FLAT_ITEMS`] boxes). All boxes are tested before any item is: the set-up
+    /// of an item's own test (the floor mesh's watertight ray) no longer sits in front of the
+    /// loop, where the compiler had hoisted it, paid by every query (two thirds of the
+    /// default scene's closest-hit queries miss the floor's box).
+    #[inline(always)]
+    fn entered(&self, boxes: &[Boxed], t_max: f32) -> u32 {
+        boxes
+            .iter()
+            .enumerate()
+            .fold(0, |bits, (i, b)| bits | (self.hits(b, t_max) as u32) << i)
     }
 }
 
@@ -238,19 +250,22 @@ impl FlatTop {
         let others = others
             .iter()
             .map(|&(item, b)| Boxed {
+                min: F32x4::new([b.min.x, b.min.y, b.min.z, f32::NAN]),
+                max: F32x4::new([b.max.x, b.max.y, b.max.z, f32::NAN]),
                 item,
-                min: b.min.to_array(),
-                max: b.max.to_array(),
             })
             .collect();
         Some(Self { spheres, others })
     }
 
     /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `items.sphere(shape, t)`; every
-    /// other item whose box the ray enters before the closest hit so far is tested by
-    /// `items.closest(item, ray, t_max)` with `t_max` lowered to that hit, which returns the
-    /// item's `t` (below the given `t_max`) and its hit record. A later item wins only with a
-    /// strictly smaller `t` (see the [module docs](self) on ties).
+    /// other item whose box the ray enters before the closest sphere hit is tested, in order,
+    /// by `items.closest(item, ray, t_max)` with `t_max` lowered to the closest hit so far,
+    /// which returns the item's `t` (below the given `t_max`) and its hit record. A later
+    /// item wins only with a strictly smaller `t` (see the [module docs](self) on ties). (A
+    /// box is culled against the spheres' hit, not against an earlier item's: the boxes are
+    /// all tested first, [`SlabRay::entered`]; the item's own test against the lowered
+    /// `t_max` gives the same answer.)
     #[inline(always)]
     pub fn closest_hit<I: FlatItems>(&self, ray: &Ray, items: &I) -> Option<I::Hit> {
         let mut t_max = ray.t_max;
@@ -271,11 +286,10 @@ impl FlatTop {
             best = winner.map(|shape| items.sphere(shape, t_max));
         }
         if !self.others.is_empty() {
-            let slab = SlabRay::new(ray);
-            for b in &self.others {
-                if !slab.hits(b, t_max) {
-                    continue;
-                }
+            let mut entered = SlabRay::new(ray).entered(&self.others, t_max);
+            while entered != 0 {
+                let b = &self.others[entered.trailing_zeros() as usize];
+                entered &= entered - 1;
                 if let Some((t, h)) = items.closest(b.item, ray, t_max)
                     && t < t_max
                 {
@@ -303,9 +317,11 @@ impl FlatTop {
             }
         }
         if !self.others.is_empty() {
-            let slab = SlabRay::new(ray);
-            for b in &self.others {
-                if slab.hits(b, ray.t_max) && items.occluded(b.item, ray) {
+            let mut entered = SlabRay::new(ray).entered(&self.others, ray.t_max);
+            while entered != 0 {
+                let b = &self.others[entered.trailing_zeros() as usize];
+                entered &= entered - 1;
+                if items.occluded(b.item, ray) {
                     return true;
                 }
             }
@@ -322,5 +338,76 @@ impl FlatTop {
             .filter(|&s| s != u32::MAX)
             .count();
         (spheres, self.others.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The scalar slab test the lanes replace: per axis the near and far bound picked by the
+    /// direction's sign, `t0`/`t1` narrowed only by comparisons that hold (NaN ignored).
+    fn scalar_hits(ray: &Ray, min: [f32; 3], max: [f32; 3], t_max: f32) -> bool {
+        let (o, d) = (ray.origin.to_array(), ray.dir.to_array());
+        let (mut t0, mut t1) = (0.0f32, t_max);
+        for k in 0..3 {
+            let inv = 1.0 / d[k];
+            let (near, far) = if d[k].is_sign_negative() {
+                (max[k], min[k])
+            } else {
+                (min[k], max[k])
+            };
+            let tn = (near - o[k]) * inv;
+            let tf = (far - o[k]) * inv;
+            if tn > t0 {
+                t0 = tn;
+            }
+            if tf < t1 {
+                t1 = tf;
+            }
+        }
+        t0 <= t1 * ROBUST_FAR
+    }
+
+    /// A coordinate that is often exactly on a box boundary or zero (rays in a boundary
+    /// plane, axis-parallel rays, `±0` directions), else anywhere.
+    fn coord() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            Just(1.0f32),
+            Just(-1.0f32),
+            -3.0f32..3.0,
+        ]
+    }
+
+    fn vec3() -> impl Strategy<Value = Vec3> {
+        (coord(), coord(), coord()).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    proptest! {
+        /// The lane slab test answers as the scalar one, boundary cases included.
+        #[test]
+        fn lane_slab_test_is_the_scalar_one(
+            origin in vec3(),
+            dir in vec3(),
+            t_max in prop_oneof![Just(f32::INFINITY), 0.0f32..10.0],
+            lo in vec3(),
+            size in (0.0f32..2.0, 0.0f32..2.0, 0.0f32..2.0),
+        ) {
+            let min = lo;
+            let max = lo + Vec3::new(size.0, size.1, size.2);
+            let ray = Ray::segment(origin, dir, t_max);
+            let b = Boxed {
+                min: F32x4::new([min.x, min.y, min.z, f32::NAN]),
+                max: F32x4::new([max.x, max.y, max.z, f32::NAN]),
+                item: FlatItem::Shape(0),
+            };
+            prop_assert_eq!(
+                SlabRay::new(&ray).hits(&b, t_max),
+                scalar_hits(&ray, min.to_array(), max.to_array(), t_max)
+            );
+        }
     }
 }
