@@ -117,6 +117,23 @@ impl F32x4 {
             _mm_cvtss_f32(m)
         )
     }
+    /// Lane-wise absolute value (the sign bit cleared, as [`f32::abs`]).
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        sse!(Self(_mm_andnot_ps(_mm_set1_ps(-0.0), self.0)))
+    }
+    /// Per lane the float whose bit pattern is that of `self` plus `steps` truncated toward
+    /// zero (`steps as i32`; NaN counts as 0), added as two's-complement integers, wrapping.
+    /// `steps` must lie within `±2³¹` (`cvttps2dq` gives `i32::MIN` beyond, where `as i32`
+    /// saturates).
+    #[inline(always)]
+    pub fn add_ulps(self, steps: Self) -> Self {
+        sse!(
+            let steps = _mm_and_ps(steps.0, _mm_cmpord_ps(steps.0, steps.0));
+            let bits = _mm_add_epi32(_mm_castps_si128(self.0), _mm_cvttps_epi32(steps));
+            Self(_mm_castsi128_ps(bits))
+        )
+    }
     /// The lanes whose sign bit is set ([`f32::is_sign_negative`]: `−0` and negative NaNs
     /// included).
     #[inline(always)]
@@ -254,6 +271,20 @@ impl F32x4 {
         self.0
             .into_iter()
             .fold(f32::INFINITY, |m, x| if x < m { x } else { m })
+    }
+    /// Lane-wise absolute value (the sign bit cleared, as [`f32::abs`]).
+    #[inline(always)]
+    pub fn abs(self) -> Self {
+        Self(self.0.map(f32::abs))
+    }
+    /// Per lane the float whose bit pattern is that of `self` plus `steps` truncated toward
+    /// zero (`steps as i32`; NaN counts as 0), added as two's-complement integers, wrapping.
+    /// `steps` must lie within `±2³¹`.
+    #[inline(always)]
+    pub fn add_ulps(self, steps: Self) -> Self {
+        Self(std::array::from_fn(|i| {
+            f32::from_bits((self.0[i].to_bits() as i32).wrapping_add(steps.0[i] as i32) as u32)
+        }))
     }
     /// The lanes whose sign bit is set ([`f32::is_sign_negative`]: `−0` and negative NaNs
     /// included).
@@ -412,5 +443,13 @@ mod tests {
             .select(F32x4::splat(1.0), F32x4::splat(0.0))
             .to_array();
         assert_eq!(picked, [1.0, 0.0, 1.0, 0.0]);
+        let a4 = F32x4::new([-2.5, 0.0, -0.0, 7.0]);
+        assert_eq!(bits(a4.abs()), [2.5f32, 0.0, 0.0, 7.0].map(f32::to_bits));
+        let steps = F32x4::new([3.9, -2.9, f32::NAN, -256.0]);
+        let want: [u32; 4] = std::array::from_fn(|i| {
+            let (x, s) = (a4.to_array()[i], steps.to_array()[i]);
+            (x.to_bits() as i32).wrapping_add(s as i32) as u32
+        });
+        assert_eq!(bits(a4.add_ulps(steps)), want);
     }
 }

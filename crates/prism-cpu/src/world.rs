@@ -5,11 +5,14 @@ use crate::accel::{Hit, SceneAccel};
 use crate::emitters::Emitters;
 use crate::point_emitters::PointEmitter;
 use crate::shape;
+use prism_bvh::F32x4;
 use prism_core::{
     Albedo, CoreTri, EmissiveTexture, Environment, Light, Material, MetallicRoughnessMap, Motion,
     NormalMap, Shape, Texture,
 };
-use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4, offset_ray_origin};
+#[cfg(doc)]
+use prism_math::offset_ray_origin;
+use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4};
 use std::sync::Arc;
 
 /// Per-triangle shading data in object space.
@@ -52,14 +55,42 @@ impl SurfaceHit {
     /// (the side it goes to): [`offset_ray_origin`], pushed on along `n` past the error box of
     /// `p` (by `|n|·p_error`, as pbrt-v4's `OffsetRayOrigin`, §6.8.6) when the point came
     /// through a transform.
-    #[inline]
+    #[inline(always)]
     pub fn origin(&self, n: Vec3) -> Vec3 {
-        let origin = offset_ray_origin(self.p, n);
+        let origin = offset_origin_lanes(self.p, n);
         if self.p_error == Vec3::ZERO {
             return origin;
         }
         origin + n.abs().dot(self.p_error) * n
     }
+}
+
+/// [`offset_ray_origin`] with the three axes in SIMD lanes, bit for bit (tested): the scalar
+/// form's two branches and saturating float-to-integer conversion per axis were ~90
+/// instructions per spawned ray. `n` is a unit normal, so the `256·n` ulps lie well within
+/// what [`F32x4::add_ulps`] converts exactly.
+#[inline(always)]
+fn offset_origin_lanes(p: Vec3, n: Vec3) -> Vec3 {
+    // The constants of `offset_ray_origin` (Wächter & Binder, RTG ch. 6, listing 6-1).
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let (pl, nl) = (
+        F32x4::new([p.x, p.y, p.z, 0.0]),
+        F32x4::new([n.x, n.y, n.z, 0.0]),
+    );
+    let steps = F32x4::splat(INT_SCALE) * nl;
+    // `−(s as i32)` is `(−s) as i32`: truncation is symmetric about zero.
+    let zero = F32x4::splat(0.0);
+    let steps = pl.lt(zero).select(-steps, steps);
+    let far = pl.add_ulps(steps);
+    let near = pl + F32x4::splat(FLOAT_SCALE) * nl;
+    let [x, y, z, _] = pl
+        .abs()
+        .lt(F32x4::splat(ORIGIN))
+        .select(near, far)
+        .to_array();
+    Vec3::new(x, y, z)
 }
 
 /// A bound on the absolute error of `m · p` computed in `f32`, per world coordinate, for a
@@ -361,6 +392,37 @@ impl InstanceShading {
 mod tests {
     use super::*;
     use prism_core::{ShapeGeometry, UvTransform};
+    use prism_math::offset_ray_origin;
+    use proptest::prelude::*;
+
+    /// A coordinate near the `1/32` switch of the offset, at ±0, tiny, huge, or anywhere.
+    fn coord() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            Just(1.0f32 / 32.0),
+            Just(-1.0f32 / 32.0),
+            -0.04f32..0.04,
+            -1e6f32..1e6,
+            -1e-30f32..1e-30,
+        ]
+    }
+
+    proptest! {
+        /// The lane offset is `offset_ray_origin` bit for bit.
+        #[test]
+        fn lane_offset_is_the_scalar_one(
+            px in coord(), py in coord(), pz in coord(),
+            nx in -1.0f32..1.0, ny in -1.0f32..1.0, nz in -1.0f32..1.0,
+        ) {
+            let n = Vec3::new(nx, ny, nz).normalize_or_zero();
+            let p = Vec3::new(px, py, pz);
+            for n in [n, -n, Vec3::ZERO, Vec3::X, -Vec3::Y] {
+                let (want, got) = (offset_ray_origin(p, n), offset_origin_lanes(p, n));
+                prop_assert_eq!(got.to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+            }
+        }
+    }
 
     /// Two spheres, the first under a textured material, the second under a constant one.
     #[test]
