@@ -135,27 +135,52 @@ impl Batch {
         stats: &mut TraceStats,
     ) {
         let n = pixels.len().min(RAY_BATCH);
-        let mut sums = [[0.0f64; 3]; RAY_BATCH];
         let mut rays = [Ray::new(Vec3::ZERO, Vec3::NEG_Z); RAY_BATCH];
-        for s in 0..settings.spp as u64 {
-            let sample = self.first_sample + s;
-            // Four at a time ([`Camera::shutter_rays`]); a last group of fewer repeats its
-            // last pixel in the spare lanes.
-            for (group, four) in rays[..n].chunks_mut(4).enumerate() {
-                let raster = std::array::from_fn(|lane| {
-                    let i = (4 * group + lane).min(n - 1);
-                    let x = self.x0 + i as u32;
-                    raster_position(settings, self.pixel_index(i), x, self.y, sample)
-                });
-                let made = camera.shutter_rays(raster);
-                four.copy_from_slice(&made[..four.len()]);
+        let rays = &mut rays[..n];
+        if settings.spp == 1 {
+            // One sample (the viewer's pass): added straight to the pixel. The same bits as
+            // through a sum of one: `0 + x` is `x` but for `x = −0`, and a pixel's sum is never
+            // `−0` (it starts at `+0`), so adding `−0` or `+0` to it gives the same.
+            self.camera_rays(camera, settings, self.first_sample, rays);
+            for (ray, pixel_sum) in rays.iter().zip(pixels.iter_mut()) {
+                add(pixel_sum, integrator.radiance(ray, stats));
             }
-            for (ray, sum) in rays[..n].iter().zip(&mut sums) {
+            return;
+        }
+        let mut sums = [[0.0f64; 3]; RAY_BATCH];
+        for s in 0..settings.spp as u64 {
+            self.camera_rays(camera, settings, self.first_sample + s, rays);
+            for (ray, sum) in rays.iter().zip(&mut sums) {
                 add(sum, integrator.radiance(ray, stats));
             }
         }
         for (pixel_sum, sum) in pixels.iter_mut().zip(&sums) {
             add_sum(pixel_sum, sum);
+        }
+    }
+}
+
+impl Batch {
+    /// The camera rays ([`camera_ray`]) of sample `sample` of the batch's first
+    /// `rays.len()` pixels, four at a time ([`Camera::shutter_rays`]; a last group of fewer
+    /// repeats its last pixel in the spare lanes).
+    #[inline]
+    fn camera_rays(
+        &self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        sample: u64,
+        rays: &mut [Ray],
+    ) {
+        let n = rays.len();
+        for (group, four) in rays.chunks_mut(4).enumerate() {
+            let raster = std::array::from_fn(|lane| {
+                let i = (4 * group + lane).min(n - 1);
+                let x = self.x0 + i as u32;
+                raster_position(settings, self.pixel_index(i), x, self.y, sample)
+            });
+            let made = camera.shutter_rays(raster);
+            four.copy_from_slice(&made[..four.len()]);
         }
     }
 }
