@@ -444,8 +444,14 @@ impl SceneAccel {
     }
 
     /// The instance and the mesh-local triangle index of triangle primitive `prim`.
+    #[inline]
     pub fn locate_triangle(&self, prim: u32) -> (usize, u32) {
-        let instance = self.instance_starts.partition_point(|&s| s <= prim) - 1;
+        // A scene of one placed mesh needs no search.
+        let instance = if self.instance_starts.len() == 1 {
+            0
+        } else {
+            self.instance_starts.partition_point(|&s| s <= prim) - 1
+        };
         (instance, prim - self.instances[instance].first_prim)
     }
 

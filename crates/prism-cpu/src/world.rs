@@ -29,6 +29,9 @@ pub struct TriShading {
     /// triangle's [`crate::normal_map::triangle_tangent`] (zero where the uv mapping is
     /// degenerate).
     pub tangents: [Vec4; 3],
+    /// The unit geometric normal [`face_normal`] of the triangle's vertices, as a hit on an
+    /// instance placed without a transform uses it: the same bits as computed per hit.
+    pub unit_normal: Vec3,
 }
 
 /// The surface at a hit, computed once for the winning primitive (shading phase).
@@ -264,7 +267,8 @@ impl World {
             // Barycentric interpolation is more accurate than origin + t·dir
             // (Wächter & Binder, RTG ch. 6, section 6.2.2).
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            let ng = (v1 - v0).cross(v2 - v0);
+            // The geometric normal before normalising (object space).
+            let cross = || (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
             let (p, ng, ns, p_error) = match (
                 self.accel
@@ -279,20 +283,20 @@ impl World {
                     let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
                     (
                         m.transform_point3(p),
-                        normal_from_object * ng,
+                        (normal_from_object * cross()).normalize_or_zero(),
                         normal_from_object * ns,
                         transformed_point_error(&m, p),
                     )
                 }
-                (None, None) => (p, ng, ns, Vec3::ZERO),
+                // World space: the normal computed once per triangle (`face_normal`).
+                (None, None) => (p, sh.unit_normal, ns, Vec3::ZERO),
                 (None, Some(m)) => (
                     m.transform_point3(p),
-                    inst.normal_from_object * ng,
+                    (inst.normal_from_object * cross()).normalize_or_zero(),
                     inst.normal_from_object * ns,
                     transformed_point_error(m, p),
                 ),
             };
-            let ng = ng.normalize_or_zero();
             let ns = ns.try_normalize().unwrap_or(ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
             let uv = b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2];
@@ -337,11 +341,19 @@ impl World {
     }
 }
 
+/// The unit geometric normal of the triangle `v`, `(v1 − v0) × (v2 − v0)` normalised (zero
+/// for a degenerate triangle): the front side is the counter-clockwise one.
+#[inline(always)]
+pub fn face_normal([v0, v1, v2]: [Vec3; 3]) -> Vec3 {
+    (v1 - v0).cross(v2 - v0).normalize_or_zero()
+}
+
 /// Object-space shading data of a core triangle with vertices `p` (normals renormalised;
 /// zero normals stay zero and fall back to the geometric normal when shading).
 pub fn tri_shading(tri: &CoreTri, p: [Vec3; 3]) -> TriShading {
     let uvs = tri.uvs.map(Vec2::from);
     TriShading {
+        unit_normal: face_normal(p),
         normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
         uvs,
         material: tri.material,
