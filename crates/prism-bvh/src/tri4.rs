@@ -107,6 +107,8 @@ pub(crate) mod sse {
     }
 
     impl Ray4 {
+        /// The ray broadcast.
+        #[inline]
         #[target_feature(enable = "avx2")]
         pub fn new(ray: &WatertightRay) -> Self {
             let o = ray.origin.to_array();
@@ -212,36 +214,56 @@ pub(crate) mod sse {
         }};
     }
 
+    /// The body of [`closest`], a macro so that [`closest_one`] has it inline too (a
+    /// `#[target_feature]` function cannot be forced inline); it returns from the function
+    /// it is expanded in.
+    macro_rules! closest_in_group {
+        ($g:expr, $r:expr, $t_max:expr) => {{
+            let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
+            let Some((mut mask, _, t, v, w, inv_det)) = lanes!(g, r, t_max) else {
+                return closest_scalar(g, &r.ray, t_max);
+            };
+            if mask == 0 {
+                return None;
+            }
+            let (mut ts, mut vs, mut ws, mut ids) =
+                ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+            // SAFETY: each pointer is to a writable `[f32; 4]`, exactly the 16 bytes `storeu`
+            // writes (no alignment requirement).
+            unsafe {
+                _mm_storeu_ps(ts.as_mut_ptr(), t);
+                _mm_storeu_ps(vs.as_mut_ptr(), v);
+                _mm_storeu_ps(ws.as_mut_ptr(), w);
+                _mm_storeu_ps(ids.as_mut_ptr(), inv_det);
+            }
+            let mut best = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            while mask != 0 {
+                let lane = mask.trailing_zeros() as usize;
+                if ts[lane] < ts[best] {
+                    best = lane;
+                }
+                mask &= mask - 1;
+            }
+            Some((best, ts[best], vs[best] * ids[best], ws[best] * ids[best]))
+        }};
+    }
+
     /// Closest hit in a group, bit-identical to [`closest_scalar`].
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn closest(g: &Tri4, r: &Ray4, t_max: f32) -> Option<LaneHit> {
-        let Some((mut mask, _, t, v, w, inv_det)) = lanes!(g, r, t_max) else {
-            return closest_scalar(g, &r.ray, t_max);
-        };
-        if mask == 0 {
-            return None;
-        }
-        let (mut ts, mut vs, mut ws, mut ids) =
-            ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
-        // SAFETY: each pointer is to a writable `[f32; 4]`, exactly the 16 bytes `storeu`
-        // writes (no alignment requirement).
-        unsafe {
-            _mm_storeu_ps(ts.as_mut_ptr(), t);
-            _mm_storeu_ps(vs.as_mut_ptr(), v);
-            _mm_storeu_ps(ws.as_mut_ptr(), w);
-            _mm_storeu_ps(ids.as_mut_ptr(), inv_det);
-        }
-        let mut best = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        while mask != 0 {
-            let lane = mask.trailing_zeros() as usize;
-            if ts[lane] < ts[best] {
-                best = lane;
-            }
-            mask &= mask - 1;
-        }
-        Some((best, ts[best], vs[best] * ids[best], ws[best] * ids[best]))
+        closest_in_group!(g, r, t_max)
+    }
+
+    /// [`closest`] of one ray, its [`Ray4`] made here: the query of a one-group mesh
+    /// ([`crate::TriangleBvh8::group_closest_hit`]) in one call (a wrapper that made the
+    /// `Ray4` and called [`closest`] was two, the `Ray4` passed through memory).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn closest_one(g: &Tri4, ray: &WatertightRay, t_max: f32) -> Option<LaneHit> {
+        let r = &Ray4::new(ray);
+        closest_in_group!(g, r, t_max)
     }
 
     /// Any hit in a group, the same answer as [`any_scalar`].

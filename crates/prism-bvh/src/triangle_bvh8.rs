@@ -303,7 +303,7 @@ impl TriangleBvh8 {
         if self.kernel == Kernel::Avx2 {
             // SAFETY: `Kernel::Avx2` is only stored when the CPU has AVX2 (`or_supported`,
             // `detect`).
-            let h = unsafe { group_closest_avx2(g, ray, t_max) };
+            let h = unsafe { tri4::sse::closest_one(g, ray, t_max) };
             return h.map(|(lane, t, b1, b2)| self.hit_from(group, lane, t, b1, b2));
         }
         tri4::closest_scalar(g, ray, t_max)
@@ -322,13 +322,6 @@ impl TriangleBvh8 {
         }
         tri4::any_scalar(g, ray, t_max)
     }
-}
-
-/// [`tri4::sse::closest`] for one ray prepared here.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn group_closest_avx2(g: &Tri4, ray: &WatertightRay, t_max: f32) -> Option<(usize, f32, f32, f32)> {
-    tri4::sse::closest(g, &tri4::sse::Ray4::new(ray), t_max)
 }
 
 /// [`tri4::sse::any`] for one ray prepared here.
