@@ -61,7 +61,10 @@ impl SurfaceHit {
     #[inline(always)]
     pub fn origin(&self, n: Vec3) -> Vec3 {
         let origin = offset_origin_lanes(self.p, n);
-        if self.p_error == Vec3::ZERO {
+        // `p_error == Vec3::ZERO` (every coordinate ±0) on the bit patterns: one test of
+        // their or, where the float comparisons were three compares and six branches.
+        let e = self.p_error;
+        if (e.x.to_bits() | e.y.to_bits() | e.z.to_bits()) & 0x7FFF_FFFF == 0 {
             return origin;
         }
         origin + n.abs().dot(self.p_error) * n

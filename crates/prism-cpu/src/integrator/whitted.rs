@@ -84,12 +84,10 @@ impl<'a> Whitted<'a> {
             rec.end(l);
             return l;
         };
-        // Beer's law inside a dielectric; in vacuum no product by white at all (`x · 1 = x`
-        // exactly, so skipping them changes no bit: they were ~10 instructions a ray).
-        let transmittance = medium.map(|sigma| beer_transmittance(sigma, hit.t));
-        let weight = transmittance.map_or(weight, |t| weight * t);
+        let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
+        let weight = weight * transmittance;
         let surf = self.world.surface(ray, &hit);
-        rec.hit(&hit, &surf, transmittance.unwrap_or(Rgb::WHITE));
+        rec.hit(&hit, &surf, transmittance);
         let coverage = self.coverage(&surf);
         let l = match self.world.materials[surf.material as usize] {
             // Not there at all (BLEND coverage 0): only what lies behind shows.
@@ -141,7 +139,7 @@ impl<'a> Whitted<'a> {
         let l = self.emitted_and_behind(
             ray, &surf, l, coverage, kind, depth, weight, medium, stats, rec,
         );
-        let l = transmittance.map_or(l, |t| t * l);
+        let l = transmittance * l;
         rec.end(l);
         l
     }
