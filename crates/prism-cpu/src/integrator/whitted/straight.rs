@@ -13,9 +13,8 @@ use prism_core::RayKind;
 use prism_math::{Ray, Rgb, Vec3};
 
 impl Whitted<'_> {
-    /// The BLEND coverage of the surface at `surf` (1 when no material blends). Always
-    /// inlined: the test of the empty list stayed a call on every hit.
-    #[inline(always)]
+    /// The BLEND coverage of the surface at `surf` (1 when no material blends).
+    #[inline]
     pub(super) fn coverage(&self, surf: &SurfaceHit) -> f32 {
         if self.world.blend.is_empty() {
             1.0
