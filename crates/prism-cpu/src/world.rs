@@ -5,11 +5,14 @@ use crate::accel::{Hit, SceneAccel};
 use crate::emitters::Emitters;
 use crate::point_emitters::PointEmitter;
 use crate::shape;
+use prism_bvh::F32x4;
 use prism_core::{
     Albedo, CoreTri, EmissiveTexture, Environment, Light, Material, MetallicRoughnessMap, Motion,
     NormalMap, Shape, Texture,
 };
-use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4, offset_ray_origin};
+#[cfg(doc)]
+use prism_math::offset_ray_origin;
+use prism_math::{Mat3, Mat4, Ray, Rgb, Vec2, Vec3, Vec4};
 use std::sync::Arc;
 
 /// Per-triangle shading data in object space.
@@ -26,6 +29,9 @@ pub struct TriShading {
     /// triangle's [`crate::normal_map::triangle_tangent`] (zero where the uv mapping is
     /// degenerate).
     pub tangents: [Vec4; 3],
+    /// The unit geometric normal [`face_normal`] of the triangle's vertices, as a hit on an
+    /// instance placed without a transform uses it: the same bits as computed per hit.
+    pub unit_normal: Vec3,
 }
 
 /// The surface at a hit, computed once for the winning primitive (shading phase).
@@ -52,14 +58,45 @@ impl SurfaceHit {
     /// (the side it goes to): [`offset_ray_origin`], pushed on along `n` past the error box of
     /// `p` (by `|n|·p_error`, as pbrt-v4's `OffsetRayOrigin`, §6.8.6) when the point came
     /// through a transform.
-    #[inline]
+    #[inline(always)]
     pub fn origin(&self, n: Vec3) -> Vec3 {
-        let origin = offset_ray_origin(self.p, n);
-        if self.p_error == Vec3::ZERO {
+        let origin = offset_origin_lanes(self.p, n);
+        // `p_error == Vec3::ZERO` (every coordinate ±0) on the bit patterns: one test of
+        // their or, where the float comparisons were three compares and six branches.
+        let e = self.p_error;
+        if (e.x.to_bits() | e.y.to_bits() | e.z.to_bits()) & 0x7FFF_FFFF == 0 {
             return origin;
         }
         origin + n.abs().dot(self.p_error) * n
     }
+}
+
+/// [`offset_ray_origin`] with the three axes in SIMD lanes, bit for bit (tested): the scalar
+/// form's two branches and saturating float-to-integer conversion per axis were ~90
+/// instructions per spawned ray. `n` is a unit normal, so the `256·n` ulps lie well within
+/// what [`F32x4::add_ulps`] converts exactly.
+#[inline(always)]
+fn offset_origin_lanes(p: Vec3, n: Vec3) -> Vec3 {
+    // The constants of `offset_ray_origin` (Wächter & Binder, RTG ch. 6, listing 6-1).
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let (pl, nl) = (
+        F32x4::new([p.x, p.y, p.z, 0.0]),
+        F32x4::new([n.x, n.y, n.z, 0.0]),
+    );
+    let steps = F32x4::splat(INT_SCALE) * nl;
+    // `−(s as i32)` is `(−s) as i32`: truncation is symmetric about zero.
+    let zero = F32x4::splat(0.0);
+    let steps = pl.lt(zero).select(-steps, steps);
+    let far = pl.add_ulps(steps);
+    let near = pl + F32x4::splat(FLOAT_SCALE) * nl;
+    let [x, y, z, _] = pl
+        .abs()
+        .lt(F32x4::splat(ORIGIN))
+        .select(near, far)
+        .to_array();
+    Vec3::new(x, y, z)
 }
 
 /// A bound on the absolute error of `m · p` computed in `f32`, per world coordinate, for a
@@ -233,7 +270,8 @@ impl World {
             // Barycentric interpolation is more accurate than origin + t·dir
             // (Wächter & Binder, RTG ch. 6, section 6.2.2).
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            let ng = (v1 - v0).cross(v2 - v0);
+            // The geometric normal before normalising (object space).
+            let cross = || (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
             let (p, ng, ns, p_error) = match (
                 self.accel
@@ -248,20 +286,20 @@ impl World {
                     let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
                     (
                         m.transform_point3(p),
-                        normal_from_object * ng,
+                        (normal_from_object * cross()).normalize_or_zero(),
                         normal_from_object * ns,
                         transformed_point_error(&m, p),
                     )
                 }
-                (None, None) => (p, ng, ns, Vec3::ZERO),
+                // World space: the normal computed once per triangle (`face_normal`).
+                (None, None) => (p, sh.unit_normal, ns, Vec3::ZERO),
                 (None, Some(m)) => (
                     m.transform_point3(p),
-                    inst.normal_from_object * ng,
+                    (inst.normal_from_object * cross()).normalize_or_zero(),
                     inst.normal_from_object * ns,
                     transformed_point_error(m, p),
                 ),
             };
-            let ng = ng.normalize_or_zero();
             let ns = ns.try_normalize().unwrap_or(ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
             let uv = b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2];
@@ -306,11 +344,19 @@ impl World {
     }
 }
 
+/// The unit geometric normal of the triangle `v`, `(v1 − v0) × (v2 − v0)` normalised (zero
+/// for a degenerate triangle): the front side is the counter-clockwise one.
+#[inline(always)]
+pub fn face_normal([v0, v1, v2]: [Vec3; 3]) -> Vec3 {
+    (v1 - v0).cross(v2 - v0).normalize_or_zero()
+}
+
 /// Object-space shading data of a core triangle with vertices `p` (normals renormalised;
 /// zero normals stay zero and fall back to the geometric normal when shading).
 pub fn tri_shading(tri: &CoreTri, p: [Vec3; 3]) -> TriShading {
     let uvs = tri.uvs.map(Vec2::from);
     TriShading {
+        unit_normal: face_normal(p),
         normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
         uvs,
         material: tri.material,
@@ -361,6 +407,37 @@ impl InstanceShading {
 mod tests {
     use super::*;
     use prism_core::{ShapeGeometry, UvTransform};
+    use prism_math::offset_ray_origin;
+    use proptest::prelude::*;
+
+    /// A coordinate near the `1/32` switch of the offset, at ±0, tiny, huge, or anywhere.
+    fn coord() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            Just(1.0f32 / 32.0),
+            Just(-1.0f32 / 32.0),
+            -0.04f32..0.04,
+            -1e6f32..1e6,
+            -1e-30f32..1e-30,
+        ]
+    }
+
+    proptest! {
+        /// The lane offset is `offset_ray_origin` bit for bit.
+        #[test]
+        fn lane_offset_is_the_scalar_one(
+            px in coord(), py in coord(), pz in coord(),
+            nx in -1.0f32..1.0, ny in -1.0f32..1.0, nz in -1.0f32..1.0,
+        ) {
+            let n = Vec3::new(nx, ny, nz).normalize_or_zero();
+            let p = Vec3::new(px, py, pz);
+            for n in [n, -n, Vec3::ZERO, Vec3::X, -Vec3::Y] {
+                let (want, got) = (offset_ray_origin(p, n), offset_origin_lanes(p, n));
+                prop_assert_eq!(got.to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+            }
+        }
+    }
 
     /// Two spheres, the first under a textured material, the second under a constant one.
     #[test]
