@@ -12,8 +12,9 @@
 //!   `Option`, one store per push and one load per pop.
 //! - **No per-hit extraction.** A triangle group reports only whether, and in which lane, it
 //!   beats the current closest `t` (horizontal minimum in registers); the winner's
-//!   barycentrics are computed once, at the end, by the scalar kernel, which is bit-identical
-//!   to the SIMD kernel ([`crate::tri4`]).
+//!   barycentrics are computed once, at the end, from the ray as already prepared and the
+//!   edge functions alone ([`crate::triangle::barycentrics`]: the scalar kernel's operations,
+//!   which are the SIMD kernel's, bit for bit; see [`crate::tri4`]).
 //!
 //! - **The FMA box test** ([`closest_fma`], [`any_fma`], on CPUs with FMA3): below the root,
 //!   each slab is one fused `bound·inv − q` with the origin term `q` rounded outwards per ray
@@ -36,7 +37,7 @@ use crate::raybox::{FMA_ABS, FMA_REL, INLINE_STACK, ROBUST_FAR};
 use crate::tally::GroupTally;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane, closest_lane_fma};
-use crate::triangle::WatertightRay;
+use crate::triangle::{WatertightRay, barycentrics};
 use crate::wide::{LEAF_BIT, Node8, decode_leaf, farthest_lane, sort_keys};
 
 /// Capacity of the kernels' stack. The callers guarantee `stack_need < STACK` (the deepest
@@ -44,8 +45,8 @@ use crate::wide::{LEAF_BIT, Node8, decode_leaf, farthest_lane, sort_keys};
 pub(crate) const STACK: usize = INLINE_STACK;
 const _: () = assert!(STACK.is_power_of_two());
 
-/// The closest triangle found: `(group, lane, t)`.
-pub(crate) type GroupHit = (u32, u32, f32);
+/// The closest triangle found: `(group, lane, t, b1, b2)`.
+pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 
 /// The traversal stack: `(distance bits << 32) | child reference` per entry.
 struct Stack {
@@ -322,8 +323,8 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
     node.children[(keys[0] & 7) as usize]
 }
 
-/// The closest hit among `groups`, as `(group, lane, t)`; the caller computes the
-/// barycentrics of the winner. `stack_need` of the tree must be below [`STACK`]. The work
+/// The closest hit among `groups`, as `(group, lane, t, b1, b2)` (the winner's barycentrics
+/// computed once, at the end: [`with_barycentrics`]). `stack_need` of the tree must be below [`STACK`]. The work
 /// goes to `tally` (`()` for the plain query: no cost). The subtract form of the box test
 /// (the scalar kernel's arithmetic, so the scalar kernel's visits and counts).
 #[inline]
@@ -370,11 +371,11 @@ macro_rules! closest_loop {
         let (nodes, groups, ray): (&[Node8], &[Tri4], &Ray) = ($nodes, $groups, $ray);
         let (br, tally) = ($br, $tally);
         let mut t_max = ray.t_max;
-        let mut best: Option<GroupHit> = None;
+        let mut best: Option<(u32, u32, f32)> = None;
         let r4 = &Ray4::new(&WatertightRay::new(ray));
         let mut stack = Stack::new();
         let mut cur = order::<false>(&nodes[0], $mask, &$tn, &mut stack);
-        'query: loop {
+        let found = 'query: loop {
             while cur & LEAF_BIT == 0 {
                 let node = &nodes[cur as usize];
                 tally.node();
@@ -407,8 +408,27 @@ macro_rules! closest_loop {
                 Some(c) => cur = c,
                 None => break 'query best,
             }
-        }
+        };
+        found.map(|(g, lane, t)| with_barycentrics(groups, &r4.ray, g, lane, t))
     }};
+}
+
+/// The closest hit `(g, lane)` at `t` with its barycentrics: [`barycentrics`] on the ray as
+/// the traversal prepared it (bit for bit what the triangle kernel would return, without its
+/// tests, and without preparing the ray again).
+#[inline(always)]
+fn with_barycentrics(groups: &[Tri4], ray: &WatertightRay, g: u32, lane: u32, t: f32) -> GroupHit {
+    let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
+    let (b1, b2) = barycentrics(ray, v0, v1, v2);
+    debug_assert_eq!(
+        crate::triangle::intersect_triangle(ray, f32::INFINITY, v0, v1, v2).map(|h| (
+            h.t.to_bits(),
+            h.b1.to_bits(),
+            h.b2.to_bits()
+        )),
+        Some((t.to_bits(), b1.to_bits(), b2.to_bits()))
+    );
+    (g, lane, t, b1, b2)
 }
 
 #[inline(never)]

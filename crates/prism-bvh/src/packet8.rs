@@ -50,12 +50,12 @@
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use prism_math::{Ray, Vec3};
+use prism_math::Ray;
 
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane};
-use crate::triangle::WatertightRay;
+use crate::triangle::{WatertightRay, barycentrics};
 use crate::triangle_bvh8::PACKET;
 use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
 
@@ -576,38 +576,6 @@ fn finish_hits(
     }
 }
 
-/// The barycentric weights `(b1, b2)` of [`crate::triangle::intersect_triangle`] for a
-/// triangle the ray is known to hit: the same operations up to the edge functions `u, v, w`
-/// (recomputed in `f64` when one is exactly zero) and `1/det`, so the same numbers bit for
-/// bit, without the tests and the distance (a third of the kernel's instructions; the one-ray
-/// queries run the whole kernel on their winner). A helper the one-ray queries could share.
-#[inline(always)]
-fn barycentrics(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> (f32, f32) {
-    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
-    let a = (v0 - ray.origin).to_array();
-    let b = (v1 - ray.origin).to_array();
-    let c = (v2 - ray.origin).to_array();
-    let ax = a[kx] - ray.sx * a[kz];
-    let ay = a[ky] - ray.sy * a[kz];
-    let bx = b[kx] - ray.sx * b[kz];
-    let by = b[ky] - ray.sy * b[kz];
-    let cx = c[kx] - ray.sx * c[kz];
-    let cy = c[ky] - ray.sy * c[kz];
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
-        let (ax, ay, bx, by, cx, cy) = (
-            ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
-        );
-        u = (cx * by - cy * bx) as f32;
-        v = (ax * cy - ay * cx) as f32;
-        w = (bx * ay - by * ax) as f32;
-    }
-    let inv_det = 1.0 / (u + v + w);
-    (v * inv_det, w * inv_det)
-}
-
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
 /// under the entries left on the packet's `stack`, each traced alone from there: the entries
 /// cover every part of the tree the packet has not searched yet, so this completes the
@@ -735,6 +703,7 @@ mod tests {
     use super::*;
     use crate::raybox::RayBox;
     use crate::{RayQuery, TriangleBvh8};
+    use prism_math::Vec3;
     use proptest::prelude::{ProptestConfig, prop_assert_eq, proptest};
 
     proptest! {

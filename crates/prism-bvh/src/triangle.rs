@@ -66,16 +66,23 @@ pub struct TriangleHit {
     pub b2: f32,
 }
 
-/// Intersects the prepared ray with triangle `(v0, v1, v2)`, both sides, accepting hits with
-/// `0 < t < t_max`.
-#[inline]
-pub fn intersect_triangle(
-    ray: &WatertightRay,
-    t_max: f32,
-    v0: Vec3,
-    v1: Vec3,
-    v2: Vec3,
-) -> Option<TriangleHit> {
+/// The watertight test's sheared vertices and edge functions for one triangle: everything
+/// [`intersect_triangle`] and [`barycentrics`] compute before they part ways, in one place so
+/// that both compute the same numbers bit for bit.
+struct Edges {
+    /// Scaled barycentrics `u, v, w` (the 2-D edge functions, eq. 5 of the paper; recomputed
+    /// in `f64` when one rounds to exactly zero).
+    u: f32,
+    v: f32,
+    w: f32,
+    /// The unscaled `z` of the vertices relative to the origin (`a[kz]`, `b[kz]`, `c[kz]`).
+    z: [f32; 3],
+}
+
+/// The shear and the edge functions of triangle `(v0, v1, v2)` (paper, eqs. 4–5, with the
+/// `f64` fallback of its section 5).
+#[inline(always)]
+fn edges(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> Edges {
     let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
     let a = (v0 - ray.origin).to_array();
     let b = (v1 - ray.origin).to_array();
@@ -99,6 +106,25 @@ pub fn intersect_triangle(
         v = (ax * cy - ay * cx) as f32;
         w = (bx * ay - by * ax) as f32;
     }
+    Edges {
+        u,
+        v,
+        w,
+        z: [a[kz], b[kz], c[kz]],
+    }
+}
+
+/// Intersects the prepared ray with triangle `(v0, v1, v2)`, both sides, accepting hits with
+/// `0 < t < t_max`.
+#[inline]
+pub fn intersect_triangle(
+    ray: &WatertightRay,
+    t_max: f32,
+    v0: Vec3,
+    v1: Vec3,
+    v2: Vec3,
+) -> Option<TriangleHit> {
+    let Edges { u, v, w, z } = edges(ray, v0, v1, v2);
     if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
         return None;
     }
@@ -113,9 +139,9 @@ pub fn intersect_triangle(
     // tested in. So only the divided t is compared with t_max: a triangle is hit exactly when
     // its t, a function of the ray and the triangle alone, lies in (0, t_max), and every
     // accelerator finds the same closest hit as a brute-force loop.
-    let az = ray.sz * a[kz];
-    let bz = ray.sz * b[kz];
-    let cz = ray.sz * c[kz];
+    let az = ray.sz * z[0];
+    let bz = ray.sz * z[1];
+    let cz = ray.sz * z[2];
     let t_scaled = u * az + v * bz + w * cz;
     let sign = det.signum();
     let t_signed = t_scaled * sign;
@@ -133,6 +159,22 @@ pub fn intersect_triangle(
         b1: v * inv_det,
         b2: w * inv_det,
     })
+}
+
+/// The barycentric weights `(b1, b2)` that [`intersect_triangle`] returns for a triangle the
+/// ray is known to hit (the SIMD kernels' winner, found without its barycentrics).
+///
+/// Bit for bit the same numbers: the edge functions come from the same [`edges`] (same
+/// operations in the same order, IEEE `f32` with no FMA, the same `f64` fallback), `det` is
+/// the same sum `u + v + w`, and `b1 = v · (1/det)`, `b2 = w · (1/det)` are the same products.
+/// What is left out is what only decides *whether* the triangle is hit — the sign tests, the
+/// scaled distance and `t` — about a third of the kernel's instructions. The callers
+/// debug-assert the identity against [`intersect_triangle`].
+#[inline(always)]
+pub(crate) fn barycentrics(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> (f32, f32) {
+    let Edges { u, v, w, .. } = edges(ray, v0, v1, v2);
+    let inv_det = 1.0 / (u + v + w);
+    (v * inv_det, w * inv_det)
 }
 
 #[cfg(test)]
@@ -165,6 +207,47 @@ mod tests {
         assert!(hit(Vec3::new(0.25, 0.5, -2.0), Vec3::Z, tri).is_some());
         assert!(hit(Vec3::new(0.25, 0.5, -2.0), -Vec3::Z, tri).is_none());
         assert!(hit(Vec3::new(1.25, 0.5, 2.0), -Vec3::Z, tri).is_none());
+    }
+
+    /// `barycentrics` returns `intersect_triangle`'s `b1`, `b2` bit for bit on every hit:
+    /// random rays and triangles, and rays through a vertex or an edge midpoint (edge
+    /// functions exactly zero, the `f64` path).
+    #[test]
+    fn barycentrics_are_the_kernels_bit_for_bit() {
+        let mut s = 0x9e37_79b9u64;
+        let mut f = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let (mut hits, mut zero_edges) = (0, 0);
+        for i in 0..20_000 {
+            let mut v = || Vec3::new(f(), f(), f());
+            let tri = [v(), v(), v()];
+            let o = 3.0 * v();
+            let target = match i % 3 {
+                0 => tri[i / 3 % 3],
+                1 => 0.5 * (tri[0] + tri[1]),
+                _ => tri[0] + 0.3 * (tri[1] - tri[0]) + 0.3 * (tri[2] - tri[0]) + 0.2 * v(),
+            };
+            let ray = WatertightRay::new(&Ray::new(o, target - o));
+            let Some(h) = intersect_triangle(&ray, f32::INFINITY, tri[0], tri[1], tri[2]) else {
+                continue;
+            };
+            hits += 1;
+            zero_edges += usize::from(h.b1 == 0.0 || h.b2 == 0.0 || h.b1 + h.b2 == 1.0);
+            let (b1, b2) = barycentrics(&ray, tri[0], tri[1], tri[2]);
+            assert_eq!(
+                (b1.to_bits(), b2.to_bits()),
+                (h.b1.to_bits(), h.b2.to_bits())
+            );
+        }
+        // The cases the test is for did occur.
+        assert!(
+            hits > 10_000 && zero_edges > 100,
+            "{hits} hits, {zero_edges} on an edge"
+        );
     }
 
     /// An octahedron (a closed mesh) with vertices perturbed off the axes.

@@ -375,9 +375,9 @@ impl TriangleBvh8 {
     #[target_feature(enable = "avx2")]
     fn closest_avx2(&self, ray: &Ray) -> Option<Hit> {
         if self.nodes.stack_need < crate::kernel8::STACK {
-            let (g, lane, t) =
+            let (g, lane, t, b1, b2) =
                 crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, &mut ())?;
-            return Some(self.finish_hit(ray, g as usize, lane as usize, t));
+            return Some(self.hit_from(g as usize, lane as usize, t, b1, b2));
         }
         self.closest_avx2_generic(ray)
     }
@@ -387,8 +387,9 @@ impl TriangleBvh8 {
     #[target_feature(enable = "avx2,fma")]
     fn closest_avx2_fma(&self, ray: &Ray) -> Option<Hit> {
         if self.nodes.stack_need < crate::kernel8::STACK {
-            let (g, lane, t) = crate::kernel8::closest_fma(&self.nodes.nodes, &self.groups, ray)?;
-            return Some(self.finish_hit(ray, g as usize, lane as usize, t));
+            let (g, lane, t, b1, b2) =
+                crate::kernel8::closest_fma(&self.nodes.nodes, &self.groups, ray)?;
+            return Some(self.hit_from(g as usize, lane as usize, t, b1, b2));
         }
         self.closest_avx2_generic(ray)
     }
@@ -461,20 +462,9 @@ impl TriangleBvh8 {
             lanes: &self.group_prims,
         };
         // The subtract form: the counts are those of the scalar kernel, the same on every CPU.
-        let (g, lane, t) = crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, lanes)?;
-        Some(self.finish_hit(ray, g as usize, lane as usize, t))
-    }
-
-    /// The hit record of the winner `(group, lane)` at `t`: its barycentrics from the scalar
-    /// kernel, which computes bit for bit what the SIMD kernel did (so `t` is unchanged).
-    #[cold]
-    #[inline(never)]
-    fn finish_hit(&self, ray: &Ray, group: usize, lane: usize, t: f32) -> Hit {
-        let [v0, v1, v2] = self.groups[group].triangle(lane);
-        let h = intersect_triangle(&WatertightRay::new(ray), f32::INFINITY, v0, v1, v2)
-            .expect("the scalar kernel hits the triangle the SIMD kernel hit");
-        debug_assert_eq!(h.t.to_bits(), t.to_bits());
-        self.hit_from(group, lane, h.t, h.b1, h.b2)
+        let (g, lane, t, b1, b2) =
+            crate::kernel8::closest(&self.nodes.nodes, &self.groups, ray, lanes)?;
+        Some(self.hit_from(g as usize, lane as usize, t, b1, b2))
     }
 }
 
