@@ -360,7 +360,9 @@ pub(crate) fn closest_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> Option
     if mask == 0 {
         return None;
     }
-    closest_from_root_fma(nodes, groups, ray, &br, mask, tn)
+    // Not `br`: passing it would spill it to memory on every ray, also on those that miss
+    // the root; the loop below prepares its own ray.
+    closest_from_root_fma(nodes, groups, ray, mask, tn)
 }
 
 /// The closest-hit traversal loop below the root, whose hit lanes are `$mask` (entry
@@ -464,12 +466,11 @@ fn closest_from_root_fma(
     nodes: &[Node8],
     groups: &[Tri4],
     ray: &Ray,
-    br: &BoxRay,
     mask: u32,
     tn: [f32; 8],
 ) -> Option<GroupHit> {
     let Some(br) = FmaRay::new(ray) else {
-        return closest_from_root(nodes, groups, ray, br, mask, tn, &mut ());
+        return closest_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn, &mut ());
     };
     closest_loop!(
         node_test_fma,
@@ -540,7 +541,8 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
 pub(crate) fn any_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let br = BoxRay::new(ray);
     let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
-    mask != 0 && any_from_root_fma(nodes, groups, ray, &br, mask, tn)
+    // Not `br`, for the reason given in `closest_fma`.
+    mask != 0 && any_from_root_fma(nodes, groups, ray, mask, tn)
 }
 
 #[inline(never)]
@@ -565,16 +567,9 @@ fn any_from_root(
 /// not apply to).
 #[inline(never)]
 #[target_feature(enable = "avx2,fma")]
-fn any_from_root_fma(
-    nodes: &[Node8],
-    groups: &[Tri4],
-    ray: &Ray,
-    br: &BoxRay,
-    mask: u32,
-    tn: [f32; 8],
-) -> bool {
+fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray, mask: u32, tn: [f32; 8]) -> bool {
     let Some(br) = FmaRay::new(ray) else {
-        return any_from_root(nodes, groups, ray, br, mask, tn);
+        return any_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn);
     };
     let br = &br;
     let t_max = ray.t_max;
