@@ -324,9 +324,10 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
 }
 
 /// The closest hit among `groups`, as `(group, lane, t, b1, b2)` (the winner's barycentrics
-/// computed once, at the end: [`with_barycentrics`]). `stack_need` of the tree must be below [`STACK`]. The work
-/// goes to `tally` (`()` for the plain query: no cost). The subtract form of the box test
-/// (the scalar kernel's arithmetic, so the scalar kernel's visits and counts).
+/// computed once, at the end: [`with_barycentrics`]). `stack_need` of the tree must be below
+/// [`STACK`]. The work goes to `tally` (`()` for the plain query: no cost). The subtract form
+/// of the box test (the scalar kernel's arithmetic, so the scalar kernel's visits and
+/// counts).
 #[inline]
 #[target_feature(enable = "avx2")]
 pub(crate) fn closest<T: GroupTally>(
