@@ -465,10 +465,10 @@ fn closest_from_root_fma(
 }
 
 /// The any-hit traversal loop from the child reference `$cur`, the rest of the work on
-/// `$stack`, with the box test `$test` (a macro, for the reason given at [`node_test`]); it
-/// returns from the enclosing function with the answer.
+/// `$stack`, with the box test `$test` and the group test `$any` (a macro, for the reason
+/// given at [`node_test`]); it returns from the enclosing function with the answer.
 macro_rules! any_loop {
-    ($test:ident, $nodes:expr, $groups:expr, $br:expr, $r4:expr, $t_max:expr, $stack:expr, $cur:expr) => {{
+    ($test:ident, $any:path, $nodes:expr, $groups:expr, $br:expr, $r4:expr, $t_max:expr, $stack:expr, $cur:expr) => {{
         let (nodes, groups, r4, t_max): (&[Node8], &[Tri4], &Ray4, f32) =
             ($nodes, $groups, $r4, $t_max);
         let br = $br;
@@ -491,7 +491,7 @@ macro_rules! any_loop {
             }
             let (first, count) = decode_leaf(cur);
             for gi in first..first + count {
-                if sse::any(&groups[gi as usize], r4, t_max) {
+                if $any(&groups[gi as usize], r4, t_max) {
                     return true;
                 }
             }
@@ -538,7 +538,17 @@ fn any_from_root(
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
-    any_loop!(node_test, nodes, groups, br, r4, t_max, &mut stack, cur)
+    any_loop!(
+        node_test,
+        sse::any,
+        nodes,
+        groups,
+        br,
+        r4,
+        t_max,
+        &mut stack,
+        cur
+    )
 }
 
 /// The loop of [`any_fma`] below the root (the subtract form's for a ray the FMA form does
@@ -561,15 +571,25 @@ fn any_from_root_fma(
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
-    any_loop!(node_test_fma, nodes, groups, br, r4, t_max, &mut stack, cur)
+    any_loop!(
+        node_test_fma,
+        sse::any,
+        nodes,
+        groups,
+        br,
+        r4,
+        t_max,
+        &mut stack,
+        cur
+    )
 }
 
 /// Whether `ray` hits any triangle under the child references `entries` (subtrees or
 /// leaves of `nodes`, searched last to first): the one-ray any-hit traversal resumed where a
 /// packet left off ([`crate::packet8::any`]). Every entry is searched in full (no box test
 /// of its own), so the answer is the one-ray query's over those subtrees. `entries` must hold
-/// at most one more reference than `stack_need`, which must be below [`STACK`]. (The
-/// subtract form: the packet traversal's box test is that one.)
+/// at most one more reference than `stack_need`, which must be below [`STACK`]. The
+/// subtract form of the box test ([`any_from_entries_fma`] the FMA form).
 #[inline(never)]
 #[target_feature(enable = "avx2")]
 pub(crate) fn any_from_entries(
@@ -588,7 +608,54 @@ pub(crate) fn any_from_entries(
         // Distance 0: never culled by `pop_within` (a ray's `t_max` is positive).
         stack.push(e, 0.0);
     }
-    any_loop!(node_test, nodes, groups, br, r4, ray.t_max, &mut stack, cur)
+    any_loop!(
+        node_test,
+        sse::any_entries,
+        nodes,
+        groups,
+        br,
+        r4,
+        ray.t_max,
+        &mut stack,
+        cur
+    )
+}
+
+/// [`any_from_entries`] with the FMA form of the box test where it applies to `ray` (see
+/// [`closest_fma`]; the subtract form's loop otherwise). Both forms are conservative, so the
+/// answer is the same.
+#[inline(never)]
+#[target_feature(enable = "avx2,fma")]
+pub(crate) fn any_from_entries_fma(
+    nodes: &[Node8],
+    groups: &[Tri4],
+    ray: &Ray,
+    r4: &Ray4,
+    entries: &[u32],
+) -> bool {
+    let Some(br) = FmaRay::new(ray) else {
+        return any_from_entries(nodes, groups, ray, r4, entries);
+    };
+    let Some((&cur, rest)) = entries.split_last() else {
+        return false;
+    };
+    let br = &br;
+    let mut stack = Stack::new();
+    for &e in rest {
+        // Distance 0: never culled by `pop_within` (a ray's `t_max` is positive).
+        stack.push(e, 0.0);
+    }
+    any_loop!(
+        node_test_fma,
+        sse::any_entries_fma,
+        nodes,
+        groups,
+        br,
+        r4,
+        ray.t_max,
+        &mut stack,
+        cur
+    )
 }
 
 #[cfg(test)]

@@ -637,6 +637,7 @@ fn finish_alone(
     }
     let mut occluded = 0;
     let mut mine = [0u32; STACK];
+    let fma = crate::kernel8::fma_detected();
     while left != 0 {
         let i = left.trailing_zeros();
         left &= left - 1;
@@ -647,7 +648,14 @@ fn finish_alone(
         }
         let r4 = prepared.get(rays, i as usize);
         // `mine[..n]` is a subset of the stack: at most one entry more than `stack_need`.
-        if crate::kernel8::any_from_entries(nodes, groups, &rays[i as usize], r4, &mine[..n]) {
+        let (ray, entries) = (&rays[i as usize], &mine[..n]);
+        let hit = if fma {
+            // SAFETY: the CPU has AVX2 (this function's own feature) and FMA (detected).
+            unsafe { crate::kernel8::any_from_entries_fma(nodes, groups, ray, r4, entries) }
+        } else {
+            crate::kernel8::any_from_entries(nodes, groups, ray, r4, entries)
+        };
+        if hit {
             occluded |= 1 << i;
         }
     }
@@ -710,7 +718,8 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             let i = active.trailing_zeros() as usize;
             active &= active - 1;
             let r4 = prepared.ray(i);
-            if (first..first + count).any(|gi| sse::any(&groups[gi as usize], r4, t_max[i])) {
+            if (first..first + count).any(|gi| sse::any_packet(&groups[gi as usize], r4, t_max[i]))
+            {
                 occluded |= 1 << i;
             }
         }

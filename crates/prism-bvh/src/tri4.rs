@@ -244,14 +244,48 @@ pub(crate) mod sse {
         Some((best, ts[best], vs[best] * ids[best], ws[best] * ids[best]))
     }
 
+    /// The body of [`any`] and [`any_packet`] (a macro, for the reason given at
+    /// `closest_lane!`).
+    macro_rules! any {
+        ($g:expr, $r:expr, $t_max:expr) => {{
+            let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
+            match lanes!(g, r, t_max) {
+                Some((mask, ..)) => mask != 0,
+                None => any_scalar(g, &r.ray, t_max),
+            }
+        }};
+    }
+
     /// Any hit in a group, the same answer as [`any_scalar`].
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn any(g: &Tri4, r: &Ray4, t_max: f32) -> bool {
-        match lanes!(g, r, t_max) {
-            Some((mask, ..)) => mask != 0,
-            None => any_scalar(g, &r.ray, t_max),
-        }
+        any!(g, r, t_max)
+    }
+
+    /// [`any`] for the leaf loop of the any-hit packets ([`crate::packet8`]): a callee of its
+    /// own, which LLVM inlines there (with [`any`]'s four callers it inlined it into none:
+    /// a call of ~99 instructions per ray and group).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn any_packet(g: &Tri4, r: &Ray4, t_max: f32) -> bool {
+        any!(g, r, t_max)
+    }
+
+    /// [`any`] for [`crate::kernel8::any_from_entries`], which finishes the rays of an
+    /// any-hit packet alone (a callee of its own, inlined there; see [`any_packet`]).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn any_entries(g: &Tri4, r: &Ray4, t_max: f32) -> bool {
+        any!(g, r, t_max)
+    }
+
+    /// [`any_entries`] for the FMA-form loop of [`crate::kernel8::any_from_entries_fma`]
+    /// (the same operations, so the same answer).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn any_entries_fma(g: &Tri4, r: &Ray4, t_max: f32) -> bool {
+        any!(g, r, t_max)
     }
 
     /// The body of [`closest_lane`] and [`closest_lane_fma`] (a macro: two copies of one
