@@ -412,6 +412,18 @@ impl Prepared {
         self.ready |= mask;
     }
 
+    /// The rays in `mask`, each with its prepared ray, lowest first, after preparing those
+    /// not prepared yet ([`Prepared::prepare`]): the leaf loops' iteration, with one
+    /// check per leaf instead of one per ray ([`Prepared::ray`]).
+    #[inline(always)]
+    fn each(&mut self, rays: &[Ray; PACKET], mask: u32) -> Each<'_> {
+        self.prepare(rays, mask);
+        Each {
+            r4: &self.r4,
+            left: mask & self.ready,
+        }
+    }
+
     /// Ray `i`, prepared (by [`Prepared::prepare`]; panics otherwise).
     #[inline(always)]
     fn ray(&self, i: usize) -> &Ray4 {
@@ -419,6 +431,31 @@ impl Prepared {
         // SAFETY: bit `i` of `ready` is set only after `r4[i]` was written (`prepare`), and
         // `Ray4` is plain `Copy` data with no drop.
         unsafe { self.r4[i].assume_init_ref() }
+    }
+}
+
+/// The rays of a mask with their prepared rays ([`Prepared::each`]).
+struct Each<'a> {
+    r4: &'a [MaybeUninit<Ray4>; PACKET],
+    /// The rays still to yield, all prepared.
+    left: u32,
+}
+
+impl<'a> Iterator for Each<'a> {
+    type Item = (usize, &'a Ray4);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.left == 0 {
+            return None;
+        }
+        let i = self.left.trailing_zeros() as usize;
+        self.left &= self.left - 1;
+        // SAFETY: `left` starts as a subset of `ready` (`Prepared::each`), whose bit `i` is
+        // set only after `r4[i]` was written, and the borrow of the `Prepared` keeps it
+        // unchanged; `Ray4` is plain `Copy` data with no drop. `i < 16`: `ready` has no bit above
+        // 15 (`prepare_new` writes `r4[i]`, bounds-checked, before it sets bit `i`).
+        Some((i, unsafe { self.r4.get_unchecked(i).assume_init_ref() }))
     }
 }
 
@@ -512,7 +549,7 @@ pub(crate) fn closest(
             }
             continue;
         }
-        let mut active = packet.rays_entering(node, lane, &t_max);
+        let active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
             finish_hits(groups, &prepared, &found, &t_max, best);
@@ -523,11 +560,7 @@ pub(crate) fn closest(
         }
         let (first, count) = decode_leaf(child);
         let mut improved = false;
-        prepared.prepare(rays, active);
-        while active != 0 {
-            let i = active.trailing_zeros() as usize;
-            active &= active - 1;
-            let r4 = prepared.ray(i);
+        for (i, r4) in prepared.each(rays, active) {
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
@@ -701,7 +734,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             }
             continue;
         }
-        let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
+        let active = packet.rays_entering(node, lane, &t_max) & !occluded;
         if !packet.one_origin && coherence.incoherent_after(active) {
             // The leaf in hand first, then the rest of the stack, one ray at a time.
             stack.push(parent, lane as u32, 0.0);
@@ -713,11 +746,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
-        prepared.prepare(rays, active);
-        while active != 0 {
-            let i = active.trailing_zeros() as usize;
-            active &= active - 1;
-            let r4 = prepared.ray(i);
+        for (i, r4) in prepared.each(rays, active) {
             if (first..first + count).any(|gi| sse::any_packet(&groups[gi as usize], r4, t_max[i]))
             {
                 occluded |= 1 << i;
