@@ -57,7 +57,7 @@ use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane};
 use crate::triangle::WatertightRay;
 use crate::triangle_bvh8::PACKET;
-use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
+use crate::wide::{LEAF_BIT, Node8, decode_leaf};
 
 /// The closest triangle of one ray: `(group, lane, t, b1, b2)`, `b1`, `b2` the barycentric
 /// weights of its vertices 1 and 2.
@@ -336,31 +336,88 @@ impl Stack {
         None
     }
 
-    /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next
-    /// (`FAR_FIRST`: near first, so that the farthest is popped next).
-    #[inline(always)]
-    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
-        let mut keys = [0u32; 8];
-        let mut n = 0;
-        while mask != 0 {
-            let lane = mask.trailing_zeros();
-            // Non-negative floats order like their bits; rounding the distance down keeps
-            // the pop-time cull conservative.
-            keys[n] = (tn[lane as usize].to_bits() & !7) | lane;
-            n += 1;
-            mask &= mask - 1;
-        }
-        sort_keys(&mut keys[..n]);
-        if FAR_FIRST {
-            for &k in &keys[..n] {
-                self.push(node, k & 7, f32::from_bits(k & !7));
-            }
+    /// Pushes the lanes of `node` in `mask` (not empty), far first, so that the nearest is
+    /// popped next (`FAR_FIRST`: near first, so that the farthest is popped next): the
+    /// order of sorting the keys `(distance bits & !7) | lane` ascending (non-negative floats
+    /// order like their bits; rounding the distance down keeps the pop-time cull
+    /// conservative). Branch-free: the eight keys (`u32::MAX` for lanes not in `mask`, which
+    /// sort last) go through a sorting network in one register ([`sort8`]), and all eight
+    /// entries are stored, of which the first `popcount(mask)` count. (The scalar loop over
+    /// the lanes and its insertion sort were 16 % of the mispredicted branches of Sponza
+    /// shadow packets, `callgrind --branch-sim=yes`.)
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+        // SAFETY: `tn` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
+        let d = _mm256_castps_si256(unsafe { _mm256_loadu_ps(tn.as_ptr()) });
+        let keys = _mm256_or_si256(_mm256_and_si256(d, _mm256_set1_epi32(!7)), lanes);
+        let keys = sort8(_mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit));
+        let n = mask.count_ones() as usize;
+        // Near first: ascending as sorted; far first: the first `n` reversed.
+        let keys = if FAR_FIRST {
+            keys
         } else {
-            for &k in keys[..n].iter().rev() {
-                self.push(node, k & 7, f32::from_bits(k & !7));
-            }
+            let rev = _mm256_and_si256(
+                _mm256_sub_epi32(_mm256_set1_epi32(n as i32 - 1), lanes),
+                _mm256_set1_epi32(7),
+            );
+            _mm256_permutevar8x32_epi32(keys, rev)
+        };
+        // Entries `(key & !7) << 32 | node << 3 | (key & 7)`, as `push` makes them.
+        let entry = |k: __m128i| {
+            let k = _mm256_cvtepu32_epi64(k);
+            _mm256_or_si256(
+                _mm256_slli_epi64::<32>(_mm256_and_si256(k, _mm256_set1_epi64x(!7))),
+                _mm256_or_si256(
+                    _mm256_and_si256(k, _mm256_set1_epi64x(7)),
+                    _mm256_set1_epi64x(i64::from(node << 3)),
+                ),
+            )
+        };
+        // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
+        let out = &mut self.items[self.len..self.len + 8];
+        // SAFETY: `out` is a writable `[u64; 8]`: the 64 bytes the two `storeu` write.
+        unsafe {
+            _mm256_storeu_si256(out.as_mut_ptr().cast(), entry(_mm256_castsi256_si128(keys)));
+            _mm256_storeu_si256(
+                out.as_mut_ptr().add(4).cast(),
+                entry(_mm256_extracti128_si256::<1>(keys)),
+            );
         }
+        self.len += n;
     }
+}
+
+/// The eight `u32` lanes of `v` sorted ascending: a sorting network of 19 comparators in 6
+/// layers for eight inputs (Batcher's odd-even merge sort, its first layers reordered; that
+/// it sorts is checked by the zero-one principle on all 256 inputs of zeros and ones in the
+/// tests), one layer per step: each lane takes the minimum or the maximum of itself and its
+/// partner (`vpermd`).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn sort8(mut v: __m256i) -> __m256i {
+    // Per layer: each lane's partner (itself when it has none) and the lanes that keep the
+    // minimum (the lower of each pair; -1 = all ones).
+    const LAYERS: [([i32; 8], [i32; 8]); 6] = [
+        ([2, 3, 0, 1, 6, 7, 4, 5], [-1, -1, 0, 0, -1, -1, 0, 0]),
+        ([4, 5, 6, 7, 0, 1, 2, 3], [-1, -1, -1, -1, 0, 0, 0, 0]),
+        ([1, 0, 3, 2, 5, 4, 7, 6], [-1, 0, -1, 0, -1, 0, -1, 0]),
+        ([0, 1, 4, 5, 2, 3, 6, 7], [0, 0, -1, -1, 0, 0, 0, 0]),
+        ([0, 4, 2, 6, 1, 5, 3, 7], [0, -1, 0, -1, 0, 0, 0, 0]),
+        ([0, 2, 1, 4, 3, 6, 5, 7], [0, -1, 0, -1, 0, -1, 0, 0]),
+    ];
+    for (partner, low) in LAYERS {
+        let load = |a: &[i32; 8]| {
+            // SAFETY: `a` is a readable `[i32; 8]`: exactly the 32 bytes `loadu` reads.
+            unsafe { _mm256_loadu_si256(a.as_ptr().cast()) }
+        };
+        let p = _mm256_permutevar8x32_epi32(v, load(&partner));
+        v = _mm256_blendv_epi8(_mm256_max_epu32(v, p), _mm256_min_epu32(v, p), load(&low));
+    }
+    v
 }
 
 /// The rays prepared for the triangle kernel, each on its first leaf. Made only by
@@ -865,6 +922,64 @@ mod tests {
             for (i, (ray, got)) in rays.iter().zip(hits).enumerate() {
                 prop_assert_eq!(got, bvh.closest_hit(ray), "ray {}", i);
                 prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+            }
+        }
+    }
+
+    /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
+    /// input), and `push_sorted` pushes the order of sorting the keys (the scalar reference).
+    #[test]
+    fn sorted_push_is_the_sorted_order() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for bits in 0u32..256 {
+            let v: [u32; 8] = std::array::from_fn(|i| bits >> i & 1);
+            let mut want = v;
+            want.sort_unstable();
+            let mut got = [0u32; 8];
+            // SAFETY: AVX2 was detected above; `v` and `got` are 32 bytes each.
+            unsafe {
+                let s = sort8(_mm256_loadu_si256(v.as_ptr().cast()));
+                _mm256_storeu_si256(got.as_mut_ptr().cast(), s);
+            }
+            assert_eq!(got, want, "{bits:#010b}");
+        }
+        let mut seed = 99u32;
+        for round in 0..2000 {
+            let mut next = || {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                seed
+            };
+            // Distances with ties (after rounding off the low three bits) and zeros.
+            let tn: [f32; 8] = std::array::from_fn(|_| match next() % 4 {
+                0 => 0.0,
+                1 => 1.5,
+                _ => (next() >> 8) as f32 * 1e-3,
+            });
+            let mask = next() & 0xFF | 1 << (round % 8);
+            let node = next() % 5000;
+            let mut keys: Vec<u32> = (0..8)
+                .filter(|&l| mask >> l & 1 == 1)
+                .map(|l| (tn[l as usize].to_bits() & !7) | l)
+                .collect();
+            keys.sort_unstable();
+            let entry = |k: u32| u64::from(k & !7) << 32 | u64::from(node << 3 | (k & 7));
+            let near_first: Vec<u64> = keys.iter().map(|&k| entry(k)).collect();
+            let far_first: Vec<u64> = keys.iter().rev().map(|&k| entry(k)).collect();
+            for (far, want) in [(true, &near_first), (false, &far_first)] {
+                let mut stack = Stack::new();
+                stack.push(7, 1, 0.0);
+                // SAFETY: AVX2 was detected above.
+                unsafe {
+                    if far {
+                        stack.push_sorted::<true>(node, mask, &tn);
+                    } else {
+                        stack.push_sorted::<false>(node, mask, &tn);
+                    }
+                }
+                assert_eq!(stack.entries()[0], u64::from(7u32 << 3 | 1));
+                assert_eq!(&stack.entries()[1..], &want[..], "mask {mask:#x} {tn:?}");
             }
         }
     }
