@@ -63,6 +63,75 @@ use crate::wide::{LEAF_BIT, Node8, decode_leaf};
 /// weights of its vertices 1 and 2.
 pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 
+// `transpose` reads a `Ray` as eight floats: origin x, y, z, direction x, y, z, `t_max`,
+// `time`.
+const _: () = assert!(
+    size_of::<Ray>() == 32
+        && std::mem::offset_of!(Ray, origin) == 0
+        && std::mem::offset_of!(Ray, dir) == 12
+        && std::mem::offset_of!(Ray, t_max) == 24
+        && std::mem::offset_of!(Ray, time) == 28
+        && size_of::<Vec3>() == 12
+        && std::mem::offset_of!(Vec3, x) == 0
+        && std::mem::offset_of!(Vec3, y) == 4
+        && std::mem::offset_of!(Vec3, z) == 8
+);
+
+/// The origins and directions of the 16 rays by axis (`o[k][i]`, `d[k][i]`): two 8 × 8
+/// transpositions in registers (unpack, shuffle, lane permute) of the rays read as eight
+/// floats each, instead of 96 scalar loads and stores.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn transpose(rays: &[Ray; PACKET]) -> ([[f32; PACKET]; 3], [[f32; PACKET]; 3]) {
+    let mut o = [[0.0f32; PACKET]; 3];
+    let mut d = [[0.0f32; PACKET]; 3];
+    for h in 0..2 {
+        // SAFETY: `rays[8h + j]` is a readable `Ray`, 32 bytes of eight `f32` (the layout
+        // asserted above): exactly what `loadu` reads.
+        let r: [__m256; 8] = std::array::from_fn(|j| unsafe {
+            _mm256_loadu_ps((&rays[8 * h + j] as *const Ray).cast())
+        });
+        let t: [__m256; 8] = std::array::from_fn(|j| {
+            let (a, b) = (r[j & !1], r[j | 1]);
+            if j & 1 == 0 {
+                _mm256_unpacklo_ps(a, b)
+            } else {
+                _mm256_unpackhi_ps(a, b)
+            }
+        });
+        // Within each 128-bit half: `t[4q + p]` holds floats (2p, 2p + 1) of rays 4q..4q+3
+        // interleaved; shuffle them into one float per ray.
+        let u: [__m256; 8] = std::array::from_fn(|j| {
+            let (q, p) = (j / 4, j % 4);
+            let (a, b) = (t[4 * q + p / 2], t[4 * q + 2 + p / 2]);
+            if p % 2 == 0 {
+                _mm256_shuffle_ps::<0x44>(a, b)
+            } else {
+                _mm256_shuffle_ps::<0xEE>(a, b)
+            }
+        });
+        // Float `f` of the eight rays: `u[f % 4]` (rays 0–3) and `u[4 + f % 4]` (rays 4–7),
+        // low halves for f < 4, high halves otherwise.
+        let col = |f: usize| {
+            let (a, b) = (u[f % 4], u[4 + f % 4]);
+            if f < 4 {
+                _mm256_permute2f128_ps::<0x20>(a, b)
+            } else {
+                _mm256_permute2f128_ps::<0x31>(a, b)
+            }
+        };
+        for k in 0..3 {
+            // SAFETY: `o[k][8h..8h + 8]` and `d[k][8h..8h + 8]` are 8 writable floats: the 32
+            // bytes `storeu` writes.
+            unsafe {
+                _mm256_storeu_ps(o[k][8 * h..].as_mut_ptr(), col(k));
+                _mm256_storeu_ps(d[k][8 * h..].as_mut_ptr(), col(3 + k));
+            }
+        }
+    }
+    (o, d)
+}
+
 /// A packet prepared for the box tests: per axis, the rays' origins and inverse directions
 /// in two halves of eight (for the per-ray test), their intervals mirrored so that every
 /// direction is positive and broadcast (for the interval test), and the octant.
@@ -92,14 +161,7 @@ impl Packet {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn new(rays: &[Ray; PACKET]) -> Option<(Self, u32)> {
-        let mut o = [[0.0f32; PACKET]; 3];
-        let mut d = [[0.0f32; PACKET]; 3];
-        for (i, r) in rays.iter().enumerate() {
-            for k in 0..3 {
-                o[k][i] = r.origin[k];
-                d[k][i] = r.dir[k];
-            }
-        }
+        let (mut o, mut d) = transpose(rays);
         let load = |v: &[f32; PACKET], h: usize| {
             // SAFETY: `v[8h..8h + 8]` is in bounds of the 16 floats (h < 2): the 32 bytes
             // `loadu` reads (no alignment requirement).
@@ -563,6 +625,31 @@ fn max_of(t: &[f32; PACKET]) -> f32 {
     t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
 }
 
+/// Sets `t_max[i]` to −∞ for the rays `i` in `occluded` and returns the largest of the
+/// result: [`max_of`] after the occlusions, eight rays per step and without a branch per ray.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn retire(t_max: &mut [f32; PACKET], occluded: u32) -> f32 {
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let mut m = _mm256_set1_ps(f32::NEG_INFINITY);
+    for (h, half) in t_max.chunks_exact_mut(8).enumerate() {
+        let sel = _mm256_set1_epi32((occluded >> (8 * h)) as i32);
+        let done = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(sel, bits), bits));
+        // SAFETY: `half` is 8 floats (`chunks_exact_mut`): the 32 bytes `loadu` reads and
+        // `storeu` writes.
+        let t = unsafe { _mm256_loadu_ps(half.as_ptr()) };
+        let t = _mm256_blendv_ps(t, _mm256_set1_ps(f32::NEG_INFINITY), done);
+        // SAFETY: as above.
+        unsafe { _mm256_storeu_ps(half.as_mut_ptr(), t) };
+        m = _mm256_max_ps(m, t);
+    }
+    // The horizontal maximum (no NaN: every `t_max` is a number or −∞).
+    let m = _mm256_max_ps(m, _mm256_permute2f128_ps::<1>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+    _mm256_cvtss_f32(m)
+}
+
 /// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
 /// rays (bit `i` for ray `i`) the caller must finish one at a time, each from its `best` so
 /// far: all of them when the packet does not suit interval bounds or holds a ray of another
@@ -814,12 +901,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         if occluded != before {
             // Occluded rays are done: they no longer widen the packet's reach.
-            for (i, t) in t_max.iter_mut().enumerate() {
-                if occluded >> i & 1 == 1 {
-                    *t = f32::NEG_INFINITY;
-                }
-            }
-            packet_t = max_of(&t_max);
+            packet_t = retire(&mut t_max, occluded);
         }
     }
     (occluded, all & !traced)
