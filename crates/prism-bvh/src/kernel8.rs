@@ -15,7 +15,8 @@
 //!   barycentrics are computed once, at the end, by the scalar kernel, which is bit-identical
 //!   to the SIMD kernel ([`crate::tri4`]).
 //!
-//! - **The FMA box test** ([`closest_fma`], [`any_fma`], on CPUs with FMA3): below the root,
+//! - **The FMA box test** ([`closest_fma`], [`any_fma`], [`any_from_entries_fma`], on CPUs
+//!   with FMA3): below the root,
 //!   each slab is one fused `bound·inv − q` with the origin term `q` rounded outwards per ray
 //!   ([`FmaRay`]; the proof that it is conservative is in [`crate::raybox`]), instead of the
 //!   subtraction and multiplication of `(bound − origin)·inv`. Rays with a zero, tiny or huge

@@ -593,7 +593,7 @@ const WARMUP: u32 = 4;
 /// primary 2.4 (about even), bunny shadow 0.8, Sponza shadow 0.65 and bunny ×16 shadow
 /// 0.08 (packets 1.3× to 5× slower). 1 rather than 2 since packets that give up resume
 /// from their stack and their leaf tests got cheaper (inlined, branch-free stack pushes):
-/// Sponza shadow packets 11.90 → 12.06 Mrays/s (thread CPU, interleaved, best of three),
+/// Sponza shadow packets 11.92 → 12.07 Mrays/s (thread CPU, interleaved, best of three),
 /// bunny shadow 5.00 → 5.07, the others unchanged (crate README, "fifth round").
 const MIN_ACTIVE: u32 = 1;
 
