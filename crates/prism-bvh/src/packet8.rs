@@ -57,11 +57,80 @@ use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane};
 use crate::triangle::{WatertightRay, barycentrics};
 use crate::triangle_bvh8::PACKET;
-use crate::wide::{LEAF_BIT, Node8, decode_leaf, sort_keys};
+use crate::wide::{LEAF_BIT, Node8, decode_leaf};
 
 /// The closest triangle of one ray: `(group, lane, t, b1, b2)`, `b1`, `b2` the barycentric
 /// weights of its vertices 1 and 2.
 pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
+
+// `transpose` reads a `Ray` as eight floats: origin x, y, z, direction x, y, z, `t_max`,
+// `time`.
+const _: () = assert!(
+    size_of::<Ray>() == 32
+        && std::mem::offset_of!(Ray, origin) == 0
+        && std::mem::offset_of!(Ray, dir) == 12
+        && std::mem::offset_of!(Ray, t_max) == 24
+        && std::mem::offset_of!(Ray, time) == 28
+        && size_of::<Vec3>() == 12
+        && std::mem::offset_of!(Vec3, x) == 0
+        && std::mem::offset_of!(Vec3, y) == 4
+        && std::mem::offset_of!(Vec3, z) == 8
+);
+
+/// The origins and directions of the 16 rays by axis (`o[k][i]`, `d[k][i]`): two 8 × 8
+/// transpositions in registers (unpack, shuffle, lane permute) of the rays read as eight
+/// floats each, instead of 96 scalar loads and stores.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn transpose(rays: &[Ray; PACKET]) -> ([[f32; PACKET]; 3], [[f32; PACKET]; 3]) {
+    let mut o = [[0.0f32; PACKET]; 3];
+    let mut d = [[0.0f32; PACKET]; 3];
+    for h in 0..2 {
+        // SAFETY: `rays[8h + j]` is a readable `Ray`, 32 bytes of eight `f32` (the layout
+        // asserted above): exactly what `loadu` reads.
+        let r: [__m256; 8] = std::array::from_fn(|j| unsafe {
+            _mm256_loadu_ps((&rays[8 * h + j] as *const Ray).cast())
+        });
+        let t: [__m256; 8] = std::array::from_fn(|j| {
+            let (a, b) = (r[j & !1], r[j | 1]);
+            if j & 1 == 0 {
+                _mm256_unpacklo_ps(a, b)
+            } else {
+                _mm256_unpackhi_ps(a, b)
+            }
+        });
+        // Within each 128-bit half: `t[4q + p]` holds floats (2p, 2p + 1) of rays 4q..4q+3
+        // interleaved; shuffle them into one float per ray.
+        let u: [__m256; 8] = std::array::from_fn(|j| {
+            let (q, p) = (j / 4, j % 4);
+            let (a, b) = (t[4 * q + p / 2], t[4 * q + 2 + p / 2]);
+            if p % 2 == 0 {
+                _mm256_shuffle_ps::<0x44>(a, b)
+            } else {
+                _mm256_shuffle_ps::<0xEE>(a, b)
+            }
+        });
+        // Float `f` of the eight rays: `u[f % 4]` (rays 0–3) and `u[4 + f % 4]` (rays 4–7),
+        // low halves for f < 4, high halves otherwise.
+        let col = |f: usize| {
+            let (a, b) = (u[f % 4], u[4 + f % 4]);
+            if f < 4 {
+                _mm256_permute2f128_ps::<0x20>(a, b)
+            } else {
+                _mm256_permute2f128_ps::<0x31>(a, b)
+            }
+        };
+        for k in 0..3 {
+            // SAFETY: `o[k][8h..8h + 8]` and `d[k][8h..8h + 8]` are 8 writable floats: the 32
+            // bytes `storeu` writes.
+            unsafe {
+                _mm256_storeu_ps(o[k][8 * h..].as_mut_ptr(), col(k));
+                _mm256_storeu_ps(d[k][8 * h..].as_mut_ptr(), col(3 + k));
+            }
+        }
+    }
+    (o, d)
+}
 
 /// A packet prepared for the box tests: per axis, the rays' origins and inverse directions
 /// in two halves of eight (for the per-ray test), their intervals mirrored so that every
@@ -92,14 +161,7 @@ impl Packet {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn new(rays: &[Ray; PACKET]) -> Option<(Self, u32)> {
-        let mut o = [[0.0f32; PACKET]; 3];
-        let mut d = [[0.0f32; PACKET]; 3];
-        for (i, r) in rays.iter().enumerate() {
-            for k in 0..3 {
-                o[k][i] = r.origin[k];
-                d[k][i] = r.dir[k];
-            }
-        }
+        let (mut o, mut d) = transpose(rays);
         let load = |v: &[f32; PACKET], h: usize| {
             // SAFETY: `v[8h..8h + 8]` is in bounds of the 16 floats (h < 2): the 32 bytes
             // `loadu` reads (no alignment requirement).
@@ -336,31 +398,88 @@ impl Stack {
         None
     }
 
-    /// Pushes the lanes of `node` in `mask`, far first, so that the nearest is popped next
-    /// (`FAR_FIRST`: near first, so that the farthest is popped next).
-    #[inline(always)]
-    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mut mask: u32, tn: &[f32; 8]) {
-        let mut keys = [0u32; 8];
-        let mut n = 0;
-        while mask != 0 {
-            let lane = mask.trailing_zeros();
-            // Non-negative floats order like their bits; rounding the distance down keeps
-            // the pop-time cull conservative.
-            keys[n] = (tn[lane as usize].to_bits() & !7) | lane;
-            n += 1;
-            mask &= mask - 1;
-        }
-        sort_keys(&mut keys[..n]);
-        if FAR_FIRST {
-            for &k in &keys[..n] {
-                self.push(node, k & 7, f32::from_bits(k & !7));
-            }
+    /// Pushes the lanes of `node` in `mask` (not empty), far first, so that the nearest is
+    /// popped next (`FAR_FIRST`: near first, so that the farthest is popped next): the
+    /// order of sorting the keys `(distance bits & !7) | lane` ascending (non-negative floats
+    /// order like their bits; rounding the distance down keeps the pop-time cull
+    /// conservative). Branch-free: the eight keys (`u32::MAX` for lanes not in `mask`, which
+    /// sort last) go through a sorting network in one register ([`sort8`]), and all eight
+    /// entries are stored, of which the first `popcount(mask)` count. (The scalar loop over
+    /// the lanes and its insertion sort were 16 % of the mispredicted branches of Sponza
+    /// shadow packets, `callgrind --branch-sim=yes`.)
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+        // SAFETY: `tn` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
+        let d = _mm256_castps_si256(unsafe { _mm256_loadu_ps(tn.as_ptr()) });
+        let keys = _mm256_or_si256(_mm256_and_si256(d, _mm256_set1_epi32(!7)), lanes);
+        let keys = sort8(_mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit));
+        let n = mask.count_ones() as usize;
+        // Near first: ascending as sorted; far first: the first `n` reversed.
+        let keys = if FAR_FIRST {
+            keys
         } else {
-            for &k in keys[..n].iter().rev() {
-                self.push(node, k & 7, f32::from_bits(k & !7));
-            }
+            let rev = _mm256_and_si256(
+                _mm256_sub_epi32(_mm256_set1_epi32(n as i32 - 1), lanes),
+                _mm256_set1_epi32(7),
+            );
+            _mm256_permutevar8x32_epi32(keys, rev)
+        };
+        // Entries `(key & !7) << 32 | node << 3 | (key & 7)`, as `push` makes them.
+        let entry = |k: __m128i| {
+            let k = _mm256_cvtepu32_epi64(k);
+            _mm256_or_si256(
+                _mm256_slli_epi64::<32>(_mm256_and_si256(k, _mm256_set1_epi64x(!7))),
+                _mm256_or_si256(
+                    _mm256_and_si256(k, _mm256_set1_epi64x(7)),
+                    _mm256_set1_epi64x(i64::from(node << 3)),
+                ),
+            )
+        };
+        // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
+        let out = &mut self.items[self.len..self.len + 8];
+        // SAFETY: `out` is a writable `[u64; 8]`: the 64 bytes the two `storeu` write.
+        unsafe {
+            _mm256_storeu_si256(out.as_mut_ptr().cast(), entry(_mm256_castsi256_si128(keys)));
+            _mm256_storeu_si256(
+                out.as_mut_ptr().add(4).cast(),
+                entry(_mm256_extracti128_si256::<1>(keys)),
+            );
         }
+        self.len += n;
     }
+}
+
+/// The eight `u32` lanes of `v` sorted ascending: a sorting network of 19 comparators in 6
+/// layers for eight inputs (Batcher's odd-even merge sort, its first layers reordered; that
+/// it sorts is checked by the zero-one principle on all 256 inputs of zeros and ones in the
+/// tests), one layer per step: each lane takes the minimum or the maximum of itself and its
+/// partner (`vpermd`).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn sort8(mut v: __m256i) -> __m256i {
+    // Per layer: each lane's partner (itself when it has none) and the lanes that keep the
+    // minimum (the lower of each pair; -1 = all ones).
+    const LAYERS: [([i32; 8], [i32; 8]); 6] = [
+        ([2, 3, 0, 1, 6, 7, 4, 5], [-1, -1, 0, 0, -1, -1, 0, 0]),
+        ([4, 5, 6, 7, 0, 1, 2, 3], [-1, -1, -1, -1, 0, 0, 0, 0]),
+        ([1, 0, 3, 2, 5, 4, 7, 6], [-1, 0, -1, 0, -1, 0, -1, 0]),
+        ([0, 1, 4, 5, 2, 3, 6, 7], [0, 0, -1, -1, 0, 0, 0, 0]),
+        ([0, 4, 2, 6, 1, 5, 3, 7], [0, -1, 0, -1, 0, 0, 0, 0]),
+        ([0, 2, 1, 4, 3, 6, 5, 7], [0, -1, 0, -1, 0, -1, 0, 0]),
+    ];
+    for (partner, low) in LAYERS {
+        let load = |a: &[i32; 8]| {
+            // SAFETY: `a` is a readable `[i32; 8]`: exactly the 32 bytes `loadu` reads.
+            unsafe { _mm256_loadu_si256(a.as_ptr().cast()) }
+        };
+        let p = _mm256_permutevar8x32_epi32(v, load(&partner));
+        v = _mm256_blendv_epi8(_mm256_max_epu32(v, p), _mm256_min_epu32(v, p), load(&low));
+    }
+    v
 }
 
 /// The rays prepared for the triangle kernel, each on its first leaf. Made only by
@@ -412,6 +531,18 @@ impl Prepared {
         self.ready |= mask;
     }
 
+    /// The rays in `mask`, each with its prepared ray, lowest first, after preparing those
+    /// not prepared yet ([`Prepared::prepare`]): the leaf loops' iteration, with one
+    /// check per leaf instead of one per ray ([`Prepared::ray`]).
+    #[inline(always)]
+    fn each(&mut self, rays: &[Ray; PACKET], mask: u32) -> Each<'_> {
+        self.prepare(rays, mask);
+        Each {
+            r4: &self.r4,
+            left: mask & self.ready,
+        }
+    }
+
     /// Ray `i`, prepared (by [`Prepared::prepare`]; panics otherwise).
     #[inline(always)]
     fn ray(&self, i: usize) -> &Ray4 {
@@ -419,6 +550,31 @@ impl Prepared {
         // SAFETY: bit `i` of `ready` is set only after `r4[i]` was written (`prepare`), and
         // `Ray4` is plain `Copy` data with no drop.
         unsafe { self.r4[i].assume_init_ref() }
+    }
+}
+
+/// The rays of a mask with their prepared rays ([`Prepared::each`]).
+struct Each<'a> {
+    r4: &'a [MaybeUninit<Ray4>; PACKET],
+    /// The rays still to yield, all prepared.
+    left: u32,
+}
+
+impl<'a> Iterator for Each<'a> {
+    type Item = (usize, &'a Ray4);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.left == 0 {
+            return None;
+        }
+        let i = self.left.trailing_zeros() as usize;
+        self.left &= self.left - 1;
+        // SAFETY: `left` starts as a subset of `ready` (`Prepared::each`), whose bit `i` is
+        // set only after `r4[i]` was written, and the borrow of the `Prepared` keeps it
+        // unchanged; `Ray4` is plain `Copy` data with no drop. `i < 16`: `ready` has no bit above
+        // 15 (`prepare_new` writes `r4[i]`, bounds-checked, before it sets bit `i`).
+        Some((i, unsafe { self.r4.get_unchecked(i).assume_init_ref() }))
     }
 }
 
@@ -435,8 +591,11 @@ const WARMUP: u32 = 4;
 /// cheaper. From `prism bench rays --packet 16` (mean rays entered per leaf reached, full
 /// packet traversal): Sponza interior primary 6.9 (packets 1.7× faster than one ray), bunny
 /// primary 2.4 (about even), bunny shadow 0.8, Sponza shadow 0.65 and bunny ×16 shadow
-/// 0.08 (packets 1.3× to 5× slower).
-const MIN_ACTIVE: u32 = 2;
+/// 0.08 (packets 1.3× to 5× slower). 1 rather than 2 since packets that give up resume
+/// from their stack and their leaf tests got cheaper (inlined, branch-free stack pushes):
+/// Sponza shadow packets 11.92 → 12.07 Mrays/s (thread CPU, interleaved, best of three),
+/// bunny shadow 5.00 → 5.07, the others unchanged (crate README, "fifth round").
+const MIN_ACTIVE: u32 = 1;
 
 /// The running count of the leaves a packet visited and of the rays that entered them.
 struct Coherence {
@@ -467,6 +626,31 @@ impl Coherence {
 #[inline(always)]
 fn max_of(t: &[f32; PACKET]) -> f32 {
     t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+}
+
+/// Sets `t_max[i]` to −∞ for the rays `i` in `occluded` and returns the largest of the
+/// result: [`max_of`] after the occlusions, eight rays per step and without a branch per ray.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn retire(t_max: &mut [f32; PACKET], occluded: u32) -> f32 {
+    let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+    let mut m = _mm256_set1_ps(f32::NEG_INFINITY);
+    for (h, half) in t_max.chunks_exact_mut(8).enumerate() {
+        let sel = _mm256_set1_epi32((occluded >> (8 * h)) as i32);
+        let done = _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(sel, bits), bits));
+        // SAFETY: `half` is 8 floats (`chunks_exact_mut`): the 32 bytes `loadu` reads and
+        // `storeu` writes.
+        let t = unsafe { _mm256_loadu_ps(half.as_ptr()) };
+        let t = _mm256_blendv_ps(t, _mm256_set1_ps(f32::NEG_INFINITY), done);
+        // SAFETY: as above.
+        unsafe { _mm256_storeu_ps(half.as_mut_ptr(), t) };
+        m = _mm256_max_ps(m, t);
+    }
+    // The horizontal maximum (no NaN: every `t_max` is a number or −∞).
+    let m = _mm256_max_ps(m, _mm256_permute2f128_ps::<1>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+    _mm256_cvtss_f32(m)
 }
 
 /// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
@@ -512,7 +696,7 @@ pub(crate) fn closest(
             }
             continue;
         }
-        let mut active = packet.rays_entering(node, lane, &t_max);
+        let active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
             finish_hits(groups, &prepared, &found, &t_max, best);
@@ -523,11 +707,7 @@ pub(crate) fn closest(
         }
         let (first, count) = decode_leaf(child);
         let mut improved = false;
-        prepared.prepare(rays, active);
-        while active != 0 {
-            let i = active.trailing_zeros() as usize;
-            active &= active - 1;
-            let r4 = prepared.ray(i);
+        for (i, r4) in prepared.each(rays, active) {
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
@@ -605,6 +785,7 @@ fn finish_alone(
     }
     let mut occluded = 0;
     let mut mine = [0u32; STACK];
+    let fma = crate::kernel8::fma_detected();
     while left != 0 {
         let i = left.trailing_zeros();
         left &= left - 1;
@@ -615,7 +796,14 @@ fn finish_alone(
         }
         let r4 = prepared.get(rays, i as usize);
         // `mine[..n]` is a subset of the stack: at most one entry more than `stack_need`.
-        if crate::kernel8::any_from_entries(nodes, groups, &rays[i as usize], r4, &mine[..n]) {
+        let (ray, entries) = (&rays[i as usize], &mine[..n]);
+        let hit = if fma {
+            // SAFETY: the CPU has AVX2 (this function's own feature) and FMA (detected).
+            unsafe { crate::kernel8::any_from_entries_fma(nodes, groups, ray, r4, entries) }
+        } else {
+            crate::kernel8::any_from_entries(nodes, groups, ray, r4, entries)
+        };
+        if hit {
             occluded |= 1 << i;
         }
     }
@@ -661,7 +849,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             }
             continue;
         }
-        let mut active = packet.rays_entering(node, lane, &t_max) & !occluded;
+        let active = packet.rays_entering(node, lane, &t_max) & !occluded;
         if !packet.one_origin && coherence.incoherent_after(active) {
             // The leaf in hand first, then the rest of the stack, one ray at a time.
             stack.push(parent, lane as u32, 0.0);
@@ -673,12 +861,9 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
-        prepared.prepare(rays, active);
-        while active != 0 {
-            let i = active.trailing_zeros() as usize;
-            active &= active - 1;
-            let r4 = prepared.ray(i);
-            if (first..first + count).any(|gi| sse::any(&groups[gi as usize], r4, t_max[i])) {
+        for (i, r4) in prepared.each(rays, active) {
+            if (first..first + count).any(|gi| sse::any_packet(&groups[gi as usize], r4, t_max[i]))
+            {
                 occluded |= 1 << i;
             }
         }
@@ -687,12 +872,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         if occluded != before {
             // Occluded rays are done: they no longer widen the packet's reach.
-            for (i, t) in t_max.iter_mut().enumerate() {
-                if occluded >> i & 1 == 1 {
-                    *t = f32::NEG_INFINITY;
-                }
-            }
-            packet_t = max_of(&t_max);
+            packet_t = retire(&mut t_max, occluded);
         }
     }
     (occluded, all & !traced)
@@ -796,6 +976,64 @@ mod tests {
             for (i, (ray, got)) in rays.iter().zip(hits).enumerate() {
                 prop_assert_eq!(got, bvh.closest_hit(ray), "ray {}", i);
                 prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+            }
+        }
+    }
+
+    /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
+    /// input), and `push_sorted` pushes the order of sorting the keys (the scalar reference).
+    #[test]
+    fn sorted_push_is_the_sorted_order() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        for bits in 0u32..256 {
+            let v: [u32; 8] = std::array::from_fn(|i| bits >> i & 1);
+            let mut want = v;
+            want.sort_unstable();
+            let mut got = [0u32; 8];
+            // SAFETY: AVX2 was detected above; `v` and `got` are 32 bytes each.
+            unsafe {
+                let s = sort8(_mm256_loadu_si256(v.as_ptr().cast()));
+                _mm256_storeu_si256(got.as_mut_ptr().cast(), s);
+            }
+            assert_eq!(got, want, "{bits:#010b}");
+        }
+        let mut seed = 99u32;
+        for round in 0..2000 {
+            let mut next = || {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                seed
+            };
+            // Distances with ties (after rounding off the low three bits) and zeros.
+            let tn: [f32; 8] = std::array::from_fn(|_| match next() % 4 {
+                0 => 0.0,
+                1 => 1.5,
+                _ => (next() >> 8) as f32 * 1e-3,
+            });
+            let mask = next() & 0xFF | 1 << (round % 8);
+            let node = next() % 5000;
+            let mut keys: Vec<u32> = (0..8)
+                .filter(|&l| mask >> l & 1 == 1)
+                .map(|l| (tn[l as usize].to_bits() & !7) | l)
+                .collect();
+            keys.sort_unstable();
+            let entry = |k: u32| u64::from(k & !7) << 32 | u64::from(node << 3 | (k & 7));
+            let near_first: Vec<u64> = keys.iter().map(|&k| entry(k)).collect();
+            let far_first: Vec<u64> = keys.iter().rev().map(|&k| entry(k)).collect();
+            for (far, want) in [(true, &near_first), (false, &far_first)] {
+                let mut stack = Stack::new();
+                stack.push(7, 1, 0.0);
+                // SAFETY: AVX2 was detected above.
+                unsafe {
+                    if far {
+                        stack.push_sorted::<true>(node, mask, &tn);
+                    } else {
+                        stack.push_sorted::<false>(node, mask, &tn);
+                    }
+                }
+                assert_eq!(stack.entries()[0], u64::from(7u32 << 3 | 1));
+                assert_eq!(&stack.entries()[1..], &want[..], "mask {mask:#x} {tn:?}");
             }
         }
     }
