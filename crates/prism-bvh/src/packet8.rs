@@ -50,7 +50,7 @@
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use prism_math::Ray;
+use prism_math::{Ray, Vec3};
 
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
@@ -883,7 +883,6 @@ mod tests {
     use super::*;
     use crate::raybox::RayBox;
     use crate::{RayQuery, TriangleBvh8};
-    use prism_math::Vec3;
     use proptest::prelude::{ProptestConfig, prop_assert_eq, proptest};
 
     proptest! {
