@@ -110,11 +110,7 @@ impl BoxRay {
         // SAFETY: `inv` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
         // IEEE division, as `RayBox::new`'s scalar `1.0 / d` (zero components give ±∞).
         unsafe { _mm_storeu_ps(inv.as_mut_ptr(), _mm_div_ps(_mm_set1_ps(1.0), d)) };
-        let neg = [
-            usize::from(ray.dir.x.is_sign_negative()),
-            usize::from(ray.dir.y.is_sign_negative()),
-            usize::from(ray.dir.z.is_sign_negative()),
-        ];
+        let (near, far) = bound_rows(ray);
         Self {
             o: [
                 _mm256_set1_ps(ray.origin.x),
@@ -126,10 +122,21 @@ impl BoxRay {
                 _mm256_set1_ps(inv[1]),
                 _mm256_set1_ps(inv[2]),
             ],
-            near: [neg[0], 2 + neg[1], 4 + neg[2]],
-            far: [1 - neg[0], 3 - neg[1], 5 - neg[2]],
+            near,
+            far,
         }
     }
+}
+
+/// Per axis, the bounds row of the near plane (`min` row, or `max` for a direction whose sign
+/// bit is set, `−0` included) and of the far plane: the octant order of the slab test.
+#[inline(always)]
+fn bound_rows(ray: &Ray) -> ([usize; 3], [usize; 3]) {
+    let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d.is_sign_negative()));
+    (
+        [neg[0], 2 + neg[1], 4 + neg[2]],
+        [1 - neg[0], 3 - neg[1], 5 - neg[2]],
+    )
 }
 
 /// Whether this CPU has FMA3, for the FMA box test ([`FmaRay`]); every caller also checks
@@ -194,14 +201,13 @@ impl FmaRay {
                 _mm256_set1_ps(a[i][2]),
             ]
         });
-        // A normal `1/d` has the sign of `d`, and `d` is not zero.
-        let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d < 0.0));
+        let (near, far) = bound_rows(ray);
         Some(Self {
             inv,
             q_near,
             q_far,
-            near: [neg[0], 2 + neg[1], 4 + neg[2]],
-            far: [1 - neg[0], 3 - neg[1], 5 - neg[2]],
+            near,
+            far,
         })
     }
 }
@@ -794,13 +800,7 @@ mod tests {
         if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
             return;
         }
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut f = crate::test_rng::unit_floats(0x9E37_79B9_7F4A_7C15u64);
         let ulps = |x: f32, n: i32| {
             let mut x = x;
             for _ in 0..n.abs() {

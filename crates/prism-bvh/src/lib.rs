@@ -34,6 +34,8 @@ mod packet8;
 mod raybox;
 pub mod sbvh;
 pub mod tally;
+#[cfg(test)]
+mod test_rng;
 pub mod tri4;
 pub mod triangle;
 pub mod triangle_bvh;

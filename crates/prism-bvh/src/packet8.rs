@@ -899,13 +899,7 @@ mod tests {
             if !std::arch::is_x86_feature_detected!("avx2") {
                 return Ok(());
             }
-            let mut s = seed | 1;
-            let mut f = move || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 40) as f32 / (1u64 << 24) as f32
-            };
+            let mut f = crate::test_rng::unit_floats(seed | 1);
             let c = Vec3::splat(10f32.powi(scale)) * Vec3::new(1.0, -0.7, 0.4);
             // Twelve unit cubes near `c`, on a 3-unit grid (so gaps between them).
             let corners: Vec<Vec3> = (0..12)

@@ -377,13 +377,8 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let mut s = 0x1234_5678u64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut unit = crate::test_rng::unit_floats(0x1234_5678u64);
+        let mut f = move || unit() * 2.0 - 1.0;
         for i in 0..20_000 {
             let mut v = || Vec3::new(f(), f(), f());
             let tris: Vec<Triangle> = (0..1 + i % 4).map(|_| [v(), v(), v()]).collect();

@@ -214,13 +214,8 @@ mod tests {
     /// functions exactly zero, the `f64` path).
     #[test]
     fn barycentrics_are_the_kernels_bit_for_bit() {
-        let mut s = 0x9e37_79b9u64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-        };
+        let mut unit = crate::test_rng::unit_floats(0x9e37_79b9u64);
+        let mut f = move || unit() * 2.0 - 1.0;
         let (mut hits, mut zero_edges) = (0, 0);
         for i in 0..20_000 {
             let mut v = || Vec3::new(f(), f(), f());

@@ -716,13 +716,7 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        let mut f = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut f = crate::test_rng::unit_floats(0x9E37_79B9_7F4A_7C15u64);
         for case in 0..24usize {
             let n = 1 + case * case * 7;
             let mut tris: Vec<Triangle> = Vec::with_capacity(n);
