@@ -4,6 +4,7 @@
 
 use crate::camera::Camera;
 use crate::filter::FilterSampler;
+use crate::integrator::whitted::{Wavefront, Whitted};
 use crate::integrator::{Integrator, TraceStats};
 use crate::sampler::{IndependentSampler, Sampler, SequenceSampler};
 use crate::world::World;
@@ -39,16 +40,34 @@ pub fn render_pass(
         Integrator::Cook(c) => Some((c, CookCamera::new(camera.clone(), view, settings))),
         _ => None,
     };
+    let wavefront = match &integrator {
+        Integrator::Whitted(w) if w.breadth_first() => Some(w),
+        _ => None,
+    };
     let band_pixels = (BAND_ROWS * width) as usize;
     let total = frame
         .sums_mut()
         .par_chunks_mut(band_pixels)
         .enumerate()
-        .map(|(band, sums)| {
+        .map_init(WaveBuffers::default, |buffers, (band, sums)| {
             let mut stats = TraceStats::default();
             let y0 = band as u32 * BAND_ROWS;
             for (row, line) in sums.chunks_mut(width as usize).enumerate() {
                 let y = y0 + row as u32;
+                if let Some(whitted) = wavefront {
+                    for (chunk, pixels) in line.chunks_mut(WAVE_BATCH).enumerate() {
+                        let batch = Batch {
+                            x0: (chunk * WAVE_BATCH) as u32,
+                            y,
+                            width,
+                            first_sample,
+                        };
+                        batch.render_wavefront(
+                            whitted, buffers, &camera, settings, pixels, &mut stats,
+                        );
+                    }
+                    continue;
+                }
                 for (chunk, pixels) in line.chunks_mut(RAY_BATCH).enumerate() {
                     let x0 = (chunk * RAY_BATCH) as u32;
                     let batch = Batch {
@@ -83,7 +102,21 @@ pub fn render_pass(
 /// 12 % of a frame of the default scene made one by one).
 const RAY_BATCH: usize = 16;
 
-/// A run of at most [`RAY_BATCH`] pixels of one row: `(x0, y)` the first, `first_sample` the
+/// Pixels per batch of the breadth-first Whitted trace ([`Wavefront`]): a batch's camera rays
+/// are traced level by level together, so that each level's queries take many rays at once.
+const WAVE_BATCH: usize = 256;
+
+/// What a worker keeps from batch to batch of the breadth-first trace: its buffers, the
+/// batch's camera rays, their values and the pixels' sums of samples.
+#[derive(Default)]
+struct WaveBuffers {
+    wave: Wavefront,
+    rays: Vec<Ray>,
+    values: Vec<Rgb>,
+    sums: Vec<[f64; 3]>,
+}
+
+/// A run of at most [`RAY_BATCH`] (or [`WAVE_BATCH`]) pixels of one row: `(x0, y)` the first, `first_sample` the
 /// first sample of the pass.
 struct Batch {
     x0: u32,
@@ -161,6 +194,52 @@ impl Batch {
 }
 
 impl Batch {
+    /// [`Batch::render_plain`] for the Whitted integrator traced breadth first: per sample,
+    /// the batch's camera rays, traced together by [`Wavefront::radiance`] (the same values
+    /// as [`Whitted::radiance`] ray by ray), added to the pixels in the same order.
+    fn render_wavefront(
+        &self,
+        whitted: &Whitted,
+        buffers: &mut WaveBuffers,
+        camera: &Camera,
+        settings: &RenderSettings,
+        pixels: &mut [[f64; 3]],
+        stats: &mut TraceStats,
+    ) {
+        let n = pixels.len();
+        let WaveBuffers {
+            wave,
+            rays,
+            values,
+            sums,
+        } = buffers;
+        rays.clear();
+        rays.resize(n, Ray::new(Vec3::ZERO, Vec3::NEG_Z));
+        values.clear();
+        values.resize(n, Rgb::BLACK);
+        if settings.spp == 1 {
+            // Straight to the pixel, as in `render_plain`.
+            self.camera_rays(camera, settings, self.first_sample, rays);
+            wave.radiance(whitted, rays, values, stats);
+            for (l, pixel_sum) in values.iter().zip(pixels.iter_mut()) {
+                add(pixel_sum, *l);
+            }
+            return;
+        }
+        sums.clear();
+        sums.resize(n, [0.0; 3]);
+        for s in 0..settings.spp as u64 {
+            self.camera_rays(camera, settings, self.first_sample + s, rays);
+            wave.radiance(whitted, rays, values, stats);
+            for (l, sum) in values.iter().zip(sums.iter_mut()) {
+                add(sum, *l);
+            }
+        }
+        for (pixel_sum, sum) in pixels.iter_mut().zip(sums.iter()) {
+            add_sum(pixel_sum, sum);
+        }
+    }
+
     /// The camera rays ([`camera_ray`]) of sample `sample` of the batch's first
     /// `rays.len()` pixels, four at a time ([`Camera::shutter_rays`]; a last group of fewer
     /// repeats its last pixel in the spare lanes).

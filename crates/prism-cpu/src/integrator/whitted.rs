@@ -10,10 +10,15 @@
 //! - a ray travelling inside a dielectric is attenuated by Beer's law over its length;
 //! - thin-walled dielectrics, BLEND coverage and emissive surfaces: the `straight` submodule.
 //!
+//! The same integrator traced breadth first, for batches of camera rays: [`Wavefront`].
+//!
 //! Recursion stops at the depth limit or when a ray's weight (the largest channel of the
 //! product of the factors along its path) falls below the threshold (lecture, question 5).
 
 mod straight;
+mod wavefront;
+
+pub use wavefront::Wavefront;
 
 use super::TraceStats;
 use super::recorder::{Cut, NoRecorder, Recorder, Term};
