@@ -72,6 +72,9 @@ pub struct CpuCore {
     world: Option<World>,
     pools: Vec<(usize, rayon::ThreadPool)>,
     stats: CoreStats,
+    /// Whether the Whitted integrator is traced breadth first where the world allows
+    /// ([`CpuCore::set_wavefront`]).
+    wavefront: bool,
 }
 
 impl Default for CpuCore {
@@ -100,7 +103,16 @@ impl CpuCore {
             world: None,
             pools: Vec::new(),
             stats: CoreStats::default(),
+            wavefront: true,
         }
+    }
+
+    /// Whether the Whitted integrator traces batches of camera rays breadth first
+    /// ([`integrator::whitted::Wavefront`]) where the world allows it: on by default. Off,
+    /// every pixel takes the recursive trace — the same image and statistics bit for bit;
+    /// for the tests that check so, and for measuring one against the other.
+    pub fn set_wavefront(&mut self, on: bool) {
+        self.wavefront = on;
     }
 
     /// The world, assembled from the copies when something changed since the last render.
@@ -520,7 +532,9 @@ impl RenderCore for CpuCore {
             .find(|(n, _)| *n == threads)
             .expect("made by pool()")
             .1;
-        let traced = pool.install(|| render::render_pass(world, &view, settings, frame, progress));
+        let traced = pool.install(|| {
+            render::render_pass(world, &view, settings, self.wavefront, frame, progress)
+        });
         self.stats = CoreStats {
             rays: traced.rays,
             max_depth_reached: traced.max_depth_reached,

@@ -18,7 +18,9 @@ use rayon::prelude::*;
 pub const BAND_ROWS: u32 = 2;
 
 /// Renders `settings.spp` samples per pixel of `world` seen through `view` into `frame`,
-/// on the current rayon pool. Returns what was traced.
+/// on the current rayon pool. Returns what was traced. With `wavefront`, the Whitted
+/// integrator traces batches of [`WAVE_BATCH`] pixels breadth first where the world allows
+/// ([`Whitted::breadth_first`]); the image is the same either way.
 ///
 /// Every band adds its pixels' sums to its own rows of `frame` in place (no per-band buffers:
 /// at 30 frames a second their allocation, page faults included, was a few percent of a
@@ -28,6 +30,7 @@ pub fn render_pass(
     world: &World,
     view: &View,
     settings: &RenderSettings,
+    wavefront: bool,
     frame: &mut FrameBuffer,
     progress: &dyn RenderProgress,
 ) -> TraceStats {
@@ -41,7 +44,7 @@ pub fn render_pass(
         _ => None,
     };
     let wavefront = match &integrator {
-        Integrator::Whitted(w) if w.breadth_first() => Some(w),
+        Integrator::Whitted(w) if wavefront && w.breadth_first() => Some(w),
         _ => None,
     };
     let band_pixels = (BAND_ROWS * width) as usize;
@@ -104,7 +107,7 @@ const RAY_BATCH: usize = 16;
 
 /// Pixels per batch of the breadth-first Whitted trace ([`Wavefront`]): a batch's camera rays
 /// are traced level by level together, so that each level's queries take many rays at once.
-const WAVE_BATCH: usize = 256;
+pub const WAVE_BATCH: usize = 256;
 
 /// What a worker keeps from batch to batch of the breadth-first trace: its buffers, the
 /// batch's camera rays, their values and the pixels' sums of samples.

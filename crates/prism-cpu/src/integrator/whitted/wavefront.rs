@@ -16,6 +16,12 @@
 //! plain occlusion test, or that have BLEND coverage, are traced by the recursion throughout
 //! ([`Whitted::breadth_first`]).
 //!
+//! Layout: a level's rays are stored as the query takes them (`&[Ray]`), what shading needs
+//! besides in a parallel array; the nodes of a level follow those of the level before, in
+//! the level's ray order; the next level holds the reflected rays first, then the
+//! transmitted ones (each kind together for the queries), and a node names its children by
+//! their places among those. Every buffer lives in [`Wavefront`] and is reused.
+//!
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
@@ -26,7 +32,7 @@ use crate::integrator::recorder::NoRecorder;
 use crate::light::sample_light;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
-use crate::world::World;
+use crate::world::{SurfaceHit, World};
 use prism_core::{Material, RayKind};
 use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
@@ -34,26 +40,27 @@ use std::f32::consts::FRAC_1_PI;
 /// No child: its radiance reads as black.
 const NONE: u32 = u32::MAX;
 
-/// How a node's radiance is made from its factors and its children's radiance (`L(c)`),
-/// each as the recursive trace computes it.
+/// How a node's radiance is made from its factors and its children's radiance (`L(r)` of
+/// the reflected child, `L(t)` of the transmitted one), each as the recursive trace does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Recipe {
     /// `a` as it is: a miss's environment radiance, or the recursive trace's answer.
     Value,
     /// Diffuse: `direct`.
     Diffuse,
-    /// Mirror: `a · L(c0)` (`a` the tint).
+    /// Mirror: `a · L(r)` (`a` the tint).
     Mirror,
-    /// Partially specular: from black, `+= a · L(c0)` (`a = s·ρ`) when `reflect`, then
+    /// Partially specular: from black, `+= a · L(r)` (`a = s·ρ`) when `reflect`, then
     /// `+= b · direct` (`b = 1 − s`) when `direct`.
     Partial { reflect: bool, direct: bool },
-    /// Smooth dielectric: `a · L(c0)` (`a = Fr`) when `reflect`, else black; then
-    /// `+= b · L(c1)` (`b = Ft`) when `refract`.
+    /// Smooth dielectric: `a · L(r)` (`a = Fr`) when `reflect`, else black; then
+    /// `+= b · L(t)` (`b = Ft`) when `refract`.
     Dielectric { reflect: bool, refract: bool },
 }
 
 /// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] ends with
-/// `e + l` when the world emits (`e` the surface's emission) and then `transmittance · l`.
+/// `e + l` when the world emits (`e` the surface's emission) and then `transmittance · l`
+/// ([`Whitted::trace`]).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     recipe: Recipe,
@@ -65,13 +72,14 @@ struct Node {
     direct: Rgb,
     /// The emitted radiance of the surface hit.
     emitted: Rgb,
-    /// The reflected and the transmitted child, or [`NONE`].
+    /// The reflected child's place among the next level's reflected rays, and the
+    /// transmitted child's among its transmitted rays; [`NONE`] for none.
     children: [u32; 2],
 }
 
 impl Node {
-    /// A node to be filled in when its ray is shaded.
-    const PENDING: Node = Node {
+    /// A node with no radiance yet and no children.
+    const EMPTY: Node = Node {
         recipe: Recipe::Value,
         transmittance: Rgb::WHITE,
         a: Rgb::BLACK,
@@ -82,11 +90,10 @@ impl Node {
     };
 }
 
-/// What a ray of a level carries besides the ray: its node, its path weight (before its own
-/// medium's transmittance), its medium and its kind.
+/// What a ray of a level carries besides the ray: its path weight (before its own medium's
+/// transmittance), its medium and its kind.
 #[derive(Clone, Copy, Debug)]
 struct Traced {
-    node: u32,
     weight: Rgb,
     medium: Medium,
     kind: RayKind,
@@ -117,7 +124,7 @@ struct ShadowTerm {
     irradiance_cos: Rgb,
 }
 
-/// One level's rays (structure of arrays: the rays for the query, the rest for shading).
+/// Rays of one level (structure of arrays: the rays for the query, the rest for shading).
 #[derive(Default)]
 struct Level {
     rays: Vec<Ray>,
@@ -130,9 +137,12 @@ impl Level {
         self.traced.clear();
     }
 
-    fn push(&mut self, ray: Ray, traced: Traced) {
+    /// Appends a ray; its place.
+    #[inline]
+    fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
         self.rays.push(ray);
         self.traced.push(traced);
+        (self.rays.len() - 1) as u32
     }
 }
 
@@ -141,10 +151,12 @@ impl Level {
 #[derive(Default)]
 pub struct Wavefront {
     level: Level,
-    /// The next level's reflected rays, then (appended before it is traced) its transmitted
-    /// ones: each kind together, neighbours in the batch next to each other.
+    /// The next level's reflected rays, and its transmitted ones (appended after them
+    /// before it is traced).
     reflected: Level,
     transmitted: Level,
+    /// Per level traced: its first node and how many of its rays were reflected ones.
+    levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
     shadow_rays: Vec<Ray>,
@@ -172,23 +184,24 @@ impl Wavefront {
         assert_eq!(rays.len(), out.len());
         debug_assert!(whitted.breadth_first());
         self.nodes.clear();
+        self.levels.clear();
         self.level.clear();
         stats.rays.primary += rays.len() as u64;
-        for ray in rays {
-            let node = self.new_node();
-            self.level.push(
-                *ray,
-                Traced {
-                    node,
-                    weight: Rgb::WHITE,
-                    medium: None,
-                    kind: RayKind::Primary,
-                },
-            );
-        }
+        self.level.rays.extend_from_slice(rays);
+        self.level.traced.resize(
+            rays.len(),
+            Traced {
+                weight: Rgb::WHITE,
+                medium: None,
+                kind: RayKind::Primary,
+            },
+        );
+        let mut reflected = rays.len() as u32;
         let mut depth = 0;
         while !self.level.rays.is_empty() {
+            self.levels.push((self.nodes.len() as u32, reflected));
             self.trace_level(whitted, depth, stats);
+            reflected = self.reflected.rays.len() as u32;
             self.level.clear();
             std::mem::swap(&mut self.level, &mut self.reflected);
             self.level.rays.extend_from_slice(&self.transmitted.rays);
@@ -202,48 +215,49 @@ impl Wavefront {
         out.copy_from_slice(&self.radiance[..rays.len()]);
     }
 
-    /// A pending node; its index.
-    #[inline]
-    fn new_node(&mut self) -> u32 {
-        self.nodes.push(Node::PENDING);
-        (self.nodes.len() - 1) as u32
-    }
-
     /// Traces the rays of `self.level` (all at `depth`): their closest hits in one query, each
     /// shaded into its node (children into `self.reflected`, `self.transmitted`, diffuse
     /// points into `self.points`), then the shadow rays of the diffuse points.
     fn trace_level(&mut self, whitted: &Whitted, depth: u32, stats: &mut TraceStats) {
         let world = whitted.world;
-        let n = self.level.rays.len();
+        let level = std::mem::take(&mut self.level);
+        let mut hits = std::mem::take(&mut self.hits);
+        let n = level.rays.len();
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
-        self.hits.clear();
-        self.hits.resize(n, None);
-        world.accel.closest_hits(&self.level.rays, &mut self.hits);
-        self.points.clear();
-        for i in 0..n {
-            let (ray, traced) = (self.level.rays[i], self.level.traced[i]);
-            match self.hits[i] {
-                None => {
-                    self.nodes[traced.node as usize].a = world.escaped(ray.dir);
-                }
-                Some(hit) => self.shade(whitted, &ray, &hit, traced, depth, stats),
-            }
+        if hits.len() < n {
+            hits.resize(n, None);
         }
+        let hits_n = &mut hits[..n];
+        world.accel.closest_hits(&level.rays, hits_n);
+        self.points.clear();
+        for ((ray, traced), hit) in level.rays.iter().zip(&level.traced).zip(hits_n.iter()) {
+            let node = match hit {
+                None => Node {
+                    a: world.escaped(ray.dir),
+                    ..Node::EMPTY
+                },
+                Some(hit) => self.shade(whitted, ray, hit, traced, depth, stats),
+            };
+            self.nodes.push(node);
+        }
+        self.level = level;
+        self.hits = hits;
         self.shadow_rays(world, stats);
     }
 
-    /// Shades the hit `hit` of `ray` (of `traced`, at `depth`) as [`Whitted::trace`] does,
-    /// into its node: the children it admits are queued for the next level, a diffuse term's
-    /// point for the shadow rays.
+    /// The node of the hit `hit` of `ray` (of `traced`, at `depth`), shaded as
+    /// [`Whitted::trace`] does: the children it admits are queued for the next level, a
+    /// diffuse term's point for the shadow rays. Its node will be `self.nodes.len()`.
+    #[inline(always)]
     fn shade(
         &mut self,
         whitted: &Whitted,
         ray: &Ray,
         hit: &Hit,
-        traced: Traced,
+        traced: &Traced,
         depth: u32,
         stats: &mut TraceStats,
-    ) {
+    ) -> Node {
         let world = whitted.world;
         let medium = traced.medium;
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
@@ -256,27 +270,21 @@ impl Wavefront {
             } else {
                 world.emitted(&surf)
             },
-            ..Node::PENDING
+            ..Node::EMPTY
         };
         match world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = world.albedo(&albedo, &surf);
                 node.recipe = Recipe::Diffuse;
-                self.diffuse_point(traced.node, ray, &surf, rho);
+                self.diffuse_point(ray, &surf, rho);
             }
             Material::Mirror { tint, .. } => {
                 node.recipe = Recipe::Mirror;
                 node.a = tint;
                 let w = weight * tint;
                 if whitted.admit(RayKind::Reflection, depth, w, stats, &mut NoRecorder) {
-                    let facing = if ray.dir.dot(surf.ng) > 0.0 {
-                        -1.0
-                    } else {
-                        1.0
-                    };
-                    let r = spawn(&surf, reflect(ray.dir, facing * surf.ns), ray.time);
                     stats.rays.reflection += 1;
-                    node.children[0] = self.reflected_child(r, w, medium);
+                    node.children[0] = self.mirror_child(ray, &surf, w, medium);
                 }
             }
             Material::PartialSpecular {
@@ -297,18 +305,12 @@ impl Wavefront {
                 if s > 0.0 {
                     let w = weight * mirror;
                     if whitted.admit(RayKind::Reflection, depth, w, stats, &mut NoRecorder) {
-                        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-                            -1.0
-                        } else {
-                            1.0
-                        };
-                        let r = spawn(&surf, reflect(ray.dir, facing * surf.ns), ray.time);
                         stats.rays.reflection += 1;
-                        node.children[0] = self.reflected_child(r, w, medium);
+                        node.children[0] = self.mirror_child(ray, &surf, w, medium);
                     }
                 }
                 if s < 1.0 {
-                    self.diffuse_point(traced.node, ray, &surf, rho);
+                    self.diffuse_point(ray, &surf, rho);
                 }
             }
             Material::Dielectric {
@@ -332,7 +334,14 @@ impl Wavefront {
                 {
                     let r = spawn(&surf, reflect(ray.dir, n), ray.time);
                     stats.rays.reflection += 1;
-                    node.children[0] = self.reflected_child(r, weight * fr, medium);
+                    node.children[0] = self.reflected.push(
+                        r,
+                        Traced {
+                            weight: weight * fr,
+                            medium,
+                            kind: RayKind::Reflection,
+                        },
+                    );
                     reflect_term = true;
                 }
                 if ft > 0.0
@@ -348,17 +357,14 @@ impl Wavefront {
                     let t = spawn(&surf, dir, ray.time);
                     let inside = if entering { Some(absorption) } else { None };
                     stats.rays.refraction += 1;
-                    let child = self.new_node();
-                    self.transmitted.push(
+                    node.children[1] = self.transmitted.push(
                         t,
                         Traced {
-                            node: child,
                             weight: weight * ft,
                             medium: inside,
                             kind: RayKind::Refraction,
                         },
                     );
-                    node.children[1] = child;
                     refract_term = true;
                 }
                 node.recipe = Recipe::Dielectric {
@@ -380,35 +386,38 @@ impl Wavefront {
                         stats,
                         &mut NoRecorder,
                     ),
-                    ..Node::PENDING
+                    ..Node::EMPTY
                 };
             }
         }
-        self.nodes[traced.node as usize] = node;
+        node
     }
 
-    /// Queues the reflected ray `r` of path weight `weight` in `medium`; its node.
-    #[inline]
-    fn reflected_child(&mut self, r: Ray, weight: Rgb, medium: Medium) -> u32 {
-        let node = self.new_node();
+    /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
+    /// weight `weight` in `medium`; its place among the reflected rays.
+    #[inline(always)]
+    fn mirror_child(&mut self, ray: &Ray, surf: &SurfaceHit, weight: Rgb, medium: Medium) -> u32 {
+        let facing = if ray.dir.dot(surf.ng) > 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let r = spawn(surf, reflect(ray.dir, facing * surf.ns), ray.time);
         self.reflected.push(
             r,
             Traced {
-                node,
                 weight,
                 medium,
                 kind: RayKind::Reflection,
             },
-        );
-        node
+        )
     }
 
-    /// The diffuse term of node `node` ([`Whitted::direct_diffuse`]): black at once when `rho`
-    /// is, else a point whose shadow rays the level traces. The surface is lit on the side
-    /// `ray` came from.
-    #[inline]
-    fn diffuse_point(&mut self, node: u32, ray: &Ray, surf: &crate::world::SurfaceHit, rho: Rgb) {
-        // The node's `direct` stays black (`Node::PENDING`) until the point's sum arrives.
+    /// The diffuse term of the node being shaded ([`Whitted::direct_diffuse`]): black at
+    /// once when `rho` is (the node's `direct` stays black), else a point whose shadow rays
+    /// the level traces. The surface is lit on the side `ray` came from.
+    #[inline(always)]
+    fn diffuse_point(&mut self, ray: &Ray, surf: &SurfaceHit, rho: Rgb) {
         if rho.is_black() {
             return;
         }
@@ -419,7 +428,7 @@ impl Wavefront {
         };
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
-            node,
+            node: self.nodes.len() as u32,
             rho,
             p: surf.p,
             origin: surf.origin(ng),
@@ -486,10 +495,13 @@ impl Wavefront {
                 });
             }
         }
-        self.blocked.clear();
-        self.blocked.resize(self.shadow_rays.len(), false);
-        world.accel.any_hits(&self.shadow_rays, &mut self.blocked);
-        for (term, blocked) in self.shadow_terms.iter().zip(&self.blocked) {
+        let n = self.shadow_rays.len();
+        if self.blocked.len() < n {
+            self.blocked.resize(n, false);
+        }
+        let blocked = &mut self.blocked[..n];
+        world.accel.any_hits(&self.shadow_rays, blocked);
+        for (term, blocked) in self.shadow_terms.iter().zip(blocked.iter()) {
             if !blocked {
                 let pt = &mut self.points[term.point as usize];
                 if term.emitter {
@@ -509,51 +521,60 @@ impl Wavefront {
         }
     }
 
-    /// Every node's radiance from its children's (which come after it), last node first, with
-    /// the expressions of [`Whitted::trace`]; `emits` whether the world has emission.
+    /// Every node's radiance from its children's, last level first, with the expressions of
+    /// [`Whitted::trace`]; `emits` whether the world has emission.
     fn combine(&mut self, emits: bool) {
         self.radiance.clear();
         self.radiance.resize(self.nodes.len(), Rgb::BLACK);
-        for i in (0..self.nodes.len()).rev() {
-            let node = &self.nodes[i];
-            let child = |c: u32| {
+        for (level, &(start, _)) in self.levels.iter().enumerate().rev() {
+            let (start, end) = (start as usize, self.nodes.len());
+            let (end, reflected) = match self.levels.get(level + 1) {
+                Some(&(next, reflected)) => (next as usize, reflected as usize),
+                None => (end, 0),
+            };
+            // The next level's radiance: its reflected rays', then its transmitted ones'.
+            let (here, below) = self.radiance.split_at_mut(end);
+            let (below_r, below_t) = below.split_at(reflected.min(below.len()));
+            let at = |list: &[Rgb], c: u32| {
                 if c == NONE {
                     Rgb::BLACK
                 } else {
-                    self.radiance[c as usize]
+                    list[c as usize]
                 }
             };
-            let l = match node.recipe {
-                Recipe::Value => {
-                    self.radiance[i] = node.a;
-                    continue;
-                }
-                Recipe::Diffuse => node.direct,
-                Recipe::Mirror => node.a * child(node.children[0]),
-                Recipe::Partial { reflect, direct } => {
-                    let mut l = Rgb::BLACK;
-                    if reflect {
-                        l += node.a * child(node.children[0]);
+            for (node, out) in self.nodes[start..end].iter().zip(&mut here[start..]) {
+                let l = match node.recipe {
+                    Recipe::Value => {
+                        *out = node.a;
+                        continue;
                     }
-                    if direct {
-                        l += node.b * node.direct;
+                    Recipe::Diffuse => node.direct,
+                    Recipe::Mirror => node.a * at(below_r, node.children[0]),
+                    Recipe::Partial { reflect, direct } => {
+                        let mut l = Rgb::BLACK;
+                        if reflect {
+                            l += node.a * at(below_r, node.children[0]);
+                        }
+                        if direct {
+                            l += node.b * node.direct;
+                        }
+                        l
                     }
-                    l
-                }
-                Recipe::Dielectric { reflect, refract } => {
-                    let mut l = if reflect {
-                        node.a * child(node.children[0])
-                    } else {
-                        Rgb::BLACK
-                    };
-                    if refract {
-                        l += node.b * child(node.children[1]);
+                    Recipe::Dielectric { reflect, refract } => {
+                        let mut l = if reflect {
+                            node.a * at(below_r, node.children[0])
+                        } else {
+                            Rgb::BLACK
+                        };
+                        if refract {
+                            l += node.b * at(below_t, node.children[1]);
+                        }
+                        l
                     }
-                    l
-                }
-            };
-            let l = if emits { node.emitted + l } else { l };
-            self.radiance[i] = node.transmittance * l;
+                };
+                let l = if emits { node.emitted + l } else { l };
+                *out = node.transmittance * l;
+            }
         }
     }
 }
@@ -563,5 +584,248 @@ impl Whitted<'_> {
     /// plain occlusion test and nothing is partially covering (decided once per world).
     pub fn breadth_first(&self) -> bool {
         self.shadows == ShadowRule::Opaque && self.world.blend.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::CpuCore;
+    use prism_core::{
+        Albedo, Environment, Light, RenderCore, RenderSettings, Shape, ShapeGeometry,
+    };
+
+    fn sphere(x: f32, y: f32, z: f32, radius: f32, material: u32) -> Shape {
+        Shape {
+            geometry: ShapeGeometry::Sphere {
+                center: Vec3::new(x, y, z),
+                radius,
+            },
+            material,
+        }
+    }
+
+    fn plane(point: Vec3, normal: Vec3, material: u32) -> Shape {
+        Shape {
+            geometry: ShapeGeometry::Plane { point, normal },
+            material,
+        }
+    }
+
+    fn checker(even: Rgb, odd: Rgb) -> Albedo {
+        Albedo::Checker {
+            even,
+            odd,
+            cell_size: 0.7,
+            origin: Vec3::new(0.1, 0.0, 0.2),
+            u_axis: Vec3::X,
+            v_axis: Vec3::Z,
+        }
+    }
+
+    /// A core holding one of each case the wavefront shades: checker and plain diffuse
+    /// (one black), a tinted mirror, partially specular checker (s = 0.4 and s = 1), absorbing
+    /// glass with a sphere of another glass inside it, an emissive sphere (a point emitter),
+    /// point, spot, directional and sphere lights, a coloured environment; `extra` appended to
+    /// the materials with a sphere of each.
+    fn core(extra: &[Material]) -> CpuCore {
+        let grey = Albedo::Constant(Rgb::new(0.6, 0.5, 0.4));
+        let mut materials = vec![
+            Material::Diffuse {
+                albedo: checker(Rgb::new(0.8, 0.2, 0.1), Rgb::new(0.7, 0.7, 0.2)),
+            },
+            Material::Mirror {
+                tint: Rgb::new(0.9, 0.8, 0.7),
+                roughness: 0.0,
+            },
+            Material::PartialSpecular {
+                albedo: checker(Rgb::splat(0.8), Rgb::splat(0.1)),
+                specularity: 0.4,
+                roughness: 0.0,
+                metallic_roughness: None,
+            },
+            Material::Dielectric {
+                ior: 1.5,
+                absorption: Rgb::new(0.3, 0.5, 0.9),
+                roughness: 0.0,
+            },
+            Material::Dielectric {
+                ior: 1.33,
+                absorption: Rgb::BLACK,
+                roughness: 0.0,
+            },
+            Material::Diffuse { albedo: grey },
+            Material::Diffuse { albedo: grey },
+            Material::Diffuse {
+                albedo: Albedo::Constant(Rgb::BLACK),
+            },
+            Material::PartialSpecular {
+                albedo: grey,
+                specularity: 1.0,
+                roughness: 0.0,
+                metallic_roughness: None,
+            },
+        ];
+        let mut shapes = vec![
+            plane(Vec3::ZERO, Vec3::Y, 0),
+            plane(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, 2),
+            sphere(-2.0, 1.0, -1.0, 1.0, 1),
+            sphere(0.0, 1.0, 0.0, 1.0, 3),
+            sphere(0.0, 1.0, 0.0, 0.5, 4),
+            sphere(2.0, 0.8, -0.5, 0.8, 5),
+            sphere(1.0, 3.0, 1.0, 0.2, 6),
+            sphere(-1.0, 0.4, 1.5, 0.4, 7),
+            sphere(1.5, 0.5, 1.5, 0.5, 8),
+        ];
+        for (i, m) in extra.iter().enumerate() {
+            shapes.push(sphere(
+                -1.0 + i as f32,
+                2.5,
+                2.0,
+                0.45,
+                materials.len() as u32,
+            ));
+            materials.push(*m);
+        }
+        let mut emission = vec![Rgb::BLACK; materials.len()];
+        emission[6] = Rgb::new(20.0, 15.0, 10.0);
+        let mut core = CpuCore::new();
+        core.set_materials(&materials).unwrap();
+        core.set_emission(&emission).unwrap();
+        core.set_shapes(&shapes).unwrap();
+        core.set_lights(&[
+            Light::Point {
+                position: Vec3::new(3.0, 5.0, 3.0),
+                intensity: Rgb::new(60.0, 50.0, 40.0),
+            },
+            Light::Spot {
+                position: Vec3::new(-3.0, 4.0, 2.0),
+                direction: Vec3::new(0.5, -1.0, -0.3).normalize(),
+                intensity: Rgb::splat(80.0),
+                inner_cone: 0.3,
+                outer_cone: 0.6,
+            },
+            Light::Directional {
+                direction: Vec3::new(0.2, -1.0, -0.4).normalize(),
+                irradiance: Rgb::new(0.5, 0.6, 0.7),
+            },
+            Light::Sphere {
+                center: Vec3::new(0.0, 4.0, -2.0),
+                radius: 0.3,
+                radiance: Rgb::splat(5.0),
+            },
+        ])
+        .unwrap();
+        core.set_environment(&Environment::Constant(Rgb::new(0.1, 0.2, 0.3)))
+            .unwrap();
+        core
+    }
+
+    /// `n` rays from random points around the scene (some inside the glass) in random
+    /// directions, and at random instants (xorshift: the same rays every run).
+    fn random_rays(n: usize) -> Vec<Ray> {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let origin = Vec3::new(8.0 * next() - 4.0, 4.0 * next() + 0.05, 8.0 * next() - 4.0);
+                let dir = loop {
+                    let d = Vec3::new(2.0 * next() - 1.0, 2.0 * next() - 1.0, 2.0 * next() - 1.0);
+                    let l = d.length();
+                    if l > 0.1 && l <= 1.0 {
+                        break d / l;
+                    }
+                };
+                Ray::new(origin, dir).at_time(next())
+            })
+            .collect()
+    }
+
+    /// The recursion's values and stats for `rays`, then the wavefront's (in batches of
+    /// `batch`, through one set of buffers), compared bit for bit.
+    fn assert_same(whitted: &Whitted, rays: &[Ray], batch: usize) -> TraceStats {
+        let mut recursive_stats = TraceStats::default();
+        let recursive: Vec<Rgb> = rays
+            .iter()
+            .map(|r| whitted.radiance(r, &mut recursive_stats))
+            .collect();
+        let mut stats = TraceStats::default();
+        let mut wave = Wavefront::new();
+        let mut values = vec![Rgb::BLACK; rays.len()];
+        for (rays, values) in rays.chunks(batch).zip(values.chunks_mut(batch)) {
+            wave.radiance(whitted, rays, values, &mut stats);
+        }
+        for (i, (a, b)) in recursive.iter().zip(&values).enumerate() {
+            let bits = |c: &Rgb| c.to_array().map(f32::to_bits);
+            assert_eq!(bits(a), bits(b), "ray {i} {:?}: {a:?} vs {b:?}", rays[i]);
+        }
+        assert_eq!(recursive_stats, stats);
+        stats
+    }
+
+    #[test]
+    fn random_rays_get_the_recursions_values_and_stats_bit_for_bit() {
+        let mut core = core(&[]);
+        let world = core.world().unwrap();
+        assert!(
+            !world.point_emitters.is_empty(),
+            "the emissive sphere lights"
+        );
+        let rays = random_rays(3000);
+        for (max_depth, min_weight) in [(8, 0.0), (8, 0.05), (3, 0.01), (0, 0.0)] {
+            let settings = RenderSettings {
+                max_depth,
+                min_weight,
+                ..RenderSettings::default()
+            };
+            let whitted = Whitted::new(world, &settings);
+            assert!(whitted.breadth_first());
+            for batch in [1, 7, 256] {
+                let stats = assert_same(&whitted, &rays, batch);
+                // Every path the comparison is meant to cover was taken.
+                assert!(stats.rays.shadow > 0);
+                if max_depth > 0 {
+                    assert!(stats.rays.reflection > 0 && stats.rays.refraction > 0);
+                    assert!(stats.cut_by_depth > 0);
+                }
+                if min_weight > 0.0 {
+                    assert!(stats.cut_by_weight > 0, "{max_depth} {min_weight}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_ray_meeting_what_the_wavefront_does_not_shade_takes_the_recursion() {
+        let thin = Material::ThinDielectric {
+            ior: 1.5,
+            tint: Rgb::new(0.9, 0.6, 0.3),
+            roughness: 0.0,
+        };
+        let mut core = core(&[thin, thin]);
+        let world = core.world().unwrap();
+        let settings = RenderSettings::default();
+        let mut whitted = Whitted::new(world, &settings);
+        // Thin walls make the shadow rule see-through, which keeps the whole world on the
+        // recursion; with the opaque rule for both, the wavefront meets them ray by ray.
+        assert!(!whitted.breadth_first());
+        whitted.shadows = ShadowRule::Opaque;
+        assert!(whitted.breadth_first());
+        // Rays from above toward the thin spheres, so that many meet them.
+        let rays: Vec<Ray> = random_rays(2000)
+            .into_iter()
+            .map(|r| {
+                let target = Vec3::new(-0.5 + r.dir.x * 0.6, 2.5 + r.dir.y * 0.3, 2.0);
+                let origin = Vec3::new(r.origin.x, 4.0, r.origin.z + 4.0);
+                Ray::new(origin, (target - origin).normalize())
+            })
+            .collect();
+        let stats = assert_same(&whitted, &rays, 128);
+        assert!(stats.rays.refraction > 0);
     }
 }
