@@ -115,6 +115,17 @@ impl CpuCore {
         self.wavefront = on;
     }
 
+    /// Whether a render of the current scene under `settings` traces breadth first: the
+    /// Whitted integrator, [`CpuCore::set_wavefront`] on, and a world the wavefront takes
+    /// ([`integrator::whitted::Whitted::breadth_first`]). Assembles the world if needed.
+    pub fn traces_breadth_first(&mut self, settings: &RenderSettings) -> Result<bool, CoreError> {
+        let on = self.wavefront;
+        let world = self.world()?;
+        Ok(on
+            && settings.integrator == prism_core::IntegratorKind::Whitted
+            && integrator::whitted::Whitted::new(world, settings).breadth_first())
+    }
+
     /// The world, assembled from the copies when something changed since the last render.
     /// Meshes keep the BVHs built when they arrived; only the top level is rebuilt.
     fn world(&mut self) -> Result<&World, CoreError> {
