@@ -59,19 +59,18 @@ enum Recipe {
 }
 
 /// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] ends with
-/// `e + l` when the world emits (`e` the surface's emission) and then `transmittance · l`
-/// ([`Whitted::trace`]).
+/// `e + l` when the world emits (`e` the surface's emission, kept in [`Wavefront`]'s
+/// `emitted`) and then `transmittance · l` ([`Whitted::trace`]).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     recipe: Recipe,
     /// Beer transmittance of the medium over the ray's length (white in vacuum).
     transmittance: Rgb,
     a: Rgb,
-    b: Rgb,
-    /// The diffuse term `ρ/π · E` ([`Whitted::direct_diffuse`]).
+    b: f32,
+    /// The diffuse term `ρ/π · E` ([`Whitted::direct_diffuse`]); `ρ` until the level's
+    /// shadow rays are done.
     direct: Rgb,
-    /// The emitted radiance of the surface hit.
-    emitted: Rgb,
     /// The reflected child's place among the next level's reflected rays, and the
     /// transmitted child's among its transmitted rays; [`NONE`] for none.
     children: [u32; 2],
@@ -83,9 +82,8 @@ impl Node {
         recipe: Recipe::Value,
         transmittance: Rgb::WHITE,
         a: Rgb::BLACK,
-        b: Rgb::BLACK,
+        b: 0.0,
         direct: Rgb::BLACK,
-        emitted: Rgb::BLACK,
         children: [NONE, NONE],
     };
 }
@@ -99,13 +97,12 @@ struct Traced {
     kind: RayKind,
 }
 
-/// A diffuse shading point waiting for its shadow rays: its node, `ρ`, the point, the
+/// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point, the
 /// offset shadow-ray origin, the normals turned to the side lit, the ray's instant, and the
 /// irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
 #[derive(Clone, Copy, Debug)]
 struct DiffusePoint {
     node: u32,
-    rho: Rgb,
     p: Vec3,
     origin: Vec3,
     ng: Vec3,
@@ -163,6 +160,8 @@ pub struct Wavefront {
     shadow_terms: Vec<ShadowTerm>,
     blocked: Vec<bool>,
     nodes: Vec<Node>,
+    /// Per node, the emission of the surface it hit (only in worlds that emit).
+    emitted: Vec<Rgb>,
     radiance: Vec<Rgb>,
 }
 
@@ -184,6 +183,7 @@ impl Wavefront {
         assert_eq!(rays.len(), out.len());
         debug_assert!(whitted.breadth_first());
         self.nodes.clear();
+        self.emitted.clear();
         self.levels.clear();
         self.level.clear();
         stats.rays.primary += rays.len() as u64;
@@ -230,12 +230,18 @@ impl Wavefront {
         let hits_n = &mut hits[..n];
         world.accel.closest_hits(&level.rays, hits_n);
         self.points.clear();
+        let emits = !world.emission.is_empty();
         for ((ray, traced), hit) in level.rays.iter().zip(&level.traced).zip(hits_n.iter()) {
             let node = match hit {
-                None => Node {
-                    a: world.escaped(ray.dir),
-                    ..Node::EMPTY
-                },
+                None => {
+                    if emits {
+                        self.emitted.push(Rgb::BLACK);
+                    }
+                    Node {
+                        a: world.escaped(ray.dir),
+                        ..Node::EMPTY
+                    }
+                }
                 Some(hit) => self.shade(whitted, ray, hit, traced, depth, stats),
             };
             self.nodes.push(node);
@@ -263,20 +269,18 @@ impl Wavefront {
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
         let weight = traced.weight * transmittance;
         let surf = world.surface(ray, hit);
+        if !world.emission.is_empty() {
+            self.emitted.push(world.emitted(&surf));
+        }
         let mut node = Node {
             transmittance,
-            emitted: if world.emission.is_empty() {
-                Rgb::BLACK
-            } else {
-                world.emitted(&surf)
-            },
             ..Node::EMPTY
         };
         match world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = world.albedo(&albedo, &surf);
                 node.recipe = Recipe::Diffuse;
-                self.diffuse_point(ray, &surf, rho);
+                node.direct = self.diffuse_point(ray, &surf, rho);
             }
             Material::Mirror { tint, .. } => {
                 node.recipe = Recipe::Mirror;
@@ -301,7 +305,7 @@ impl Wavefront {
                     direct: s < 1.0,
                 };
                 node.a = mirror;
-                node.b = Rgb::splat(1.0 - s);
+                node.b = 1.0 - s;
                 if s > 0.0 {
                     let w = weight * mirror;
                     if whitted.admit(RayKind::Reflection, depth, w, stats, &mut NoRecorder) {
@@ -310,7 +314,7 @@ impl Wavefront {
                     }
                 }
                 if s < 1.0 {
-                    self.diffuse_point(ray, &surf, rho);
+                    node.direct = self.diffuse_point(ray, &surf, rho);
                 }
             }
             Material::Dielectric {
@@ -372,7 +376,7 @@ impl Wavefront {
                     refract: refract_term,
                 };
                 node.a = Rgb::splat(fr);
-                node.b = Rgb::splat(ft);
+                node.b = ft;
             }
             Material::ThinDielectric { .. } => {
                 // Not shaded here: the recursion traces this ray (its hit again) and below.
@@ -414,12 +418,12 @@ impl Wavefront {
     }
 
     /// The diffuse term of the node being shaded ([`Whitted::direct_diffuse`]): black at
-    /// once when `rho` is (the node's `direct` stays black), else a point whose shadow rays
-    /// the level traces. The surface is lit on the side `ray` came from.
+    /// once when `rho` is, else a point whose shadow rays the level traces (and `rho`, the
+    /// node's `direct` until they are done). The surface is lit on the side `ray` came from.
     #[inline(always)]
-    fn diffuse_point(&mut self, ray: &Ray, surf: &SurfaceHit, rho: Rgb) {
+    fn diffuse_point(&mut self, ray: &Ray, surf: &SurfaceHit, rho: Rgb) -> Rgb {
         if rho.is_black() {
-            return;
+            return Rgb::BLACK;
         }
         let facing = if ray.dir.dot(surf.ng) > 0.0 {
             -1.0
@@ -429,7 +433,6 @@ impl Wavefront {
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
             node: self.nodes.len() as u32,
-            rho,
             p: surf.p,
             origin: surf.origin(ng),
             ng,
@@ -438,6 +441,7 @@ impl Wavefront {
             e: Rgb::BLACK,
             e_emitters: Rgb::BLACK,
         });
+        rho
     }
 
     /// The shadow rays of the level's diffuse points, light by light (each light's rays
@@ -517,7 +521,10 @@ impl Wavefront {
             if emitters {
                 e += pt.e_emitters;
             }
-            self.nodes[pt.node as usize].direct = pt.rho * FRAC_1_PI * e;
+            let direct = &mut self.nodes[pt.node as usize].direct;
+            // `ρ/π · E`, as `direct_diffuse` computes it.
+            let rho = *direct;
+            *direct = rho * FRAC_1_PI * e;
         }
     }
 
@@ -542,7 +549,11 @@ impl Wavefront {
                     list[c as usize]
                 }
             };
-            for (node, out) in self.nodes[start..end].iter().zip(&mut here[start..]) {
+            for (i, (node, out)) in self.nodes[start..end]
+                .iter()
+                .zip(&mut here[start..])
+                .enumerate()
+            {
                 let l = match node.recipe {
                     Recipe::Value => {
                         *out = node.a;
@@ -572,7 +583,11 @@ impl Wavefront {
                         l
                     }
                 };
-                let l = if emits { node.emitted + l } else { l };
+                let l = if emits {
+                    self.emitted[start + i] + l
+                } else {
+                    l
+                };
                 *out = node.transmittance * l;
             }
         }
