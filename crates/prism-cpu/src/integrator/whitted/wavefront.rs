@@ -231,29 +231,35 @@ impl Wavefront {
         world.accel.closest_hits(&level.rays, hits_n);
         self.points.clear();
         let emits = !world.emission.is_empty();
-        for ((ray, traced), hit) in level.rays.iter().zip(&level.traced).zip(hits_n.iter()) {
-            let node = match hit {
+        // The level's nodes, filled in place.
+        let start = self.nodes.len();
+        let mut nodes = std::mem::take(&mut self.nodes);
+        nodes.resize(start + n, Node::EMPTY);
+        let rays = level.rays.iter().zip(&level.traced).zip(hits_n.iter());
+        for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
+            match hit {
                 None => {
                     if emits {
                         self.emitted.push(Rgb::BLACK);
                     }
-                    Node {
-                        a: world.escaped(ray.dir),
-                        ..Node::EMPTY
-                    }
+                    node.a = world.escaped(ray.dir);
                 }
-                Some(hit) => self.shade(whitted, ray, hit, traced, depth, stats),
-            };
-            self.nodes.push(node);
+                Some(hit) => {
+                    let index = (start + i) as u32;
+                    self.shade(whitted, ray, hit, traced, depth, index, node, stats);
+                }
+            }
         }
+        self.nodes = nodes;
         self.level = level;
         self.hits = hits;
         self.shadow_rays(world, stats);
     }
 
-    /// The node of the hit `hit` of `ray` (of `traced`, at `depth`), shaded as
-    /// [`Whitted::trace`] does: the children it admits are queued for the next level, a
-    /// diffuse term's point for the shadow rays. Its node will be `self.nodes.len()`.
+    /// Shades the hit `hit` of `ray` (of `traced`, at `depth`) as [`Whitted::trace`] does into
+    /// `node` (an empty one, number `index`): the children it admits are queued for the next
+    /// level, a diffuse term's point for the shadow rays.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn shade(
         &mut self,
@@ -262,8 +268,10 @@ impl Wavefront {
         hit: &Hit,
         traced: &Traced,
         depth: u32,
+        index: u32,
+        node: &mut Node,
         stats: &mut TraceStats,
-    ) -> Node {
+    ) {
         let world = whitted.world;
         let medium = traced.medium;
         let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
@@ -272,15 +280,12 @@ impl Wavefront {
         if !world.emission.is_empty() {
             self.emitted.push(world.emitted(&surf));
         }
-        let mut node = Node {
-            transmittance,
-            ..Node::EMPTY
-        };
+        node.transmittance = transmittance;
         match world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = world.albedo(&albedo, &surf);
                 node.recipe = Recipe::Diffuse;
-                node.direct = self.diffuse_point(ray, &surf, rho);
+                node.direct = self.diffuse_point(index, ray, &surf, rho);
             }
             Material::Mirror { tint, .. } => {
                 node.recipe = Recipe::Mirror;
@@ -314,7 +319,7 @@ impl Wavefront {
                     }
                 }
                 if s < 1.0 {
-                    node.direct = self.diffuse_point(ray, &surf, rho);
+                    node.direct = self.diffuse_point(index, ray, &surf, rho);
                 }
             }
             Material::Dielectric {
@@ -380,7 +385,7 @@ impl Wavefront {
             }
             Material::ThinDielectric { .. } => {
                 // Not shaded here: the recursion traces this ray (its hit again) and below.
-                node = Node {
+                *node = Node {
                     a: whitted.trace(
                         ray,
                         traced.kind,
@@ -394,7 +399,6 @@ impl Wavefront {
                 };
             }
         }
-        node
     }
 
     /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
@@ -417,11 +421,11 @@ impl Wavefront {
         )
     }
 
-    /// The diffuse term of the node being shaded ([`Whitted::direct_diffuse`]): black at
+    /// The diffuse term of node `node`, being shaded ([`Whitted::direct_diffuse`]): black at
     /// once when `rho` is, else a point whose shadow rays the level traces (and `rho`, the
     /// node's `direct` until they are done). The surface is lit on the side `ray` came from.
     #[inline(always)]
-    fn diffuse_point(&mut self, ray: &Ray, surf: &SurfaceHit, rho: Rgb) -> Rgb {
+    fn diffuse_point(&mut self, node: u32, ray: &Ray, surf: &SurfaceHit, rho: Rgb) -> Rgb {
         if rho.is_black() {
             return Rgb::BLACK;
         }
@@ -432,7 +436,7 @@ impl Wavefront {
         };
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
-            node: self.nodes.len() as u32,
+            node,
             p: surf.p,
             origin: surf.origin(ng),
             ng,
