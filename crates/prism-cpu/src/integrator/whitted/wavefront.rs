@@ -535,8 +535,11 @@ impl Wavefront {
     /// Every node's radiance from its children's, last level first, with the expressions of
     /// [`Whitted::trace`]; `emits` whether the world has emission.
     fn combine(&mut self, emits: bool) {
-        self.radiance.clear();
-        self.radiance.resize(self.nodes.len(), Rgb::BLACK);
+        // Not refilled: each entry is written before it is read (a node's children belong to
+        // the level after it, combined first).
+        if self.radiance.len() < self.nodes.len() {
+            self.radiance.resize(self.nodes.len(), Rgb::BLACK);
+        }
         for (level, &(start, _)) in self.levels.iter().enumerate().rev() {
             let (start, end) = (start as usize, self.nodes.len());
             let (end, reflected) = match self.levels.get(level + 1) {
