@@ -3,6 +3,7 @@
 //! deterministic tiles.
 
 pub mod accel;
+mod batch_query;
 pub mod camera;
 pub mod cutout;
 pub mod emitters;
@@ -71,6 +72,9 @@ pub struct CpuCore {
     world: Option<World>,
     pools: Vec<(usize, rayon::ThreadPool)>,
     stats: CoreStats,
+    /// Whether the Whitted integrator is traced breadth first where the world allows
+    /// ([`CpuCore::set_wavefront`]).
+    wavefront: bool,
 }
 
 impl Default for CpuCore {
@@ -99,7 +103,27 @@ impl CpuCore {
             world: None,
             pools: Vec::new(),
             stats: CoreStats::default(),
+            wavefront: true,
         }
+    }
+
+    /// Whether the Whitted integrator traces batches of camera rays breadth first
+    /// ([`integrator::whitted::Wavefront`]) where the world allows it: on by default. Off,
+    /// every pixel takes the recursive trace — the same image and statistics bit for bit;
+    /// for the tests that check so, and for measuring one against the other.
+    pub fn set_wavefront(&mut self, on: bool) {
+        self.wavefront = on;
+    }
+
+    /// Whether a render of the current scene under `settings` traces breadth first: the
+    /// Whitted integrator, [`CpuCore::set_wavefront`] on, and a world the wavefront takes
+    /// ([`integrator::whitted::Whitted::breadth_first`]). Assembles the world if needed.
+    pub fn traces_breadth_first(&mut self, settings: &RenderSettings) -> Result<bool, CoreError> {
+        let on = self.wavefront;
+        let world = self.world()?;
+        Ok(on
+            && settings.integrator == prism_core::IntegratorKind::Whitted
+            && integrator::whitted::Whitted::new(world, settings).breadth_first())
     }
 
     /// The world, assembled from the copies when something changed since the last render.
@@ -519,7 +543,9 @@ impl RenderCore for CpuCore {
             .find(|(n, _)| *n == threads)
             .expect("made by pool()")
             .1;
-        let traced = pool.install(|| render::render_pass(world, &view, settings, frame, progress));
+        let traced = pool.install(|| {
+            render::render_pass(world, &view, settings, self.wavefront, frame, progress)
+        });
         self.stats = CoreStats {
             rays: traced.rays,
             max_depth_reached: traced.max_depth_reached,
