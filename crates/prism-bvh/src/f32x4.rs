@@ -86,6 +86,11 @@ impl F32x4 {
     pub fn ge(self, b: Self) -> Mask4 {
         sse!(Mask4(Self(_mm_cmpge_ps(self.0, b.0))))
     }
+    /// Lane-wise `a == b` (false where either is NaN; `−0 == +0`).
+    #[inline(always)]
+    pub fn eq(self, b: Self) -> Mask4 {
+        sse!(Mask4(Self(_mm_cmpeq_ps(self.0, b.0))))
+    }
     /// Per lane `if a > b { a } else { b }` (`maxps`): a NaN lane of `a` gives `b`'s lane,
     /// as the scalar `if x > acc { acc = x }` of a running maximum ignores a NaN `x`.
     #[inline(always)]
@@ -185,6 +190,21 @@ impl Mask4 {
     pub fn any(self) -> bool {
         sse!(_mm_movemask_ps(self.0.0) != 0)
     }
+    /// Bit `i` set where the mask holds in lane `i` (`movmskps`).
+    #[inline(always)]
+    pub fn bitmask(self) -> u32 {
+        sse!(_mm_movemask_ps(self.0.0) as u32)
+    }
+    /// The mask that holds in lane `i` where bit `i` of `bits` is set (the inverse of
+    /// [`Mask4::bitmask`]; higher bits are ignored).
+    #[inline(always)]
+    pub fn from_bitmask(bits: u32) -> Self {
+        sse!(
+            let lane_bits = _mm_setr_epi32(1, 2, 4, 8);
+            let set = _mm_and_si128(_mm_set1_epi32(bits as i32), lane_bits);
+            Self(F32x4(_mm_castsi128_ps(_mm_cmpeq_epi32(set, lane_bits))))
+        )
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -234,6 +254,11 @@ impl F32x4 {
     #[inline(always)]
     pub fn ge(self, b: Self) -> Mask4 {
         self.cmp(b, |x, y| x >= y)
+    }
+    /// Lane-wise `a == b` (false where either is NaN; `−0 == +0`).
+    #[inline(always)]
+    pub fn eq(self, b: Self) -> Mask4 {
+        self.cmp(b, |x, y| x == y)
     }
     /// Per lane `if a > b { a } else { b }`: a NaN lane of `a` gives `b`'s lane, as the
     /// scalar `if x > acc { acc = x }` of a running maximum ignores a NaN `x`.
@@ -346,6 +371,22 @@ impl Mask4 {
     pub fn any(self) -> bool {
         self.bits().iter().any(|&b| b != 0)
     }
+    /// The mask that holds in lane `i` where bit `i` of `bits` is set (the inverse of
+    /// [`Mask4::bitmask`]; higher bits are ignored).
+    #[inline(always)]
+    pub fn from_bitmask(bits: u32) -> Self {
+        Self::from_bits(std::array::from_fn(|i| {
+            if bits >> i & 1 != 0 { u32::MAX } else { 0 }
+        }))
+    }
+    /// Bit `i` set where the mask holds in lane `i`.
+    #[inline(always)]
+    pub fn bitmask(self) -> u32 {
+        self.bits()
+            .iter()
+            .enumerate()
+            .fold(0, |m, (i, &b)| m | u32::from(b != 0) << i)
+    }
 }
 
 /// Lane-wise IEEE arithmetic, `+ − · /` and negation.
@@ -425,6 +466,14 @@ mod tests {
         assert!(!a.gt(b).and_not(a.gt(b)).any());
         assert!(a.gt(b).and_not(a.lt(b)).any());
         assert_eq!(F32x4::new([3.0, 1.0, 2.0, 1.0]).min_lane(), (1.0, 1));
+        // `eq`: NaN equals nothing, the two zeros each other; `bitmask`: lane i is bit i.
+        let z = F32x4::new([0.0, -0.0, f32::NAN, 1.0]);
+        assert_eq!(z.eq(F32x4::splat(0.0)).bitmask(), 0b0011);
+        assert_eq!(z.eq(z).bitmask(), 0b1011);
+        assert_eq!(a.gt(b).bitmask(), 0b0101);
+        for bits in 0..16 {
+            assert_eq!(Mask4::from_bitmask(bits).bitmask(), bits);
+        }
         assert_eq!(F32x4::new([5.0, 5.0, 5.0, 4.0]).min_lane(), (4.0, 3));
         let nan = F32x4::new([f32::NAN, 2.0, -1.0, f32::NAN]);
         let acc = F32x4::new([0.5, 1.0, 0.0, -3.0]);

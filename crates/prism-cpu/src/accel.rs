@@ -105,6 +105,15 @@ impl MeshAccel {
         self.bvh.group_any_hit(0, &w, ray.t_max)
     }
 
+    /// For a one-group mesh, that group and the mesh's triangle index of each of its lanes
+    /// (the batched queries test it across rays, [`crate::batch_query`]); `None` for a mesh
+    /// that keeps its BVH8.
+    #[inline(always)]
+    pub(crate) fn direct_group(&self) -> Option<(&prism_bvh::Tri4, &[u32; 4])> {
+        self.direct
+            .then(|| (&self.bvh.groups()[0], &self.bvh.group_prims()[0]))
+    }
+
     /// Object-space bounds.
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(self.triangles.iter().flatten().copied())
@@ -458,6 +467,40 @@ impl SceneAccel {
     /// The mesh of instance `instance`.
     pub fn instance_mesh(&self, instance: usize) -> &MeshAccel {
         &self.instances[instance].mesh
+    }
+
+    /// The flat top level, when the queries use one (a still scene of few items).
+    #[inline(always)]
+    pub(crate) fn flat_top(&self) -> Option<&FlatTop> {
+        self.flat.as_ref()
+    }
+
+    /// For a still instance given in world space (identity transform) of a solid one-group
+    /// mesh: [`MeshAccel::direct_group`] and the instance's first primitive id. Such an
+    /// instance is what [`FlatItems::closest`] tests with the world ray itself.
+    #[inline(always)]
+    pub(crate) fn direct_instance(
+        &self,
+        instance: u32,
+    ) -> Option<(&prism_bvh::Tri4, &[u32; 4], u32)> {
+        let placed = &self.instances[instance as usize];
+        if placed.object_from_world.is_some() || placed.cutout.is_some() || placed.motion.is_some()
+        {
+            return None;
+        }
+        let (group, prims) = placed.mesh.direct_group()?;
+        Some((group, prims, placed.first_prim))
+    }
+
+    /// The unbounded shapes (infinite planes: `(shape index, point, normal)`), in the order
+    /// the queries test them after the top level.
+    pub(crate) fn planes(&self) -> impl Iterator<Item = (u32, Vec3, Vec3)> + '_ {
+        self.unbounded_shapes
+            .iter()
+            .filter_map(|&s| match self.shapes[s as usize] {
+                ShapeGeometry::Plane { point, normal } => Some((s, point, normal)),
+                _ => None,
+            })
     }
 
     /// Whether anything (an instance or a shape) moves.

@@ -115,14 +115,16 @@ impl SphereLanes {
     }
 }
 
-/// A ray's origin, direction and `a = dir·dir` in every lane.
-struct LaneRay {
-    ox: F32x4,
-    oy: F32x4,
-    oz: F32x4,
-    dx: F32x4,
-    dy: F32x4,
-    dz: F32x4,
+/// A ray's origin, direction and `a = dir·dir` in every lane, or (for the batched queries,
+/// [`RayLanes`]) four rays, one per lane.
+pub(crate) struct LaneRay {
+    pub(crate) ox: F32x4,
+    pub(crate) oy: F32x4,
+    pub(crate) oz: F32x4,
+    pub(crate) dx: F32x4,
+    pub(crate) dy: F32x4,
+    pub(crate) dz: F32x4,
+    /// `dir·dir`: `(dx·dx + dy·dy) + dz·dz`, as [`Vec3::length_squared`] sums it.
     a: F32x4,
 }
 
@@ -175,6 +177,9 @@ struct Boxed {
     min: F32x4,
     max: F32x4,
     item: FlatItem,
+    /// The same bounds as scalars, for the slab test of four rays at once
+    /// ([`RayLanes::entered`]).
+    bounds: Aabb,
 }
 
 /// The flat top level: spheres in lane groups, the other items behind their boxes.
@@ -182,6 +187,9 @@ struct Boxed {
 pub struct FlatTop {
     spheres: Vec<SphereLanes>,
     others: Vec<Boxed>,
+    /// Every sphere alone in all four lanes, in scene order, with its shape index: the
+    /// sphere test of four rays at once ([`FlatTop::closest_sphere_lanes`]).
+    broadcast: Vec<(u32, SphereLanes)>,
 }
 
 /// A ray prepared for the slab tests of [`FlatTop`] (octant form, as `prism_bvh::raybox`),
@@ -246,6 +254,7 @@ impl FlatTop {
         if spheres.len() + others.len() > MAX_FLAT_ITEMS {
             return None;
         }
+        let spheres_in_order = spheres;
         let spheres = spheres.chunks(LANES).map(SphereLanes::new).collect();
         let others = others
             .iter()
@@ -253,9 +262,18 @@ impl FlatTop {
                 min: F32x4::new([b.min.x, b.min.y, b.min.z, f32::NAN]),
                 max: F32x4::new([b.max.x, b.max.y, b.max.z, f32::NAN]),
                 item,
+                bounds: b,
             })
             .collect();
-        Some(Self { spheres, others })
+        let broadcast = spheres_in_order
+            .iter()
+            .map(|&s| (s.0, SphereLanes::new(&[s; LANES])))
+            .collect();
+        Some(Self {
+            spheres,
+            others,
+            broadcast,
+        })
     }
 
     /// The nearest hit in `(0, ray.t_max)`: a sphere becomes `items.sphere(shape, t)`; every
@@ -341,6 +359,129 @@ impl FlatTop {
     }
 }
 
+/// Four rays, one per SIMD lane: what the batched queries ([`crate::batch_query`]) test the
+/// flat top level's items with. Each lane computes what the one-ray queries compute for its
+/// ray, operation for operation.
+pub(crate) struct RayLanes {
+    /// Origins, directions and `dir·dir`.
+    pub(crate) ray: LaneRay,
+    /// The rays' own `t_max`.
+    pub(crate) t_max: F32x4,
+    /// `1/dir` per axis ([`SlabRay`]'s reciprocals, the same divisions).
+    inv: [F32x4; 3],
+    /// Per axis, the lanes whose direction has its sign bit set ([`SlabRay`]'s `neg`).
+    neg: [Mask4; 3],
+}
+
+impl RayLanes {
+    /// Lane `i` holds `rays[i]`.
+    #[inline(always)]
+    pub(crate) fn new(rays: &[Ray; LANES]) -> Self {
+        let lane =
+            |f: fn(&Ray) -> f32| F32x4::new([f(&rays[0]), f(&rays[1]), f(&rays[2]), f(&rays[3])]);
+        let (dx, dy, dz) = (lane(|r| r.dir.x), lane(|r| r.dir.y), lane(|r| r.dir.z));
+        let one = F32x4::splat(1.0);
+        Self {
+            ray: LaneRay {
+                ox: lane(|r| r.origin.x),
+                oy: lane(|r| r.origin.y),
+                oz: lane(|r| r.origin.z),
+                dx,
+                dy,
+                dz,
+                a: dx * dx + dy * dy + dz * dz,
+            },
+            t_max: lane(|r| r.t_max),
+            inv: [one / dx, one / dy, one / dz],
+            neg: [dx.sign_mask(), dy.sign_mask(), dz.sign_mask()],
+        }
+    }
+
+    /// Per lane, whether its ray enters `b` before the lane's `t_max`: [`SlabRay::hits`] for
+    /// each ray. The same slab distances from the same operations; `t0` is the largest of `0`
+    /// and the non-NaN near distances and `t1` the smallest of `t_max` and the non-NaN far
+    /// ones, as there (which distance is folded in first cannot change the value: no NaN
+    /// reaches a comparison that keeps it, and a `±0` tie gives the same `t0 ≤ t1·(1+16ε)`).
+    #[inline(always)]
+    fn entered(&self, b: &Aabb, t_max: F32x4) -> Mask4 {
+        let r = &self.ray;
+        let (min, max) = (b.min.to_array(), b.max.to_array());
+        let o = [r.ox, r.oy, r.oz];
+        let mut t0 = F32x4::splat(0.0);
+        let mut t1 = t_max;
+        for k in 0..3 {
+            let lo = (F32x4::splat(min[k]) - o[k]) * self.inv[k];
+            let hi = (F32x4::splat(max[k]) - o[k]) * self.inv[k];
+            let (near, far) = (self.neg[k].select(hi, lo), self.neg[k].select(lo, hi));
+            t0 = near.greater_or(t0);
+            t1 = far.less_or(t1);
+        }
+        (t1 * F32x4::splat(ROBUST_FAR)).ge(t0)
+    }
+}
+
+/// The flat top level's queries of four rays at once: the pieces [`crate::batch_query`]
+/// puts together in the one-ray queries' order.
+impl FlatTop {
+    /// Per lane, the nearest sphere hit of its ray in `(0, t_max)` and the sphere's
+    /// primitive id `first_shape_prim + shape index` (as `f32` bits): `t_max` and `u32::MAX`
+    /// where no sphere is hit. The spheres in
+    /// scene order, a later one winning only with a strictly smaller `t`: in each lane what
+    /// [`FlatTop::closest_hit`]'s sphere groups find (the first lane of a group on a tie,
+    /// the earlier group across groups), each `t` from [`SphereLanes::intersect`].
+    #[inline(always)]
+    pub(crate) fn closest_sphere_lanes(
+        &self,
+        r: &RayLanes,
+        first_shape_prim: u32,
+    ) -> (F32x4, F32x4) {
+        let mut t = r.t_max;
+        let mut shape = F32x4::splat(f32::from_bits(u32::MAX));
+        for (s, sphere) in &self.broadcast {
+            let ts = sphere.intersect(&r.ray, r.t_max);
+            let nearer = ts.lt(t);
+            t = nearer.select(ts, t);
+            let prim = first_shape_prim.wrapping_add(*s);
+            shape = nearer.select(F32x4::splat(f32::from_bits(prim)), shape);
+        }
+        (t, shape)
+    }
+
+    /// Bit `i` set where some sphere lies on ray `i` in `(0, t_max)`, as in
+    /// [`FlatTop::any_hit`]; stops once every lane of `lanes` is (only those bits count).
+    #[inline(always)]
+    pub(crate) fn any_sphere_lanes(&self, r: &RayLanes, lanes: u32) -> u32 {
+        let inf = F32x4::splat(f32::INFINITY);
+        let mut blocked = 0;
+        for (_, sphere) in &self.broadcast {
+            blocked |= sphere.intersect(&r.ray, r.t_max).lt(inf).bitmask();
+            if blocked & lanes == lanes {
+                break;
+            }
+        }
+        blocked
+    }
+
+    /// The items other than spheres, in the order [`FlatTop::closest_hit`] tests them, each
+    /// with the bits of the lanes whose ray enters its box before the lane's `t_max`
+    /// ([`SlabRay::entered`] per lane).
+    #[inline(always)]
+    pub(crate) fn entered_lanes(
+        &self,
+        r: &RayLanes,
+        t_max: F32x4,
+    ) -> impl Iterator<Item = (FlatItem, u32)> {
+        self.others
+            .iter()
+            .map(move |b| (b.item, r.entered(&b.bounds, t_max).bitmask()))
+    }
+
+    /// Whether there are items other than spheres.
+    pub(crate) fn has_others(&self) -> bool {
+        !self.others.is_empty()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -403,6 +544,7 @@ mod tests {
                 min: F32x4::new([min.x, min.y, min.z, f32::NAN]),
                 max: F32x4::new([max.x, max.y, max.z, f32::NAN]),
                 item: FlatItem::Shape(0),
+                bounds: Aabb::new(min, max),
             };
             prop_assert_eq!(
                 SlabRay::new(&ray).hits(&b, t_max),

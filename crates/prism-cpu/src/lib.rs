@@ -3,6 +3,7 @@
 //! deterministic tiles.
 
 pub mod accel;
+mod batch_query;
 pub mod camera;
 pub mod cutout;
 pub mod emitters;
