@@ -40,11 +40,12 @@ impl SceneAccel {
             }
             return;
         };
-        for (rays, hits) in rays.chunks(LANES).zip(hits.chunks_mut(LANES)) {
-            let (quad, active) = padded(rays);
-            let found = self.closest4(flat, &quad, active);
-            hits.copy_from_slice(&found[..rays.len()]);
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (just detected), all `closest_hits_avx2` requires.
+            return unsafe { self.closest_hits_avx2(flat, rays, hits) };
         }
+        self.closest_hits_lanes(flat, rays, hits);
     }
 
     /// `blocked[i] = self.any_hit(&rays[i])` for every `i`.
@@ -58,12 +59,67 @@ impl SceneAccel {
             }
             return;
         };
-        for (rays, blocked) in rays.chunks(LANES).zip(blocked.chunks_mut(LANES)) {
-            let (quad, active) = padded(rays);
-            let bits = self.any4(flat, &quad, active);
-            for (i, b) in blocked.iter_mut().enumerate() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: as in `closest_hits`.
+            return unsafe { self.any_hits_avx2(flat, rays, blocked) };
+        }
+        self.any_hits_lanes(flat, rays, blocked);
+    }
+
+    /// [`SceneAccel::closest_hits_lanes`] compiled for AVX2: the same SSE operations in VEX
+    /// form (three operands, no register copies) and the lane selects as `blendvps`; the
+    /// same IEEE results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn closest_hits_avx2(&self, flat: &FlatTop, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        self.closest_hits_lanes(flat, rays, hits);
+    }
+
+    /// [`SceneAccel::any_hits_lanes`] compiled for AVX2 (see `closest_hits_avx2`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn any_hits_avx2(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
+        self.any_hits_lanes(flat, rays, blocked);
+    }
+
+    /// The closest hits through the flat top level, four rays at a time (a last group of
+    /// fewer padded with copies of its last ray).
+    #[inline(always)]
+    fn closest_hits_lanes(&self, flat: &FlatTop, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        let mut ray_quads = rays.chunks_exact(LANES);
+        let mut hit_quads = hits.chunks_exact_mut(LANES);
+        for (quad, out) in (&mut ray_quads).zip(&mut hit_quads) {
+            let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
+            let found = self.closest4(flat, quad, 0b1111);
+            out.copy_from_slice(&found);
+        }
+        let (rest, out) = (ray_quads.remainder(), hit_quads.into_remainder());
+        if !rest.is_empty() {
+            let (quad, active) = padded(rest);
+            let found = self.closest4(flat, &quad, active);
+            out.copy_from_slice(&found[..rest.len()]);
+        }
+    }
+
+    /// The occlusion of each ray through the flat top level, four rays at a time.
+    #[inline(always)]
+    fn any_hits_lanes(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
+        let mut ray_quads = rays.chunks_exact(LANES);
+        let mut out_quads = blocked.chunks_exact_mut(LANES);
+        let write = |out: &mut [bool], bits: u32| {
+            for (i, b) in out.iter_mut().enumerate() {
                 *b = bits >> i & 1 != 0;
             }
+        };
+        for (quad, out) in (&mut ray_quads).zip(&mut out_quads) {
+            let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
+            write(out, self.any4(flat, quad, 0b1111));
+        }
+        let (rest, out) = (ray_quads.remainder(), out_quads.into_remainder());
+        if !rest.is_empty() {
+            let (quad, active) = padded(rest);
+            write(out, self.any4(flat, &quad, active));
         }
     }
 
@@ -93,13 +149,12 @@ impl SceneAccel {
                     && let Some((group, prims, first)) = self.direct_instance(i)
                 {
                     let w = watertight.get_or_insert_with(|| WatertightLanes::new(&r));
-                    let before = best;
                     let redo = w.closest(group, prims, first, lanes, &mut best);
                     if redo != 0 {
-                        best = self.closest_per_ray(item, rays, redo, before, best);
+                        best = self.closest_per_ray(item, rays, redo, best);
                     }
                 } else {
-                    best = self.closest_per_ray(item, rays, lanes, best, best);
+                    best = self.closest_per_ray(item, rays, lanes, best);
                 }
             }
         }
@@ -133,8 +188,8 @@ impl SceneAccel {
         })
     }
 
-    /// `best` with the lanes of `lanes` replaced by the one-ray test of `item` on their rays
-    /// against `from`'s closest hit (the answer kept where the item is not nearer): the
+    /// `best` with the lanes of `lanes` given the one-ray test of `item` on their rays
+    /// below their closest hit so far (which stays where the item is not nearer): the
     /// per-lane path of the items the lanes do not test, and the lanes a triangle's zero edge
     /// function sends back.
     #[inline(never)]
@@ -143,22 +198,21 @@ impl SceneAccel {
         item: FlatItem,
         rays: &[Ray; LANES],
         lanes: u32,
-        from: Best4,
         best: Best4,
     ) -> Best4 {
         let mut out = best.lanes();
-        let from = from.lanes();
         let mut m = lanes;
         while m != 0 {
             let lane = m.trailing_zeros() as usize;
             m &= m - 1;
-            let t_max = from[0][lane];
-            let hit = match self.closest(item, &rays[lane], t_max) {
-                Some((t, h)) if t < t_max => [h.t, f32::from_bits(h.prim), h.b1, h.b2],
-                _ => from.map(|row| row[lane]),
-            };
-            for (row, v) in out.iter_mut().zip(hit) {
-                row[lane] = v;
+            let t_max = out[0][lane];
+            if let Some((t, h)) = self.closest(item, &rays[lane], t_max)
+                && t < t_max
+            {
+                let hit = [h.t, f32::from_bits(h.prim), h.b1, h.b2];
+                for (row, v) in out.iter_mut().zip(hit) {
+                    row[lane] = v;
+                }
             }
         }
         Best4::from_lanes(out)
@@ -310,7 +364,34 @@ impl WatertightLanes {
         let x_over_y = ax.gt(ay);
         let kz0 = x_over_y.and(ax.gt(az));
         let kz1 = ay.gt(az).and_not(x_over_y);
-        // The `(kz + 1) % 3`, `(kz + 2) % 3` and `kz` coordinates of a vector.
+        let uniform = |m: u32| m == 0 || m == 0b1111;
+        let (b0, b1) = (kz0.bitmask(), kz1.bitmask());
+        if uniform(b0) && uniform(b1) {
+            // One `kz` for the four rays (the usual case: neighbouring rays): the axes are
+            // picked by index, with no lane selects.
+            let kz = if b0 != 0 {
+                0
+            } else if b1 != 0 {
+                1
+            } else {
+                2
+            };
+            let (d, o) = ([r.dx, r.dy, r.dz], [r.ox, r.oy, r.oz]);
+            let dz = d[kz];
+            let swap = dz.lt(zero).bitmask();
+            if uniform(swap) {
+                let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+                let (kx, ky) = if swap != 0 { (ky, kx) } else { (kx, ky) };
+                return Self {
+                    o: [o[kx], o[ky], o[kz]],
+                    sx: d[kx] / dz,
+                    sy: d[ky] / dz,
+                    sz: F32x4::splat(1.0) / dz,
+                    axes: Axes::Shared([kx, ky, kz]),
+                };
+            }
+        }
+        // The `(kz + 1) % 3`, `(kz + 2) % 3` and `kz` coordinates of a vector, per lane.
         let cyclic = |x: F32x4, y: F32x4, z: F32x4| {
             (
                 kz0.select(y, kz1.select(z, x)),
@@ -322,30 +403,12 @@ impl WatertightLanes {
         let swap = dz.lt(zero);
         let (dx, dy) = (swap.select(d2, d1), swap.select(d1, d2));
         let (o1, o2, oz) = cyclic(r.ox, r.oy, r.oz);
-        let axes = match (kz0.bitmask(), kz1.bitmask(), swap.bitmask()) {
-            (a, b, s)
-                if matches!(a, 0 | 0b1111)
-                    && matches!(b, 0 | 0b1111)
-                    && matches!(s, 0 | 0b1111) =>
-            {
-                let kz = if a != 0 {
-                    0
-                } else if b != 0 {
-                    1
-                } else {
-                    2
-                };
-                let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
-                Axes::Shared(if s != 0 { [ky, kx, kz] } else { [kx, ky, kz] })
-            }
-            _ => Axes::Mixed { kz0, kz1, swap },
-        };
         Self {
             o: [swap.select(o2, o1), swap.select(o1, o2), oz],
             sx: dx / dz,
             sy: dy / dz,
             sz: F32x4::splat(1.0) / dz,
-            axes,
+            axes: Axes::Mixed { kz0, kz1, swap },
         }
     }
 
@@ -420,25 +483,24 @@ impl WatertightLanes {
     /// The triangles of a one-group mesh (`prims`: the mesh's triangle index of each lane of
     /// `g`, `first`: the instance's first primitive id) against the lanes `lanes` of `best`,
     /// in lane order, a later triangle winning only with a strictly smaller `t`: per lane
-    /// what `tri4::closest_scalar` returns. Gives back the lanes whose answer is not to be
-    /// trusted (a zero edge function), for the one-ray test.
+    /// what `tri4::closest_scalar` returns. Gives back the lanes where a triangle has a zero
+    /// edge function: from that triangle on such a lane is left as it was, for the one-ray
+    /// test of the whole mesh below its closest hit so far, which then finds what that test
+    /// would have found from the start (the earlier triangles, exact, are not below their own
+    /// best `t`, and a later one wins a tie against them in neither).
     #[inline(always)]
     fn closest(&self, g: &Tri4, prims: &[u32; 4], first: u32, lanes: u32, best: &mut Best4) -> u32 {
-        let within = Mask4::from_bitmask(lanes);
         let mut redo = 0;
         for tri in 0..real_lanes(prims) {
-            let Some(h) = self.triangle(g, tri, best.t, lanes) else {
+            let Some(h) = self.triangle(g, tri, best.t, lanes & !redo) else {
                 continue;
             };
             redo |= h.zero;
-            let prim = F32x4::splat(f32::from_bits(first.wrapping_add(prims[tri])));
-            best.take(
-                h.hit.and(within),
-                h.t,
-                prim,
-                h.v * h.inv_det,
-                h.w * h.inv_det,
-            );
+            let take = h.hit.and(Mask4::from_bitmask(lanes & !redo));
+            if take.any() {
+                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(prims[tri])));
+                best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
+            }
         }
         redo
     }
@@ -468,4 +530,307 @@ impl WatertightLanes {
 #[inline(always)]
 fn real_lanes(prims: &[u32; 4]) -> usize {
     (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::accel::{Hit, MeshAccel, SceneAccel};
+    use prism_core::ShapeGeometry;
+    use prism_math::{Mat4, Quat, Ray, Vec3};
+    use proptest::prelude::*;
+    use std::sync::Arc;
+
+    fn bits(h: Option<Hit>) -> Option<(u32, u32, u32, u32)> {
+        h.map(|h| (h.t.to_bits(), h.prim, h.b1.to_bits(), h.b2.to_bits()))
+    }
+
+    /// Checks the batched queries against the one-ray ones on `rays` cut into batches of
+    /// every length 0..=9 (from each of the first four offsets, so that every ray sits in
+    /// every lane) and on the whole slice.
+    fn check(accel: &SceneAccel, rays: &[Ray]) -> Result<(), TestCaseError> {
+        let want: Vec<_> = rays.iter().map(|r| bits(accel.closest_hit(r))).collect();
+        let want_any: Vec<_> = rays.iter().map(|r| accel.any_hit(r)).collect();
+        let mut slices = vec![(0, rays.len())];
+        for start in 0..4.min(rays.len() + 1) {
+            for len in 0..=9.min(rays.len() - start) {
+                slices.push((start, start + len));
+            }
+        }
+        for (a, b) in slices {
+            let mut hits = vec![None; b - a];
+            accel.closest_hits(&rays[a..b], &mut hits);
+            let got: Vec<_> = hits.into_iter().map(bits).collect();
+            prop_assert_eq!(&got[..], &want[a..b], "closest, rays {}..{}", a, b);
+            let mut blocked = vec![false; b - a];
+            accel.any_hits(&rays[a..b], &mut blocked);
+            prop_assert_eq!(&blocked[..], &want_any[a..b], "any, rays {}..{}", a, b);
+            // The lanes compiled for the baseline target too (what `closest_hits` runs
+            // without AVX2).
+            if let Some(flat) = accel.flat_top() {
+                let mut hits = vec![None; b - a];
+                accel.closest_hits_lanes(flat, &rays[a..b], &mut hits);
+                let got: Vec<_> = hits.into_iter().map(bits).collect();
+                prop_assert_eq!(&got[..], &want[a..b], "baseline closest, rays {}..{}", a, b);
+                let mut blocked = vec![false; b - a];
+                accel.any_hits_lanes(flat, &rays[a..b], &mut blocked);
+                prop_assert_eq!(
+                    &blocked[..],
+                    &want_any[a..b],
+                    "baseline any, rays {}..{}",
+                    a,
+                    b
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn quad(s: f32, y: f32) -> Vec<[Vec3; 3]> {
+        let c = [(-s, -s), (s, -s), (s, s), (-s, s)].map(|(x, z)| Vec3::new(x, y, z));
+        vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+    }
+
+    /// A world of `spheres`, the floor quad (twice when `twin_floor`: exact ties between
+    /// items), small `meshes` and, when `plane`, a plane; all in world space, so that the
+    /// flat top level's lane kernels test all of it.
+    fn world(
+        spheres: &[(Vec3, f32)],
+        twin_floor: bool,
+        meshes: &[Vec<[Vec3; 3]>],
+        plane: Option<Vec3>,
+    ) -> SceneAccel {
+        let floor = Arc::new(MeshAccel::build(quad(6.0, 0.0)).unwrap());
+        let mut instances = vec![(Arc::clone(&floor), Mat4::IDENTITY)];
+        if twin_floor {
+            instances.push((floor, Mat4::IDENTITY));
+        }
+        for m in meshes {
+            instances.push((
+                Arc::new(MeshAccel::build(m.clone()).unwrap()),
+                Mat4::IDENTITY,
+            ));
+        }
+        let mut shapes: Vec<ShapeGeometry> = spheres
+            .iter()
+            .map(|&(center, radius)| ShapeGeometry::Sphere { center, radius })
+            .collect();
+        if let Some(normal) = plane {
+            shapes.push(ShapeGeometry::Plane {
+                point: Vec3::new(0.0, -0.5, 0.0),
+                normal,
+            });
+        }
+        SceneAccel::build(&instances, shapes).unwrap()
+    }
+
+    fn vec3(r: f32) -> impl Strategy<Value = Vec3> {
+        (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
+    /// Spheres overlapping, tiny, huge, and sometimes one repeated (an exact tie).
+    fn spheres() -> impl Strategy<Value = Vec<(Vec3, f32)>> {
+        let radius = prop_oneof![1e-3f32..1e-2, 0.1f32..2.0, 50.0f32..200.0];
+        (
+            prop::collection::vec((vec3(4.0), radius), 0..6),
+            any::<bool>(),
+        )
+            .prop_map(|(mut s, twin)| {
+                if twin && !s.is_empty() {
+                    s.push(s[0]);
+                }
+                s
+            })
+    }
+
+    /// One to four loose triangles, or a quad (triangles sharing an edge).
+    fn mesh() -> impl Strategy<Value = Vec<[Vec3; 3]>> {
+        let loose = prop::collection::vec((vec3(3.0), vec3(3.0), vec3(3.0)), 1..=4)
+            .prop_map(|t| t.into_iter().map(|(a, b, c)| [a, b, c]).collect());
+        let tilted = (0.2f32..3.0, -2.0f32..2.0).prop_map(|(s, y)| quad(s, y));
+        prop_oneof![loose, tilted]
+    }
+
+    /// A direction: random, along an axis, with zero components, or in the floor's plane.
+    fn dir() -> impl Strategy<Value = Vec3> {
+        let axis = (0usize..3, any::<bool>()).prop_map(|(k, neg)| {
+            let mut d = [0.0f32; 3];
+            d[k] = if neg { -1.0 } else { 1.0 };
+            Vec3::from_array(d)
+        });
+        let zeros = (vec3(1.0), 0usize..3, any::<bool>()).prop_map(|(v, k, neg)| {
+            let mut d = v.to_array();
+            d[k] = if neg { -0.0 } else { 0.0 };
+            Vec3::from_array(d)
+        });
+        prop_oneof![vec3(1.0), axis, zeros]
+    }
+
+    /// How a ray of the test is made from the world's spheres.
+    #[derive(Clone, Debug)]
+    enum Aim {
+        /// From `origin` along `dir`.
+        Free(Vec3, Vec3),
+        /// From a point of sphere `i`'s surface (or, with no sphere, the floor).
+        OffSurface(usize, Vec3, Vec3),
+        /// At sphere `i`'s centre from `origin` (inside it, for a large sphere).
+        AtCentre(usize, Vec3),
+        /// Along the floor's plane, at height 0, in direction `(x, 0, z)`.
+        Grazing(Vec3, f32, f32),
+    }
+
+    fn aim() -> impl Strategy<Value = Aim> {
+        prop_oneof![
+            (vec3(8.0), dir()).prop_map(|(o, d)| Aim::Free(o, d)),
+            (0usize..8, vec3(1.0), dir()).prop_map(|(i, n, d)| Aim::OffSurface(i, n, d)),
+            (0usize..8, vec3(8.0)).prop_map(|(i, o)| Aim::AtCentre(i, o)),
+            (vec3(8.0), -1.0f32..1.0, -1.0f32..1.0).prop_map(|(o, x, z)| Aim::Grazing(o, x, z)),
+        ]
+    }
+
+    fn ray(aim: &Aim, spheres: &[(Vec3, f32)], t_max: f32) -> Option<Ray> {
+        let (origin, dir) = match *aim {
+            Aim::Free(o, d) => (o, d),
+            Aim::OffSurface(i, n, d) => {
+                let n = n.try_normalize()?;
+                match spheres.get(i % spheres.len().max(1)) {
+                    Some(&(c, r)) => (c + r * n, d),
+                    None => (Vec3::new(n.x * 4.0, 0.0, n.z * 4.0), d),
+                }
+            }
+            Aim::AtCentre(i, o) => {
+                let &(c, _) = spheres.get(i % spheres.len().max(1))?;
+                (o, c - o)
+            }
+            Aim::Grazing(o, x, z) => (Vec3::new(o.x, 0.0, o.z), Vec3::new(x, 0.0, z)),
+        };
+        (dir.length_squared() > 0.0).then(|| Ray::segment(origin, dir, t_max))
+    }
+
+    /// `n` rays near `base`: origins and directions nudged by a few parts in 10⁴ (neighbouring
+    /// camera rays, shadow rays toward one light), which mostly share their axis order.
+    fn bundle(base: Ray, n: usize, step: Vec3) -> Vec<Ray> {
+        (0..n)
+            .map(|i| {
+                let k = i as f32;
+                Ray {
+                    origin: base.origin + k * 1e-3 * step,
+                    dir: base.dir + k * 1e-4 * Vec3::new(step.z, step.x, step.y),
+                    ..base
+                }
+            })
+            .collect()
+    }
+
+    fn t_max() -> impl Strategy<Value = f32> {
+        prop_oneof![Just(f32::INFINITY), 1e-3f32..1.0, 1.0f32..20.0]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(192))]
+
+        /// Random worlds on the flat top level and rays of every kind: the batched queries
+        /// answer as the one-ray ones, bit for bit, in every batch length and lane.
+        #[test]
+        fn batched_queries_match_the_one_ray_queries(
+            spheres in spheres(),
+            twin_floor in any::<bool>(),
+            meshes in prop::collection::vec(mesh(), 0..3),
+            plane in prop::option::of(prop_oneof![Just(Vec3::Y), vec3(1.0)]),
+            aims in prop::collection::vec((aim(), t_max()), 0..24),
+            coherent in prop::option::of((aim(), vec3(1.0), 1usize..24)),
+        ) {
+            let accel = world(&spheres, twin_floor, &meshes, plane);
+            prop_assert!(accel.flat_top().is_some());
+            let mut rays: Vec<Ray> =
+                aims.iter().filter_map(|(a, t)| ray(a, &spheres, *t)).collect();
+            if let Some((a, step, n)) = coherent
+                && let Some(base) = ray(&a, &spheres, f32::INFINITY)
+            {
+                rays.extend(bundle(base, n, step));
+            }
+            check(&accel, &rays)?;
+        }
+
+        /// Items the lanes do not test (a BVH8 mesh, a placed instance, a box, a disk) are
+        /// tested ray by ray among the lane-tested ones, in their order; and a scene too
+        /// large for the flat top level takes the one-ray queries.
+        #[test]
+        fn items_tested_ray_by_ray_keep_their_place(
+            spheres in spheres(),
+            aims in prop::collection::vec((aim(), t_max()), 0..24),
+            many in any::<bool>(),
+        ) {
+            let grid: Vec<[Vec3; 3]> = (0..9)
+                .flat_map(|i| {
+                    let (x, z) = ((i % 3) as f32 - 1.5, (i / 3) as f32 - 1.5);
+                    let p = |dx: f32, dz: f32| Vec3::new(x + dx, 0.5 + 0.1 * x, z + dz);
+                    [[p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)], [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]]
+                })
+                .collect();
+            let grid = Arc::new(MeshAccel::build(grid).unwrap());
+            let floor = Arc::new(MeshAccel::build(quad(6.0, 0.0)).unwrap());
+            let placed = Mat4::from_scale_rotation_translation(
+                Vec3::splat(0.5),
+                Quat::from_rotation_x(1.1),
+                Vec3::new(1.0, 2.0, -1.0),
+            );
+            // The floor twice around the BVH mesh (ties on both sides of it), and placed.
+            let instances = [
+                (Arc::clone(&floor), Mat4::IDENTITY),
+                (grid, Mat4::IDENTITY),
+                (Arc::clone(&floor), Mat4::IDENTITY),
+                (floor, placed),
+            ];
+            let mut shapes: Vec<ShapeGeometry> = spheres
+                .iter()
+                .map(|&(center, radius)| ShapeGeometry::Sphere { center, radius })
+                .collect();
+            shapes.push(ShapeGeometry::Box {
+                min: Vec3::new(-3.0, 0.0, 1.0),
+                max: Vec3::new(-2.0, 1.5, 2.0),
+            });
+            shapes.push(ShapeGeometry::Disk {
+                center: Vec3::new(0.0, 3.0, -2.0),
+                normal: Vec3::new(0.0, 0.6, 0.8),
+                radius: 0.7,
+            });
+            if many {
+                shapes.extend((0..12).map(|i| ShapeGeometry::Sphere {
+                    center: Vec3::new(i as f32 - 6.0, 4.0, 0.0),
+                    radius: 0.4,
+                }));
+            }
+            let accel = SceneAccel::build(&instances, shapes).unwrap();
+            prop_assert_eq!(accel.flat_top().is_some(), !many);
+            let rays: Vec<Ray> = aims.iter().filter_map(|(a, t)| ray(a, &spheres, *t)).collect();
+            check(&accel, &rays)?;
+        }
+    }
+
+    /// Rays on the lanes' boundary cases: down onto the floor's shared diagonal (a zero edge
+    /// function, answered by the one-ray test), along the floor's plane, through a vertex,
+    /// and four rays whose axis orders all differ.
+    #[test]
+    fn edge_cases_match() {
+        let accel = world(&[(Vec3::new(0.0, 1.0, 0.0), 1.0)], true, &[], None);
+        let mut rays = Vec::new();
+        for s in [-0.75f32, -0.3, 0.0, 0.2, 0.6] {
+            rays.push(Ray::new(Vec3::new(s, 3.0, s), Vec3::NEG_Y));
+            rays.push(Ray::new(Vec3::new(s + 2.0, 3.0, s + 2.0), Vec3::NEG_Y));
+        }
+        rays.push(Ray::new(Vec3::new(-9.0, 0.0, 0.5), Vec3::X));
+        rays.push(Ray::new(Vec3::new(6.0, 5.0, 6.0), Vec3::NEG_Y));
+        rays.push(Ray::new(Vec3::new(0.0, 5.0, 0.0), Vec3::NEG_Y));
+        for d in [
+            Vec3::new(1.0, -0.5, 0.2),
+            Vec3::new(0.2, -1.0, 0.5),
+            Vec3::new(0.1, -0.5, -1.0),
+            Vec3::new(-1.0, -0.9, 0.3),
+        ] {
+            rays.push(Ray::new(Vec3::new(0.5, 4.0, 2.0), d));
+        }
+        check(&accel, &rays).unwrap();
+        let hits: Vec<_> = rays.iter().map(|r| accel.closest_hit(r)).collect();
+        assert!(hits.iter().filter(|h| h.is_some()).count() > rays.len() / 2);
+    }
 }

@@ -79,6 +79,14 @@ impl SphereLanes {
     ///   lane with `b² − a·c < −2⁻¹⁵·S` (512 `u·S`) has `disc < 0` in the exact test too.
     #[inline(always)]
     fn intersect(&self, r: &LaneRay, t_max: F32x4) -> F32x4 {
+        self.intersect_near(r, t_max)
+            .unwrap_or(F32x4::splat(f32::INFINITY))
+    }
+
+    /// [`SphereLanes::intersect`], `None` where the two conservative tests find that no
+    /// lane can hit (the caller then skips its own use of the lanes too).
+    #[inline(always)]
+    fn intersect_near(&self, r: &LaneRay, t_max: F32x4) -> Option<F32x4> {
         let zero = F32x4::splat(0.0);
         let inf = F32x4::splat(f32::INFINITY);
         // f = origin − centre; b = f·d (half of the quadratic's b); c = |f|² − r².
@@ -93,7 +101,7 @@ impl SphereLanes {
         let scale = b2 + r.a * (ff + self.r2);
         let near_line = (b2 - r.a * c).ge(scale * F32x4::splat(-1.0 / 32768.0));
         if !near_line.and_not(behind).any() {
-            return inf;
+            return None;
         }
         // l = f − (b/a)·d: the centre's offset from the ray line.
         let k = b / r.a;
@@ -111,7 +119,7 @@ impl SphereLanes {
         let near = lo.gt(zero).and(lo.lt(t_max));
         let far = hi.gt(zero).and(hi.lt(t_max));
         let t = near.select(lo, hi);
-        near.or(far).and(disc.ge(zero)).select(t, inf)
+        Some(near.or(far).and(disc.ge(zero)).select(t, inf))
     }
 }
 
@@ -438,7 +446,9 @@ impl FlatTop {
         let mut t = r.t_max;
         let mut shape = F32x4::splat(f32::from_bits(u32::MAX));
         for (s, sphere) in &self.broadcast {
-            let ts = sphere.intersect(&r.ray, r.t_max);
+            let Some(ts) = sphere.intersect_near(&r.ray, r.t_max) else {
+                continue;
+            };
             let nearer = ts.lt(t);
             t = nearer.select(ts, t);
             let prim = first_shape_prim.wrapping_add(*s);
@@ -454,7 +464,10 @@ impl FlatTop {
         let inf = F32x4::splat(f32::INFINITY);
         let mut blocked = 0;
         for (_, sphere) in &self.broadcast {
-            blocked |= sphere.intersect(&r.ray, r.t_max).lt(inf).bitmask();
+            let Some(ts) = sphere.intersect_near(&r.ray, r.t_max) else {
+                continue;
+            };
+            blocked |= ts.lt(inf).bitmask();
             if blocked & lanes == lanes {
                 break;
             }
