@@ -25,6 +25,7 @@
 //! Other instances get the ray in object space (`M⁻¹·o`, `M⁻¹·d`, the direction not
 //! renormalised, so `t` is the same parameter in both spaces).
 
+use crate::batch_query::DirectGroup;
 use crate::cutout::Cutout;
 use crate::flat_top::{FlatItem, FlatItems, FlatTop};
 use crate::motion_bounds::{MovingBounds, TimeSegment};
@@ -60,6 +61,8 @@ pub struct MeshAccel {
     /// that group is then tested directly (the 8-wide kernel's set-up and node test cost
     /// more than the triangles).
     direct: bool,
+    /// For a direct mesh, its group laid out for the batched queries.
+    lanes: Option<Box<DirectGroup>>,
 }
 
 impl MeshAccel {
@@ -67,10 +70,13 @@ impl MeshAccel {
     pub fn build(triangles: Vec<[Vec3; 3]>) -> Result<Self, BuildError> {
         let bvh = TriangleBvh8::new(&triangles, &TriangleBvh8::params())?;
         let direct = bvh.groups().len() == 1;
+        let lanes =
+            direct.then(|| Box::new(DirectGroup::new(&bvh.groups()[0], &bvh.group_prims()[0])));
         Ok(Self {
             triangles,
             bvh,
             direct,
+            lanes,
         })
     }
 
@@ -105,13 +111,11 @@ impl MeshAccel {
         self.bvh.group_any_hit(0, &w, ray.t_max)
     }
 
-    /// For a one-group mesh, that group and the mesh's triangle index of each of its lanes
-    /// (the batched queries test it across rays, [`crate::batch_query`]); `None` for a mesh
-    /// that keeps its BVH8.
+    /// For a one-group mesh, that group as the batched queries test it across rays
+    /// ([`crate::batch_query`]); `None` for a mesh that keeps its BVH8.
     #[inline(always)]
-    pub(crate) fn direct_group(&self) -> Option<(&prism_bvh::Tri4, &[u32; 4])> {
-        self.direct
-            .then(|| (&self.bvh.groups()[0], &self.bvh.group_prims()[0]))
+    pub(crate) fn direct_group(&self) -> Option<&DirectGroup> {
+        self.lanes.as_deref()
     }
 
     /// Object-space bounds.
@@ -479,17 +483,13 @@ impl SceneAccel {
     /// mesh: [`MeshAccel::direct_group`] and the instance's first primitive id. Such an
     /// instance is what [`FlatItems::closest`] tests with the world ray itself.
     #[inline(always)]
-    pub(crate) fn direct_instance(
-        &self,
-        instance: u32,
-    ) -> Option<(&prism_bvh::Tri4, &[u32; 4], u32)> {
+    pub(crate) fn direct_instance(&self, instance: u32) -> Option<(&DirectGroup, u32)> {
         let placed = &self.instances[instance as usize];
         if placed.object_from_world.is_some() || placed.cutout.is_some() || placed.motion.is_some()
         {
             return None;
         }
-        let (group, prims) = placed.mesh.direct_group()?;
-        Some((group, prims, placed.first_prim))
+        Some((placed.mesh.direct_group()?, placed.first_prim))
     }
 
     /// The unbounded shapes (infinite planes: `(shape index, point, normal)`), in the order

@@ -146,10 +146,10 @@ impl SceneAccel {
                     continue;
                 }
                 if let FlatItem::Instance(i) = item
-                    && let Some((group, prims, first)) = self.direct_instance(i)
+                    && let Some((group, first)) = self.direct_instance(i)
                 {
                     let w = watertight.get_or_insert_with(|| WatertightLanes::new(&r));
-                    let redo = w.closest(group, prims, first, lanes, &mut best);
+                    let redo = w.closest(group, first, lanes, &mut best);
                     if redo != 0 {
                         best = self.closest_per_ray(item, rays, redo, best);
                     }
@@ -234,10 +234,10 @@ impl SceneAccel {
                     continue;
                 }
                 let redo = if let FlatItem::Instance(i) = item
-                    && let Some((group, prims, _)) = self.direct_instance(i)
+                    && let Some((group, _)) = self.direct_instance(i)
                 {
                     let w = watertight.get_or_insert_with(|| WatertightLanes::new(&r));
-                    let (hit, redo) = w.any(group, prims, r.t_max, lanes);
+                    let (hit, redo) = w.any(group, r.t_max, lanes);
                     blocked |= hit;
                     redo & !blocked
                 } else {
@@ -323,10 +323,51 @@ impl Best4 {
 /// Which axis of each ray is which in the watertight test: `kz` the one of the largest
 /// `|dir|`, `kx`, `ky` the next two cyclically, swapped when `dir[kz] < 0`.
 enum Axes {
-    /// All four rays share `[kx, ky, kz]`: a vertex coordinate is picked once for the four.
-    Shared([usize; 3]),
+    /// All four rays share the axes: the index of [`DirectGroup::axes`] whose rows hold
+    /// them (`2·kz + swap`).
+    Shared(usize),
     /// The rays differ: per lane, `kz = 0` or `1` (else `2`), and whether `kx`, `ky` swap.
     Mixed { kz0: Mask4, kz1: Mask4, swap: Mask4 },
+}
+
+/// `[kx, ky, kz]` for the dominant axis `kz`, swapped or not (`WatertightRay::new`).
+const fn axes(kz: usize, swap: bool) -> [usize; 3] {
+    let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    if swap { [ky, kx, kz] } else { [kx, ky, kz] }
+}
+
+/// The index of [`Axes::Shared`] that holds the axes as given (`kz = 2`, no swap).
+const AS_GIVEN: usize = 4;
+
+/// A mesh of one group of at most four triangles (the floor quad) as the lanes test it:
+/// the group with its rows permuted for each of the six axis orders (so that the rows of a
+/// ray's `kx, ky, kz` are fixed offsets), the triangle index of each lane, and how many
+/// lanes hold distinct triangles.
+#[derive(Clone, Debug)]
+pub(crate) struct DirectGroup {
+    /// `axes[2·kz + swap]`: row `3·vertex + i` holds axis `axes(kz, swap)[i]` of the vertex.
+    axes: [Tri4; 6],
+    prims: [u32; 4],
+    /// Lanes that hold distinct triangles (the rest repeat the last one, which hits at the
+    /// same `t` as the original and so never wins nor blocks anything more).
+    real: usize,
+}
+
+impl DirectGroup {
+    /// The group `g`, whose lane `i` holds the mesh's triangle `prims[i]`.
+    pub(crate) fn new(g: &Tri4, prims: &[u32; 4]) -> Self {
+        let permuted = |i: usize| {
+            let k = axes(i / 2, i % 2 == 1);
+            Tri4 {
+                v: std::array::from_fn(|row| g.v[3 * (row / 3) + k[row % 3]]),
+            }
+        };
+        Self {
+            axes: std::array::from_fn(permuted),
+            prims: *prims,
+            real: (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4),
+        }
+    }
 }
 
 /// The watertight ray of [`prism_bvh::WatertightRay::new`] for four rays, one per lane:
@@ -380,14 +421,13 @@ impl WatertightLanes {
             let dz = d[kz];
             let swap = dz.lt(zero).bitmask();
             if uniform(swap) {
-                let (kx, ky) = ((kz + 1) % 3, (kz + 2) % 3);
-                let (kx, ky) = if swap != 0 { (ky, kx) } else { (kx, ky) };
+                let [kx, ky, kz] = axes(kz, swap != 0);
                 return Self {
                     o: [o[kx], o[ky], o[kz]],
                     sx: d[kx] / dz,
                     sy: d[ky] / dz,
                     sz: F32x4::splat(1.0) / dz,
-                    axes: Axes::Shared([kx, ky, kz]),
+                    axes: Axes::Shared(2 * kz + usize::from(swap != 0)),
                 };
             }
         }
@@ -412,15 +452,19 @@ impl WatertightLanes {
         }
     }
 
-    /// Vertex `vertex` of the triangle in lane `tri` of `g`, in each ray's permuted axes
+    /// Vertex `vertex` of the triangle in lane `tri` of `d`, in each ray's permuted axes
     /// (`[v[kx], v[ky], v[kz]]` per lane).
     #[inline(always)]
-    fn vertex(&self, g: &Tri4, tri: usize, vertex: usize) -> [F32x4; 3] {
-        let coord = |axis: usize| F32x4::splat(g.v[3 * vertex + axis][tri]);
+    fn vertex(&self, d: &DirectGroup, tri: usize, vertex: usize) -> [F32x4; 3] {
+        let coord = |g: &Tri4, i: usize| F32x4::splat(g.v[3 * vertex + i][tri]);
         match &self.axes {
-            Axes::Shared(k) => k.map(coord),
+            Axes::Shared(k) => {
+                let g = &d.axes[*k];
+                [coord(g, 0), coord(g, 1), coord(g, 2)]
+            }
             Axes::Mixed { kz0, kz1, swap } => {
-                let (x, y, z) = (coord(0), coord(1), coord(2));
+                let g = &d.axes[AS_GIVEN];
+                let (x, y, z) = (coord(g, 0), coord(g, 1), coord(g, 2));
                 let c1 = kz0.select(y, kz1.select(z, x));
                 let c2 = kz0.select(z, kz1.select(x, y));
                 let cz = kz0.select(x, kz1.select(y, z));
@@ -429,17 +473,24 @@ impl WatertightLanes {
         }
     }
 
-    /// Triangle `tri` of `g` against the four rays, `t` accepted in `(0, t_max)` per lane:
+    /// Triangle `tri` of `d` against the four rays, `t` accepted in `(0, t_max)` per lane:
     /// `prism_bvh::intersect_triangle` per lane, operation for operation (IEEE `f32`, no FMA),
     /// so the same `t`, `v`, `w`, `1/det` where no edge function is zero. `None` when no lane
     /// of `lanes` is inside all three edges or has a zero edge function (the rest is then
     /// skipped).
+    ///
+    /// Where no edge function is zero the scalar test's rejections come down to fewer
+    /// tests: "outside" (mixed signs) is "some sign bit set, not all" (as `tri4`'s kernel
+    /// tests it; a NaN edge function, which may land either way, gives a NaN `t`); inside,
+    /// `u, v, w` share a sign, so `det = u + v + w ≠ 0`, and `t = t_scaled · (1/det) > 0`
+    /// implies `t_scaled · sign(det) > 0`: so `det == 0` and `t_scaled · sign(det) ≤ 0`
+    /// reject nothing that `t > 0` keeps.
     #[inline(always)]
-    fn triangle(&self, g: &Tri4, tri: usize, t_max: F32x4, lanes: u32) -> Option<TriLanes> {
+    fn triangle(&self, d: &DirectGroup, tri: usize, t_max: F32x4, lanes: u32) -> Option<TriLanes> {
         let zero = F32x4::splat(0.0);
         // Shear and scale the vertices (paper, eq. 4).
         let sheared = |vertex: usize| {
-            let [x, y, z] = self.vertex(g, tri, vertex);
+            let [x, y, z] = self.vertex(d, tri, vertex);
             let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
             (x - self.sx * z, y - self.sy * z, z)
         };
@@ -450,26 +501,17 @@ impl WatertightLanes {
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
-        let zero_edge = u.eq(zero).or(v.eq(zero)).or(w.eq(zero));
-        let outside = (u.lt(zero).or(v.lt(zero)).or(w.lt(zero)))
-            .and(u.gt(zero).or(v.gt(zero)).or(w.gt(zero)));
-        let zero_bits = zero_edge.bitmask() & lanes;
+        let zero_bits = u.eq(zero).or(v.eq(zero)).or(w.eq(zero)).bitmask() & lanes;
+        let (su, sv, sw) = (u.sign_mask(), v.sign_mask(), w.sign_mask());
+        let outside = su.or(sv).or(sw).and_not(su.and(sv).and(sw));
         if (!outside.bitmask() & lanes) | zero_bits == 0 {
             return None;
         }
         let det = u + v + w;
         let t_scaled = u * (self.sz * az) + v * (self.sz * bz) + w * (self.sz * cz);
-        // `t_scaled · sign(det) > 0`; a NaN `det` (whose scalar sign is NaN, not ±1) leaves
-        // `t` NaN below, which fails `t > 0` either way.
-        let t_signed = t_scaled * det.signum();
         let inv_det = F32x4::splat(1.0) / det;
         let t = t_scaled * inv_det;
-        let hit = t_signed
-            .gt(zero)
-            .and(t.gt(zero))
-            .and(t.lt(t_max))
-            .and_not(outside)
-            .and_not(det.eq(zero));
+        let hit = t.gt(zero).and(t.lt(t_max)).and_not(outside);
         Some(TriLanes {
             hit,
             zero: zero_bits,
@@ -480,39 +522,49 @@ impl WatertightLanes {
         })
     }
 
-    /// The triangles of a one-group mesh (`prims`: the mesh's triangle index of each lane of
-    /// `g`, `first`: the instance's first primitive id) against the lanes `lanes` of `best`,
-    /// in lane order, a later triangle winning only with a strictly smaller `t`: per lane
-    /// what `tri4::closest_scalar` returns. Gives back the lanes where a triangle has a zero
-    /// edge function: from that triangle on such a lane is left as it was, for the one-ray
-    /// test of the whole mesh below its closest hit so far, which then finds what that test
-    /// would have found from the start (the earlier triangles, exact, are not below their own
-    /// best `t`, and a later one wins a tie against them in neither).
+    /// The triangles of a one-group mesh (`first`: the instance's first primitive id)
+    /// against the lanes `lanes` of `best`, in lane order, a later triangle winning only with
+    /// a strictly smaller `t`: per lane what `tri4::closest_scalar` returns. Gives back the
+    /// lanes where a triangle has a zero edge function: from that triangle on such a lane is
+    /// left as it was, for the one-ray test of the whole mesh below its closest hit so far,
+    /// which then finds what that test would have found from the start (the earlier
+    /// triangles, exact, are not below their own best `t`, and a later one wins a tie
+    /// against them in neither).
     #[inline(always)]
-    fn closest(&self, g: &Tri4, prims: &[u32; 4], first: u32, lanes: u32, best: &mut Best4) -> u32 {
+    fn closest(&self, d: &DirectGroup, first: u32, lanes: u32, best: &mut Best4) -> u32 {
         let mut redo = 0;
-        for tri in 0..real_lanes(prims) {
-            let Some(h) = self.triangle(g, tri, best.t, lanes & !redo) else {
+        let mut within = Mask4::from_bitmask(lanes);
+        for tri in 0..4 {
+            if tri == d.real {
+                break;
+            }
+            let Some(h) = self.triangle(d, tri, best.t, lanes & !redo) else {
                 continue;
             };
-            redo |= h.zero;
-            let take = h.hit.and(Mask4::from_bitmask(lanes & !redo));
+            if h.zero != 0 {
+                redo |= h.zero;
+                within = Mask4::from_bitmask(lanes & !redo);
+            }
+            let take = h.hit.and(within);
             if take.any() {
-                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(prims[tri])));
+                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(d.prims[tri])));
                 best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
             }
         }
         redo
     }
 
-    /// The lanes of `lanes` whose ray hits a triangle of `g` in `(0, t_max)` (with no zero
+    /// The lanes of `lanes` whose ray hits a triangle of `d` in `(0, t_max)` (with no zero
     /// edge function), and the lanes where a zero edge function leaves the answer to the
     /// one-ray test.
     #[inline(always)]
-    fn any(&self, g: &Tri4, prims: &[u32; 4], t_max: F32x4, lanes: u32) -> (u32, u32) {
+    fn any(&self, d: &DirectGroup, t_max: F32x4, lanes: u32) -> (u32, u32) {
         let (mut hit, mut redo) = (0, 0);
-        for tri in 0..real_lanes(prims) {
-            let Some(h) = self.triangle(g, tri, t_max, lanes) else {
+        for tri in 0..4 {
+            if tri == d.real {
+                break;
+            }
+            let Some(h) = self.triangle(d, tri, t_max, lanes) else {
                 continue;
             };
             hit |= h.hit.bitmask() & lanes & !h.zero;
@@ -523,13 +575,6 @@ impl WatertightLanes {
         }
         (hit, redo)
     }
-}
-
-/// Lanes of a group that hold distinct triangles (the rest repeat the last one, which hits
-/// at the same `t` as the original and so never wins nor blocks anything more).
-#[inline(always)]
-fn real_lanes(prims: &[u32; 4]) -> usize {
-    (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4)
 }
 
 #[cfg(test)]
