@@ -107,9 +107,11 @@ impl SceneAccel {
     fn any_hits_lanes(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
         let mut ray_quads = rays.chunks_exact(LANES);
         let mut out_quads = blocked.chunks_exact_mut(LANES);
+        // Bit `i` of `bits` to byte `i` (shifts by 0, 7, 14, 21 put bit `i` at bit `8·i`).
         let write = |out: &mut [bool], bits: u32| {
-            for (i, b) in out.iter_mut().enumerate() {
-                *b = bits >> i & 1 != 0;
+            let bytes = (bits.wrapping_mul(0x0020_4081) & 0x0101_0101).to_le_bytes();
+            for (b, &byte) in out.iter_mut().zip(&bytes) {
+                *b = byte != 0;
             }
         };
         for (quad, out) in (&mut ray_quads).zip(&mut out_quads) {
@@ -452,28 +454,25 @@ impl WatertightLanes {
         }
     }
 
-    /// Vertex `vertex` of the triangle in lane `tri` of `d`, in each ray's permuted axes
-    /// (`[v[kx], v[ky], v[kz]]` per lane).
+    /// Vertex `vertex` of the triangle in lane `tri`, in each ray's permuted axes
+    /// (`[v[kx], v[ky], v[kz]]` per lane): from `g`, the rows already in the rays' shared
+    /// order, or (`MIXED`) the rows as given, picked per lane.
     #[inline(always)]
-    fn vertex(&self, d: &DirectGroup, tri: usize, vertex: usize) -> [F32x4; 3] {
-        let coord = |g: &Tri4, i: usize| F32x4::splat(g.v[3 * vertex + i][tri]);
+    fn vertex<const MIXED: bool>(&self, g: &Tri4, tri: usize, vertex: usize) -> [F32x4; 3] {
+        let coord = |i: usize| F32x4::splat(g.v[3 * vertex + i][tri]);
+        let (x, y, z) = (coord(0), coord(1), coord(2));
         match &self.axes {
-            Axes::Shared(k) => {
-                let g = &d.axes[*k];
-                [coord(g, 0), coord(g, 1), coord(g, 2)]
-            }
-            Axes::Mixed { kz0, kz1, swap } => {
-                let g = &d.axes[AS_GIVEN];
-                let (x, y, z) = (coord(g, 0), coord(g, 1), coord(g, 2));
+            Axes::Mixed { kz0, kz1, swap } if MIXED => {
                 let c1 = kz0.select(y, kz1.select(z, x));
                 let c2 = kz0.select(z, kz1.select(x, y));
                 let cz = kz0.select(x, kz1.select(y, z));
                 [swap.select(c2, c1), swap.select(c1, c2), cz]
             }
+            _ => [x, y, z],
         }
     }
 
-    /// Triangle `tri` of `d` against the four rays, `t` accepted in `(0, t_max)` per lane:
+    /// Triangle `tri` of `g` (see [`WatertightLanes::vertex`]) against the four rays, `t` accepted in `(0, t_max)` per lane:
     /// `prism_bvh::intersect_triangle` per lane, operation for operation (IEEE `f32`, no FMA),
     /// so the same `t`, `v`, `w`, `1/det` where no edge function is zero. `None` when no lane
     /// of `lanes` is inside all three edges or has a zero edge function (the rest is then
@@ -486,11 +485,17 @@ impl WatertightLanes {
     /// implies `t_scaled · sign(det) > 0`: so `det == 0` and `t_scaled · sign(det) ≤ 0`
     /// reject nothing that `t > 0` keeps.
     #[inline(always)]
-    fn triangle(&self, d: &DirectGroup, tri: usize, t_max: F32x4, lanes: u32) -> Option<TriLanes> {
+    fn triangle<const MIXED: bool>(
+        &self,
+        g: &Tri4,
+        tri: usize,
+        t_max: F32x4,
+        lanes: u32,
+    ) -> Option<TriLanes> {
         let zero = F32x4::splat(0.0);
         // Shear and scale the vertices (paper, eq. 4).
         let sheared = |vertex: usize| {
-            let [x, y, z] = self.vertex(d, tri, vertex);
+            let [x, y, z] = self.vertex::<MIXED>(g, tri, vertex);
             let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
             (x - self.sx * z, y - self.sy * z, z)
         };
@@ -532,13 +537,30 @@ impl WatertightLanes {
     /// against them in neither).
     #[inline(always)]
     fn closest(&self, d: &DirectGroup, first: u32, lanes: u32, best: &mut Best4) -> u32 {
+        match self.axes {
+            Axes::Shared(k) => self.closest_in::<false>(&d.axes[k], d, first, lanes, best),
+            Axes::Mixed { .. } => self.closest_in::<true>(&d.axes[AS_GIVEN], d, first, lanes, best),
+        }
+    }
+
+    /// [`WatertightLanes::closest`] with the vertices from `g` (see
+    /// [`WatertightLanes::vertex`]).
+    #[inline(always)]
+    fn closest_in<const MIXED: bool>(
+        &self,
+        g: &Tri4,
+        d: &DirectGroup,
+        first: u32,
+        lanes: u32,
+        best: &mut Best4,
+    ) -> u32 {
         let mut redo = 0;
         let mut within = Mask4::from_bitmask(lanes);
         for tri in 0..4 {
             if tri == d.real {
                 break;
             }
-            let Some(h) = self.triangle(d, tri, best.t, lanes & !redo) else {
+            let Some(h) = self.triangle::<MIXED>(g, tri, best.t, lanes & !redo) else {
                 continue;
             };
             if h.zero != 0 {
@@ -559,12 +581,27 @@ impl WatertightLanes {
     /// one-ray test.
     #[inline(always)]
     fn any(&self, d: &DirectGroup, t_max: F32x4, lanes: u32) -> (u32, u32) {
+        match self.axes {
+            Axes::Shared(k) => self.any_in::<false>(&d.axes[k], d, t_max, lanes),
+            Axes::Mixed { .. } => self.any_in::<true>(&d.axes[AS_GIVEN], d, t_max, lanes),
+        }
+    }
+
+    /// [`WatertightLanes::any`] with the vertices from `g` (see [`WatertightLanes::vertex`]).
+    #[inline(always)]
+    fn any_in<const MIXED: bool>(
+        &self,
+        g: &Tri4,
+        d: &DirectGroup,
+        t_max: F32x4,
+        lanes: u32,
+    ) -> (u32, u32) {
         let (mut hit, mut redo) = (0, 0);
         for tri in 0..4 {
             if tri == d.real {
                 break;
             }
-            let Some(h) = self.triangle(d, tri, t_max, lanes) else {
+            let Some(h) = self.triangle::<MIXED>(g, tri, t_max, lanes) else {
                 continue;
             };
             hit |= h.hit.bitmask() & lanes & !h.zero;
