@@ -63,7 +63,8 @@ impl SphereLanes {
     }
 
     /// Per lane, the nearest `t ∈ (0, t_max)` of the ray on the lane's sphere, `+∞` where it
-    /// misses. Operation for operation [`crate::shape::sphere::intersect`] (Haines et al., Ray
+    /// misses; `None` where the two tests below find that no lane can hit. Operation for
+    /// operation [`crate::shape::sphere::intersect`] (Haines et al., Ray
     /// Tracing Gems ch. 7), its branches as selects: the same `t` bit for bit.
     ///
     /// The divisions and the square root (most of the time: their latencies chain) are skipped
@@ -78,15 +79,7 @@ impl SphereLanes {
     ///   `b/a`, of `l`, of its square and of `b² − a·c`, each bounded by a few `u·S`), so a
     ///   lane with `b² − a·c < −2⁻¹⁵·S` (512 `u·S`) has `disc < 0` in the exact test too.
     #[inline(always)]
-    fn intersect(&self, r: &LaneRay, t_max: F32x4) -> F32x4 {
-        self.intersect_near(r, t_max)
-            .unwrap_or(F32x4::splat(f32::INFINITY))
-    }
-
-    /// [`SphereLanes::intersect`], `None` where the two conservative tests find that no
-    /// lane can hit (the caller then skips its own use of the lanes too).
-    #[inline(always)]
-    fn intersect_near(&self, r: &LaneRay, t_max: F32x4) -> Option<F32x4> {
+    fn intersect(&self, r: &LaneRay, t_max: F32x4) -> Option<F32x4> {
         let zero = F32x4::splat(0.0);
         let inf = F32x4::splat(f32::INFINITY);
         // f = origin − centre; b = f·d (half of the quadratic's b); c = |f|² − r².
@@ -303,7 +296,11 @@ impl FlatTop {
             for group in &self.spheres {
                 // The first lane of the smallest `t`: what a lane-by-lane loop keeping only
                 // strictly smaller `t` picks.
-                let (t, lane) = group.intersect(&lane_ray, limit).min_lane();
+                // (A group `intersect` skips has no lane below `+∞`.)
+                let Some(ts) = group.intersect(&lane_ray, limit) else {
+                    continue;
+                };
+                let (t, lane) = ts.min_lane();
                 if t < t_max {
                     t_max = t;
                     winner = Some(group.shape[lane]);
@@ -337,7 +334,10 @@ impl FlatTop {
             let limit = F32x4::splat(ray.t_max);
             let inf = F32x4::splat(f32::INFINITY);
             for group in &self.spheres {
-                if group.intersect(&lane_ray, limit).lt(inf).any() {
+                if group
+                    .intersect(&lane_ray, limit)
+                    .is_some_and(|ts| ts.lt(inf).any())
+                {
                     return true;
                 }
             }
@@ -446,7 +446,7 @@ impl FlatTop {
         let mut t = r.t_max;
         let mut shape = F32x4::splat(f32::from_bits(u32::MAX));
         for (s, sphere) in &self.broadcast {
-            let Some(ts) = sphere.intersect_near(&r.ray, r.t_max) else {
+            let Some(ts) = sphere.intersect(&r.ray, r.t_max) else {
                 continue;
             };
             let nearer = ts.lt(t);
@@ -464,7 +464,7 @@ impl FlatTop {
         let inf = F32x4::splat(f32::INFINITY);
         let mut blocked = 0;
         for (_, sphere) in &self.broadcast {
-            let Some(ts) = sphere.intersect_near(&r.ray, r.t_max) else {
+            let Some(ts) = sphere.intersect(&r.ray, r.t_max) else {
                 continue;
             };
             blocked |= ts.lt(inf).bitmask();
