@@ -34,6 +34,7 @@ use std::mem::MaybeUninit;
 
 use prism_math::Ray;
 
+use crate::packet8::sort8;
 use crate::raybox::{FMA_ABS, FMA_REL, INLINE_STACK, ROBUST_FAR};
 use crate::tally::GroupTally;
 use crate::tri4::Tri4;
@@ -52,15 +53,20 @@ pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 /// The traversal stack: `(distance bits << 32) | child reference` per entry.
 struct Stack {
     len: usize,
-    items: [MaybeUninit<u64>; STACK],
+    /// `STACK` slots for the masked one-entry pushes, and 8 more for the eight-entry stores
+    /// of [`Stack::push_sorted`] (from any `len` up to `STACK`).
+    items: [MaybeUninit<u64>; STACK + 8],
 }
 
 impl Stack {
-    #[inline(always)]
+    /// The empty stack. An AVX2 function, and the only way to make a `Stack`: holding one
+    /// proves that the CPU has AVX2 (for [`Stack::push_sorted`]).
+    #[inline]
+    #[target_feature(enable = "avx2")]
     fn new() -> Self {
         Self {
             len: 0,
-            items: [const { MaybeUninit::uninit() }; STACK],
+            items: [const { MaybeUninit::uninit() }; STACK + 8],
         }
     }
 
@@ -71,6 +77,63 @@ impl Stack {
         self.len += 1;
     }
 
+    /// Pushes the lanes of `node` in `mask` (three or more) far first and returns the nearest
+    /// lane's child: the order of sorting the keys `(distance bits & !7) | lane` ascending
+    /// (non-negative floats order like their bits; rounding the distance down keeps the
+    /// pop-time cull conservative), as the scalar insertion sort of [`order`] did. Branch-free:
+    /// the eight keys (`u32::MAX` for the lanes not in `mask`, which sort last) go through the
+    /// packets' sorting network ([`sort8`]), the first `n = popcount(mask)` are reversed, and
+    /// all eight entries are stored, of which the first `n − 1` count (the last of them is the
+    /// nearest, returned instead).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn push_sorted(&mut self, node: &Node8, mask: u32, tn: &[f32; 8]) -> u32 {
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
+        // SAFETY: `tn` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
+        let d = _mm256_castps_si256(unsafe { _mm256_loadu_ps(tn.as_ptr()) });
+        let keys = _mm256_or_si256(_mm256_and_si256(d, _mm256_set1_epi32(!7)), lanes);
+        let keys = _mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit);
+        // The nearest lane from the smallest key (in-lane shuffles, not the sort: the next
+        // node's address waits on it, the sorted entries only on the stores).
+        let m = _mm256_min_epu32(keys, _mm256_shuffle_epi32::<0b01_00_11_10>(keys));
+        let m = _mm256_min_epu32(m, _mm256_shuffle_epi32::<0b10_11_00_01>(m));
+        let m = _mm_min_epu32(_mm256_castsi256_si128(m), _mm256_extracti128_si256::<1>(m));
+        let nearest = _mm_cvtsi128_si32(m) as u32 & 7;
+        let keys = sort8(keys);
+        let n = mask.count_ones() as usize;
+        // Far first: the first `n` keys reversed.
+        let rev = _mm256_and_si256(
+            _mm256_sub_epi32(_mm256_set1_epi32(n as i32 - 1), lanes),
+            _mm256_set1_epi32(7),
+        );
+        let keys = _mm256_permutevar8x32_epi32(keys, rev);
+        // SAFETY: `children` is a readable `[u32; 8]`: exactly the 32 bytes `loadu` reads.
+        let children = unsafe { _mm256_loadu_si256(node.children.as_ptr().cast()) };
+        let child =
+            _mm256_permutevar8x32_epi32(children, _mm256_and_si256(keys, _mm256_set1_epi32(7)));
+        let dist = _mm256_and_si256(keys, _mm256_set1_epi32(!7));
+        // Entries `dist << 32 | child`, as `push` makes them: the 32-bit interleave works
+        // within each 128-bit half (entries 0, 1, 4, 5 and 2, 3, 6, 7).
+        let (lo, hi) = (
+            _mm256_unpacklo_epi32(child, dist),
+            _mm256_unpackhi_epi32(child, dist),
+        );
+        let first = _mm256_permute2x128_si256::<0x20>(lo, hi);
+        let second = _mm256_permute2x128_si256::<0x31>(lo, hi);
+        // Bounds-checked: a wrong `stack_need` (`len > STACK`) panics here.
+        let out = &mut self.items[self.len..self.len + 8];
+        // SAFETY: `out` is a writable `[MaybeUninit<u64>; 8]`: the 64 bytes the two `storeu`
+        // write.
+        unsafe {
+            _mm256_storeu_si256(out.as_mut_ptr().cast(), first);
+            _mm256_storeu_si256(out.as_mut_ptr().add(4).cast(), second);
+        }
+        self.len += n - 1;
+        node.children[nearest as usize]
+    }
+
     /// Pops the entries until one is entered no later than `t_max` (widened); `None` when
     /// the stack runs empty.
     #[inline(always)]
@@ -78,9 +141,13 @@ impl Stack {
         let limit = t_max * ROBUST_FAR;
         while self.len != 0 {
             self.len -= 1;
-            // SAFETY: slot `len & (STACK - 1)` was written by the push that made `len` exceed
-            // its current value (`push` is the only way `len` grows, and writes the slot of the
-            // old `len` before incrementing it), and `u64` has no invalid bit patterns or drop.
+            // SAFETY: slot `len & (STACK - 1)` has been written. Position `len` was made by a
+            // push: `push` writes slot `position & (STACK - 1)`; `push_sorted` writes the
+            // positions `l..l + 8` to slots `l..l + 8` (`l ≤ STACK`, else it panics), which
+            // is slot `position & (STACK - 1)` for a position below `STACK`; a position
+            // `p ≥ STACK` (only with a wrong `stack_need`) reads slot `p − STACK < 8`, written
+            // when position `p − STACK`, below it, was made. `u64` has no invalid bit patterns
+            // or drop.
             let e = unsafe { self.items[self.len & (STACK - 1)].assume_init() };
             if f32::from_bits((e >> 32) as u32) <= limit {
                 return Some(e as u32);
@@ -287,6 +354,7 @@ macro_rules! node_test_fma {
 /// Plain scalar code (no `#[target_feature]`), so that it can be forced inline.
 #[inline(always)]
 fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+    let full_mask = mask;
     let first = mask.trailing_zeros() as usize;
     if mask & (mask - 1) == 0 {
         return node.children[first];
@@ -305,13 +373,16 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
     let second = mask.trailing_zeros() as usize;
     mask &= mask - 1;
     if mask == 0 {
-        let (near, far) = if tn[second] < tn[first] {
-            (second, first)
-        } else {
-            (first, second)
-        };
-        stack.push(node.children[far], tn[far]);
-        return node.children[near];
+        if tn[second] < tn[first] {
+            stack.push(node.children[first], tn[first]);
+            return node.children[second];
+        }
+        stack.push(node.children[second], tn[second]);
+        return node.children[first];
+    }
+    if !ANY && mask & (mask - 1) != 0 {
+        // SAFETY: a `Stack` exists only on a CPU with AVX2 (`Stack::new`).
+        return unsafe { stack.push_sorted(node, full_mask, tn) };
     }
     // Three or more: non-negative floats order like their bits; the low three bits carry the
     // lane (rounding the distance down keeps the pop-time cull conservative).
@@ -897,9 +968,66 @@ mod tests {
         assert!(fma_rays > 15_000, "{fma_rays}");
     }
 
+    /// `Stack::push_sorted` pushes what the scalar insertion sort of `order` pushes (the
+    /// keys `(distance bits & !7) | lane` sorted, far first) and returns the nearest lane's
+    /// child, for every mask of four or more lanes, with distances that tie exactly or differ
+    /// only in the three low bits, on top of entries already on the stack.
+    #[test]
+    fn sorted_push_is_the_insertion_sort_order() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut f = crate::test_rng::unit_floats(0x5851_F42D_4C95_7F2Du64);
+        let mut node = Node8::EMPTY;
+        node.children = [40, 41, 42, 43, 44, 45, 46, 47];
+        let mut checked = 0;
+        for round in 0..40 {
+            let base = [0.0f32, 1.0e-3, 2.5, 1.0e6][round % 4];
+            let tn: [f32; 8] = std::array::from_fn(|_| match (f() * 4.0) as u32 {
+                // Exact ties.
+                0 => base,
+                // Within the key's dropped low bits of `base`.
+                1 => f32::from_bits(base.to_bits() | (f() * 8.0) as u32),
+                _ => base + f() * 10.0,
+            });
+            for mask in (0u32..256).filter(|m| m.count_ones() >= 4) {
+                let key = |lane: u32| (tn[lane as usize].to_bits() & !7) | lane;
+                let mut keys: Vec<u32> = (0..8).filter(|l| mask >> l & 1 == 1).map(key).collect();
+                sort_keys(&mut keys);
+                // SAFETY: AVX2 was detected above.
+                let mut s = unsafe { Stack::new() };
+                let below = round % 3;
+                for i in 0..below {
+                    s.push(7 + i as u32, 0.0);
+                }
+                // SAFETY: as above.
+                let next = unsafe { s.push_sorted(&node, mask, &tn) };
+                assert_eq!(
+                    next,
+                    node.children[(keys[0] & 7) as usize],
+                    "{mask:#b} {tn:?}"
+                );
+                for &k in &keys[1..] {
+                    let want = node.children[(k & 7) as usize];
+                    assert_eq!(s.pop_within(f32::INFINITY), Some(want), "{mask:#b} {tn:?}");
+                }
+                for i in (0..below).rev() {
+                    assert_eq!(s.pop_within(f32::INFINITY), Some(7 + i as u32));
+                }
+                assert_eq!(s.pop_within(f32::INFINITY), None);
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 40 * 163);
+    }
+
     #[test]
     fn stack_is_lifo_and_culls_far_entries() {
-        let mut s = Stack::new();
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // SAFETY: AVX2 was detected above.
+        let mut s = unsafe { Stack::new() };
         s.push(1, 1.0);
         s.push(2, 5.0);
         s.push(3, 2.0);

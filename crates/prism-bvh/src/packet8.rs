@@ -460,7 +460,7 @@ impl Stack {
 /// partner (`vpermd`).
 #[inline]
 #[target_feature(enable = "avx2")]
-fn sort8(mut v: __m256i) -> __m256i {
+pub(crate) fn sort8(mut v: __m256i) -> __m256i {
     // Per layer: each lane's partner (itself when it has none) and the lanes that keep the
     // minimum (the lower of each pair; -1 = all ones).
     const LAYERS: [([i32; 8], [i32; 8]); 6] = [
