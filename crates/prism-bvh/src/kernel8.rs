@@ -351,9 +351,32 @@ macro_rules! node_test_fma {
 /// order (any hit). Returns
 /// the child to visit; the same order as `wide::order_children`, so both traversals visit
 /// the same nodes.
-/// Plain scalar code (no `#[target_feature]`), so that it can be forced inline.
+/// Plain scalar code (no `#[target_feature]`), so that it can be forced inline. Four or more
+/// children of a closest-hit node go through the sorting network only in [`order_net`].
 #[inline(always)]
-fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+fn order<const ANY: bool>(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+    order_lanes::<ANY, false>(node, mask, tn, stack)
+}
+
+/// [`order`] for closest hit below the root: four or more hit children are pushed through
+/// the sorting network ([`Stack::push_sorted`]: branch-free, where the insertion sort
+/// mispredicts on incoherent rays); the same order. The root's children keep the insertion
+/// sort, whose predicted branches let a coherent ray start on its first child sooner
+/// (measured: the network at the root cost Sponza primary rays 1.5–3 %).
+#[inline(always)]
+fn order_net(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+    order_lanes::<false, true>(node, mask, tn, stack)
+}
+
+/// [`order`] and [`order_net`] (`NETWORK`: whether closest hit sorts four or more children
+/// with the network).
+#[inline(always)]
+fn order_lanes<const ANY: bool, const NETWORK: bool>(
+    node: &Node8,
+    mut mask: u32,
+    tn: &[f32; 8],
+    stack: &mut Stack,
+) -> u32 {
     let full_mask = mask;
     let first = mask.trailing_zeros() as usize;
     if mask & (mask - 1) == 0 {
@@ -380,7 +403,7 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
         stack.push(node.children[second], tn[second]);
         return node.children[first];
     }
-    if !ANY && mask & (mask - 1) != 0 {
+    if !ANY && NETWORK && mask & (mask - 1) != 0 {
         // SAFETY: a `Stack` exists only on a CPU with AVX2 (`Stack::new`).
         return unsafe { stack.push_sorted(node, full_mask, tn) };
     }
@@ -470,7 +493,7 @@ macro_rules! closest_loop {
                         None => break 'query best,
                     }
                 }
-                cur = order::<false>(node, mask, &tn, &mut stack);
+                cur = order_net(node, mask, &tn, &mut stack);
             }
             // `black_box`: the triangle test reads the prepared ray from memory at each leaf
             // instead of keeping it in registers the box test needs across the whole loop
