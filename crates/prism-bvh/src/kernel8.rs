@@ -10,6 +10,12 @@
 //! - **A flat stack.** Entries are one `u64` (the entry distance's bits above the child
 //!   reference) in an uninitialised array indexed by a masked counter: no capacity branch, no
 //!   `Option`, one store per push and one load per pop.
+//! - **Ordering by branches where they predict, by a network where they do not.** Closest
+//!   hit continues with the nearer of two hit children by a branch (coherent rays predict
+//!   it, so the next node's loads need not wait for the distances) and pushes four or more
+//!   through a sorting network, all entries in two stores ([`Stack::push_sorted`]); three,
+//!   and the root's children, keep the insertion sort (measured in the crate README, "Issue 3,
+//!   sixth round").
 //! - **No per-hit extraction.** A triangle group reports only whether, and in which lane, it
 //!   beats the current closest `t` (horizontal minimum in registers); the winner's
 //!   barycentrics are computed once, at the end, from the ray as already prepared and the
