@@ -542,15 +542,14 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     mask != 0 && any_from_root(nodes, groups, ray, &br, mask, tn)
 }
 
-/// [`any`] with the FMA form of the box test below the root where it applies to `ray` (see
-/// [`closest_fma`]).
+/// [`any`] with the FMA form of the box test where it applies to `ray` (see [`closest_fma`];
+/// [`any`] otherwise), the root included: unlike a camera ray, a shadow ray starts on the
+/// mesh and nearly always enters the root, so a root test in the subtract form first would
+/// cost it a second division and ray preparation.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 pub(crate) fn any_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
-    let br = BoxRay::new(ray);
-    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
-    // Not `br`, for the reason given in `closest_fma`.
-    mask != 0 && any_from_root_fma(nodes, groups, ray, mask, tn)
+    any_from_root_fma(nodes, groups, ray)
 }
 
 #[inline(never)]
@@ -581,16 +580,20 @@ fn any_from_root(
     )
 }
 
-/// The loop of [`any_fma`] below the root (the subtract form's for a ray the FMA form does
-/// not apply to).
+/// The whole traversal of [`any_fma`] (the subtract form's, [`any`], for a ray the FMA form
+/// does not apply to).
 #[inline(never)]
 #[target_feature(enable = "avx2,fma")]
-fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray, mask: u32, tn: [f32; 8]) -> bool {
+fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let Some(br) = FmaRay::new(ray) else {
-        return any_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn);
+        return any(nodes, groups, ray);
     };
     let br = &br;
     let t_max = ray.t_max;
+    let (mask, tn) = node_test_fma!(br, &nodes[0], t_max);
+    if mask == 0 {
+        return false;
+    }
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
