@@ -6,7 +6,10 @@
 //!   one vector division) and tested against the root's eight boxes; the watertight shear and
 //!   permutation ([`WatertightRay`]), the stack and the traversal loop (a separate function)
 //!   are reached only by rays that enter some root box. Primary rays that miss the mesh —
-//!   most of them in a typical frame — cost one division and one node test.
+//!   most of them in a typical frame — cost one division and one node test. The FMA any-hit
+//!   query ([`any_fma`]) is the exception: its rays (shadow rays, from a point on the mesh)
+//!   nearly all enter the root, so it prepares the FMA box ray first and tests the root with
+//!   it (one division per ray instead of two).
 //! - **A flat stack.** Entries are one `u64` (the entry distance's bits above the child
 //!   reference) in an uninitialised array indexed by a masked counter: no capacity branch, no
 //!   `Option`, one store per push and one load per pop.
