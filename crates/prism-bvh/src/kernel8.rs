@@ -286,7 +286,10 @@ macro_rules! node_test_fma {
 /// hit), or continues with the farthest ([`farthest_lane`]) and pushes the others in lane
 /// order (any hit). Returns
 /// the child to visit; the same order as `wide::order_children`, so both traversals visit
-/// the same nodes.
+/// the same nodes. Any-hit entries are pushed at distance 0, which the pop-time cull never
+/// drops: an any-hit query keeps its `t_max`, and a child is pushed only if entered before
+/// it, so the cull would not drop its distance either (and loading it costs an instruction
+/// per push).
 /// Plain scalar code (no `#[target_feature]`), so that it can be forced inline.
 #[inline(always)]
 fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
@@ -299,7 +302,7 @@ fn order<const ANY: bool>(node: &Node8, mut mask: u32, tn: &[f32; 8], stack: &mu
         mask &= !(1 << far);
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
-            stack.push(node.children[lane], tn[lane]);
+            stack.push(node.children[lane], 0.0);
             mask &= mask - 1;
         }
         return node.children[far];
