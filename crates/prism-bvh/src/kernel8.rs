@@ -6,7 +6,10 @@
 //!   one vector division) and tested against the root's eight boxes; the watertight shear and
 //!   permutation ([`WatertightRay`]), the stack and the traversal loop (a separate function)
 //!   are reached only by rays that enter some root box. Primary rays that miss the mesh —
-//!   most of them in a typical frame — cost one division and one node test.
+//!   most of them in a typical frame — cost one division and one node test. The FMA any-hit
+//!   query ([`any_fma`]) is the exception: its rays (shadow rays, from a point on the mesh)
+//!   nearly all enter the root, so it prepares the FMA box ray first and tests the root with
+//!   it (one division per ray instead of two).
 //! - **A flat stack.** Entries are one `u64` (the entry distance's bits above the child
 //!   reference) in an uninitialised array indexed by a masked counter: no capacity branch, no
 //!   `Option`, one store per push and one load per pop.
@@ -356,7 +359,10 @@ macro_rules! node_test_fma {
 /// hit), or continues with the farthest ([`farthest_lane`]) and pushes the others in lane
 /// order (any hit). Returns
 /// the child to visit; the same order as `wide::order_children`, so both traversals visit
-/// the same nodes.
+/// the same nodes. Any-hit entries are pushed at distance 0, which the pop-time cull never
+/// drops: an any-hit query keeps its `t_max`, and a child is pushed only if entered before
+/// it, so the cull would not drop its distance either (and loading it costs an instruction
+/// per push).
 /// Plain scalar code (no `#[target_feature]`), so that it can be forced inline. Four or more
 /// children of a closest-hit node go through the sorting network only in [`order_net`].
 #[inline(always)]
@@ -393,7 +399,7 @@ fn order_lanes<const ANY: bool, const NETWORK: bool>(
         mask &= !(1 << far);
         while mask != 0 {
             let lane = mask.trailing_zeros() as usize;
-            stack.push(node.children[lane], tn[lane]);
+            stack.push(node.children[lane], 0.0);
             mask &= mask - 1;
         }
         return node.children[far];
@@ -642,15 +648,14 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     mask != 0 && any_from_root(nodes, groups, ray, &br, mask, tn)
 }
 
-/// [`any`] with the FMA form of the box test below the root where it applies to `ray` (see
-/// [`closest_fma`]).
+/// [`any`] with the FMA form of the box test where it applies to `ray` (see [`closest_fma`];
+/// [`any`] otherwise), the root included: unlike a camera ray, a shadow ray starts on the
+/// mesh and nearly always enters the root, so a root test in the subtract form first would
+/// cost it a second division and ray preparation.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 pub(crate) fn any_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
-    let br = BoxRay::new(ray);
-    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
-    // Not `br`, for the reason given in `closest_fma`.
-    mask != 0 && any_from_root_fma(nodes, groups, ray, mask, tn)
+    any_from_root_fma(nodes, groups, ray)
 }
 
 #[inline(never)]
@@ -681,16 +686,20 @@ fn any_from_root(
     )
 }
 
-/// The loop of [`any_fma`] below the root (the subtract form's for a ray the FMA form does
-/// not apply to).
+/// The whole traversal of [`any_fma`] (the subtract form's, [`any`], for a ray the FMA form
+/// does not apply to).
 #[inline(never)]
 #[target_feature(enable = "avx2,fma")]
-fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray, mask: u32, tn: [f32; 8]) -> bool {
+fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let Some(br) = FmaRay::new(ray) else {
-        return any_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn);
+        return any(nodes, groups, ray);
     };
     let br = &br;
     let t_max = ray.t_max;
+    let (mask, tn) = node_test_fma!(br, &nodes[0], t_max);
+    if mask == 0 {
+        return false;
+    }
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
