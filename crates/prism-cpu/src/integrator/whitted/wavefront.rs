@@ -25,6 +25,7 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
+use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
 use crate::integrator::TraceStats;
@@ -33,8 +34,8 @@ use crate::light::sample_light;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
-use prism_core::{Material, RayKind};
-use prism_math::{Ray, Rgb, Vec3};
+use prism_core::{Light, Material, RayKind};
+use prism_math::{Ray, Rgb};
 use std::f32::consts::FRAC_1_PI;
 
 /// No child: its radiance reads as black.
@@ -97,16 +98,13 @@ struct Traced {
     kind: RayKind,
 }
 
-/// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point, the
-/// offset shadow-ray origin, the normals turned to the side lit, the ray's instant, and the
-/// irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
+/// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point with
+/// its offset shadow-ray origin and its normals turned to the side lit, the ray's instant, and
+/// the irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
 #[derive(Clone, Copy, Debug)]
 struct DiffusePoint {
     node: u32,
-    p: Vec3,
-    origin: Vec3,
-    ng: Vec3,
-    ns: Vec3,
+    lit: LitPoint,
     time: f32,
     e: Rgb,
     e_emitters: Rgb,
@@ -437,10 +435,12 @@ impl Wavefront {
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
             node,
-            p: surf.p,
-            origin: surf.origin(ng),
-            ng,
-            ns,
+            lit: LitPoint {
+                p: surf.p,
+                origin: surf.origin(ng),
+                ng,
+                ns,
+            },
             time: ray.time,
             e: Rgb::BLACK,
             e_emitters: Rgb::BLACK,
@@ -454,48 +454,75 @@ impl Wavefront {
     fn shadow_rays(&mut self, world: &World, stats: &mut TraceStats) {
         self.shadow_rays.clear();
         self.shadow_terms.clear();
+        let count = self.points.len();
         for light in &world.lights {
-            for (i, pt) in self.points.iter().enumerate() {
-                let Some(ls) = sample_light(light, pt.p) else {
-                    continue;
-                };
-                let cos = pt.ns.dot(ls.wi);
-                if cos <= 0.0 || pt.ng.dot(ls.wi) <= 0.0 {
-                    continue;
+            if let Light::Point {
+                position,
+                intensity,
+            } = *light
+            {
+                // Four points at a time in lanes, the last group padded with its last point.
+                let tail = count % 4;
+                let groups = self.points.chunks_exact(4);
+                let padded: Option<[DiffusePoint; 4]> = (tail > 0)
+                    .then(|| std::array::from_fn(|k| self.points[count - tail + k.min(tail - 1)]));
+                let groups = groups.map(|g| <&[DiffusePoint; 4]>::try_from(g).unwrap());
+                for (g, group) in groups.chain(padded.as_ref()).enumerate() {
+                    let lanes = point_light4(position, intensity, group, |pt| &pt.lit);
+                    let mut lit = lanes.lit;
+                    if 4 * g + 4 > count {
+                        lit &= !(u32::MAX << tail);
+                    }
+                    stats.rays.shadow += u64::from(lit.count_ones());
+                    while lit != 0 {
+                        let k = lit.trailing_zeros() as usize;
+                        lit &= lit - 1;
+                        let pt = &group[k];
+                        let (ray, irradiance_cos) = lanes.lane(k, pt.lit.origin);
+                        self.shadow_rays.push(ray.at_time(pt.time));
+                        self.shadow_terms.push(ShadowTerm {
+                            point: (4 * g + k) as u32,
+                            emitter: false,
+                            irradiance_cos,
+                        });
+                    }
                 }
-                stats.rays.shadow += 1;
-                let shadow = if ls.distance.is_finite() {
-                    let to = pt.p + ls.distance * ls.wi - pt.origin;
-                    let d = to.length();
-                    Ray::segment(pt.origin, to / d, d)
-                } else {
-                    Ray::new(pt.origin, ls.wi)
+                continue;
+            }
+            for (i, pt) in self.points.iter().enumerate() {
+                let Some(ls) = sample_light(light, pt.lit.p) else {
+                    continue;
                 };
+                let Some((shadow, irradiance_cos)) = shadow_ray(&pt.lit, &ls) else {
+                    continue;
+                };
+                stats.rays.shadow += 1;
                 self.shadow_rays.push(shadow.at_time(pt.time));
                 self.shadow_terms.push(ShadowTerm {
                     point: i as u32,
                     emitter: false,
-                    irradiance_cos: ls.irradiance * cos,
+                    irradiance_cos,
                 });
             }
         }
         for emitter in &world.point_emitters {
             for (i, pt) in self.points.iter().enumerate() {
-                let Some(ls) = emitter.sample(pt.p) else {
+                let pt_lit = &pt.lit;
+                let Some(ls) = emitter.sample(pt_lit.p) else {
                     continue;
                 };
-                let cos = pt.ns.dot(ls.wi);
-                if cos <= 0.0 || pt.ng.dot(ls.wi) <= 0.0 {
+                let cos = pt_lit.ns.dot(ls.wi);
+                if cos <= 0.0 || pt_lit.ng.dot(ls.wi) <= 0.0 {
                     continue;
                 }
                 stats.rays.shadow += 1;
-                let to = emitter.shadow_target(pt.p) - pt.origin;
+                let to = emitter.shadow_target(pt_lit.p) - pt_lit.origin;
                 let d = to.length();
                 if d == 0.0 || to.dot(ls.wi) <= 0.0 {
                     continue;
                 }
                 self.shadow_rays
-                    .push(Ray::segment(pt.origin, to / d, d).at_time(pt.time));
+                    .push(Ray::segment(pt_lit.origin, to / d, d).at_time(pt.time));
                 self.shadow_terms.push(ShadowTerm {
                     point: i as u32,
                     emitter: true,
@@ -616,6 +643,7 @@ mod tests {
     use prism_core::{
         Albedo, Environment, Light, RenderCore, RenderSettings, Shape, ShapeGeometry,
     };
+    use prism_math::Vec3;
 
     fn sphere(x: f32, y: f32, z: f32, radius: f32, material: u32) -> Shape {
         Shape {
