@@ -61,13 +61,20 @@ impl SurfaceHit {
     #[inline(always)]
     pub fn origin(&self, n: Vec3) -> Vec3 {
         let origin = offset_origin_lanes(self.p, n);
-        // `p_error == Vec3::ZERO` (every coordinate ±0) on the bit patterns: one test of
-        // their or, where the float comparisons were three compares and six branches.
-        let e = self.p_error;
-        if (e.x.to_bits() | e.y.to_bits() | e.z.to_bits()) & 0x7FFF_FFFF == 0 {
+        if self.p_exact() {
             return origin;
         }
         origin + n.abs().dot(self.p_error) * n
+    }
+
+    /// Whether `p_error` is zero, so that [`SurfaceHit::origin`] is [`offset_ray_origin`]
+    /// alone.
+    #[inline(always)]
+    pub fn p_exact(&self) -> bool {
+        // `p_error == Vec3::ZERO` (every coordinate ±0) on the bit patterns: one test of
+        // their or, where the float comparisons were three compares and six branches.
+        let e = self.p_error;
+        (e.x.to_bits() | e.y.to_bits() | e.z.to_bits()) & 0x7FFF_FFFF == 0
     }
 }
 
@@ -77,26 +84,30 @@ impl SurfaceHit {
 /// what [`F32x4::add_ulps`] converts exactly.
 #[inline(always)]
 fn offset_origin_lanes(p: Vec3, n: Vec3) -> Vec3 {
+    let [x, y, z, _] = offset_origin_axes(
+        F32x4::new([p.x, p.y, p.z, 0.0]),
+        F32x4::new([n.x, n.y, n.z, 0.0]),
+    )
+    .to_array();
+    Vec3::new(x, y, z)
+}
+
+/// One coordinate of [`offset_ray_origin`] per lane, each lane on its own: the point's
+/// coordinate `p` and the unit normal's `n` (any four, e.g. one ray's three axes, or one axis
+/// of four rays), bit for bit (tested through [`offset_origin_lanes`]).
+#[inline(always)]
+pub(crate) fn offset_origin_axes(p: F32x4, n: F32x4) -> F32x4 {
     // The constants of `offset_ray_origin` (Wächter & Binder, RTG ch. 6, listing 6-1).
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
     const INT_SCALE: f32 = 256.0;
-    let (pl, nl) = (
-        F32x4::new([p.x, p.y, p.z, 0.0]),
-        F32x4::new([n.x, n.y, n.z, 0.0]),
-    );
-    let steps = F32x4::splat(INT_SCALE) * nl;
+    let steps = F32x4::splat(INT_SCALE) * n;
     // `−(s as i32)` is `(−s) as i32`: truncation is symmetric about zero.
     let zero = F32x4::splat(0.0);
-    let steps = pl.lt(zero).select(-steps, steps);
-    let far = pl.add_ulps(steps);
-    let near = pl + F32x4::splat(FLOAT_SCALE) * nl;
-    let [x, y, z, _] = pl
-        .abs()
-        .lt(F32x4::splat(ORIGIN))
-        .select(near, far)
-        .to_array();
-    Vec3::new(x, y, z)
+    let steps = p.lt(zero).select(-steps, steps);
+    let far = p.add_ulps(steps);
+    let near = p + F32x4::splat(FLOAT_SCALE) * n;
+    p.abs().lt(F32x4::splat(ORIGIN)).select(near, far)
 }
 
 /// A bound on the absolute error of `m · p` computed in `f32`, per world coordinate, for a

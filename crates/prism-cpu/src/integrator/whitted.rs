@@ -15,6 +15,7 @@
 //! Recursion stops at the depth limit or when a ray's weight (the largest channel of the
 //! product of the factors along its path) falls below the threshold (lecture, question 5).
 
+mod dielectric_lanes;
 mod point_light_lanes;
 mod straight;
 mod wavefront;

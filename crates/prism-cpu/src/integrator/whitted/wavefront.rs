@@ -25,6 +25,7 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
+use super::dielectric_lanes::{DielectricHit, split4};
 use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
@@ -110,6 +111,19 @@ struct DiffusePoint {
     e_emitters: Rgb,
 }
 
+/// A dielectric hit whose split waits for the level's others, to be computed four at a time
+/// ([`split4`]): its node, the split's input, the ray's instant, its path weight (after the
+/// Beer transmittance), medium, and the material's absorption.
+#[derive(Clone, Copy, Debug)]
+struct PendingSplit {
+    node: u32,
+    hit: DielectricHit,
+    time: f32,
+    weight: Rgb,
+    medium: Medium,
+    absorption: Rgb,
+}
+
 /// A shadow ray's recipe: the diffuse point it serves, whether its source is a point emitter,
 /// and the `E · cosθ` it adds when unblocked.
 #[derive(Clone, Copy, Debug)]
@@ -154,6 +168,7 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
+    splits: Vec<PendingSplit>,
     shadow_rays: Vec<Ray>,
     shadow_terms: Vec<ShadowTerm>,
     blocked: Vec<bool>,
@@ -228,6 +243,7 @@ impl Wavefront {
         let hits_n = &mut hits[..n];
         world.accel.closest_hits(&level.rays, hits_n);
         self.points.clear();
+        self.splits.clear();
         let emits = !world.emission.is_empty();
         // The level's nodes, filled in place.
         let start = self.nodes.len();
@@ -248,6 +264,7 @@ impl Wavefront {
                 }
             }
         }
+        self.split_dielectrics(whitted, depth, &mut nodes, stats);
         self.nodes = nodes;
         self.level = level;
         self.hits = hits;
@@ -256,9 +273,11 @@ impl Wavefront {
 
     /// Shades the hit `hit` of `ray` (of `traced`, at `depth`) as [`Whitted::trace`] does into
     /// `node` (an empty one, number `index`): the children it admits are queued for the next
-    /// level, a diffuse term's point for the shadow rays.
+    /// level, a diffuse term's point for the shadow rays, a dielectric hit (of an exact point)
+    /// for [`Wavefront::split_dielectrics`]. Not inlined: inlined into the level loop it cost
+    /// ~4 M instructions more per default-scene frame (callgrind).
     #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
+    #[inline(never)]
     fn shade(
         &mut self,
         whitted: &Whitted,
@@ -319,6 +338,25 @@ impl Wavefront {
                 if s < 1.0 {
                     node.direct = self.diffuse_point(index, ray, &surf, rho);
                 }
+            }
+            Material::Dielectric {
+                ior, absorption, ..
+            } if surf.p_exact() => {
+                // Split later with the level's other dielectric hits, four at a time.
+                self.splits.push(PendingSplit {
+                    node: index,
+                    hit: DielectricHit {
+                        dir: ray.dir,
+                        p: surf.p,
+                        ng: surf.ng,
+                        ns: surf.ns,
+                        ior,
+                    },
+                    time: ray.time,
+                    weight,
+                    medium,
+                    absorption,
+                });
             }
             Material::Dielectric {
                 ior, absorption, ..
@@ -397,6 +435,89 @@ impl Wavefront {
                 };
             }
         }
+    }
+
+    /// The splits of the level's pending dielectric hits ([`split4`], four at a time), each
+    /// then admitted, queued and written into its node in hit order as the scalar case does.
+    /// The children go to the next level after those the level's other hits queued (their
+    /// places, not their order, link them to their nodes). Not inlined, like
+    /// [`Wavefront::shade`].
+    #[inline(never)]
+    fn split_dielectrics(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        let splits = std::mem::take(&mut self.splits);
+        let count = splits.len();
+        let tail = count % 4;
+        let padded: Option<[PendingSplit; 4]> =
+            (tail > 0).then(|| std::array::from_fn(|k| splits[count - tail + k.min(tail - 1)]));
+        let groups = splits
+            .chunks_exact(4)
+            .map(|g| <&[PendingSplit; 4]>::try_from(g).unwrap());
+        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
+            let lanes = split4(group, |s| &s.hit);
+            let used = (count - 4 * g).min(4);
+            for (pending, split) in group[..used].iter().zip(&lanes) {
+                let (weight, fr) = (pending.weight, split.fr);
+                let ft = 1.0 - fr;
+                let node = &mut nodes[pending.node as usize];
+                let (mut reflect_term, mut refract_term) = (false, false);
+                if fr > 0.0
+                    && whitted.admit(
+                        RayKind::Reflection,
+                        depth,
+                        weight * fr,
+                        stats,
+                        &mut NoRecorder,
+                    )
+                {
+                    let (origin, dir) = split.reflected;
+                    stats.rays.reflection += 1;
+                    node.children[0] = self.reflected.push(
+                        Ray::new(origin, dir).at_time(pending.time),
+                        Traced {
+                            weight: weight * fr,
+                            medium: pending.medium,
+                            kind: RayKind::Reflection,
+                        },
+                    );
+                    reflect_term = true;
+                }
+                if ft > 0.0
+                    && whitted.admit(
+                        RayKind::Refraction,
+                        depth,
+                        weight * ft,
+                        stats,
+                        &mut NoRecorder,
+                    )
+                    && let Some((origin, dir)) = split.refracted
+                {
+                    let inside = split.entering.then_some(pending.absorption);
+                    stats.rays.refraction += 1;
+                    node.children[1] = self.transmitted.push(
+                        Ray::new(origin, dir).at_time(pending.time),
+                        Traced {
+                            weight: weight * ft,
+                            medium: inside,
+                            kind: RayKind::Refraction,
+                        },
+                    );
+                    refract_term = true;
+                }
+                node.recipe = Recipe::Dielectric {
+                    reflect: reflect_term,
+                    refract: refract_term,
+                };
+                node.a = Rgb::splat(fr);
+                node.b = ft;
+            }
+        }
+        self.splits = splits;
     }
 
     /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
