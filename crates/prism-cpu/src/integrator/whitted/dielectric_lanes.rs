@@ -38,6 +38,33 @@ pub(super) struct Split {
     pub refracted: Option<(Vec3, Vec3)>,
 }
 
+/// Four splits as the lanes left them (per coordinate, the four hits'); [`Splits4::lane`]
+/// reads one.
+pub(super) struct Splits4 {
+    entering: u32,
+    tir: u32,
+    fr: [f32; 4],
+    /// Reflected origin, reflected direction, refracted origin, refracted direction.
+    vectors: [[[f32; 4]; 3]; 4],
+}
+
+impl Splits4 {
+    /// Lane `i`'s split.
+    #[inline(always)]
+    pub fn lane(&self, i: usize) -> Split {
+        let v = |k: usize| {
+            let [x, y, z] = &self.vectors[k];
+            Vec3::new(x[i], y[i], z[i])
+        };
+        Split {
+            entering: self.entering & (1 << i) != 0,
+            fr: self.fr[i],
+            reflected: (v(0), v(1)),
+            refracted: (self.tir & (1 << i) == 0).then(|| (v(2), v(3))),
+        }
+    }
+}
+
 /// Three coordinates of four vectors, transposed.
 #[derive(Clone, Copy)]
 struct V4 {
@@ -102,7 +129,7 @@ impl V4 {
 /// short group with copies of a hit and ignore its lanes. Not inlined: inlined into its
 /// caller's loop it cost ~20 M instructions more per default-scene frame (callgrind).
 #[inline(never)]
-pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> [Split; 4] {
+pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> Splits4 {
     let d = V4::gather(items, |h| hit(h).dir);
     let ng = V4::gather(items, |h| hit(h).ng);
     let ns = V4::gather(items, |h| hit(h).ns);
@@ -158,26 +185,17 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> [
     let side = |dir: V4| V4::select(dir.dot(ng).ge(zero), ng, ng.neg());
     let r_origin = p.offset(side(r));
     let t_origin = p.offset(side(t));
-    let (entering, tir) = (entering.bitmask(), tir.bitmask());
-    let fr = fr.to_array();
-    let [rx, ry, rz] = r.to_arrays();
-    let [rox, roy, roz] = r_origin.to_arrays();
-    let [tx, ty, tz] = t.to_arrays();
-    let [tox, toy, toz] = t_origin.to_arrays();
-    std::array::from_fn(|i| Split {
-        entering: entering & (1 << i) != 0,
-        fr: fr[i],
-        reflected: (
-            Vec3::new(rox[i], roy[i], roz[i]),
-            Vec3::new(rx[i], ry[i], rz[i]),
-        ),
-        refracted: (tir & (1 << i) == 0).then(|| {
-            (
-                Vec3::new(tox[i], toy[i], toz[i]),
-                Vec3::new(tx[i], ty[i], tz[i]),
-            )
-        }),
-    })
+    Splits4 {
+        entering: entering.bitmask(),
+        tir: tir.bitmask(),
+        fr: fr.to_array(),
+        vectors: [
+            r_origin.to_arrays(),
+            r.to_arrays(),
+            t_origin.to_arrays(),
+            t.to_arrays(),
+        ],
+    }
 }
 
 #[cfg(test)]
@@ -235,9 +253,9 @@ mod tests {
         for group in hits.chunks(4) {
             let padded: [DielectricHit; 4] = std::array::from_fn(|i| group[i.min(group.len() - 1)]);
             let lanes = split4(&padded, |h| h);
-            for (h, got) in group.iter().zip(&lanes) {
+            for (i, h) in group.iter().enumerate() {
                 let want = scalar(h);
-                assert_eq!(bits(got), bits(&want), "{h:?}");
+                assert_eq!(bits(&lanes.lane(i)), bits(&want), "{h:?}");
                 inside += usize::from(!want.entering);
                 tir += usize::from(want.refracted.is_none());
             }

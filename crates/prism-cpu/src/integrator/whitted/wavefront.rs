@@ -461,7 +461,8 @@ impl Wavefront {
         for (g, group) in groups.chain(padded.as_ref()).enumerate() {
             let lanes = split4(group, |s| &s.hit);
             let used = (count - 4 * g).min(4);
-            for (pending, split) in group[..used].iter().zip(&lanes) {
+            for (k, pending) in group[..used].iter().enumerate() {
+                let split = lanes.lane(k);
                 let (weight, fr) = (pending.weight, split.fr);
                 let ft = 1.0 - fr;
                 let node = &mut nodes[pending.node as usize];
