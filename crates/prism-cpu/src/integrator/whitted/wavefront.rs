@@ -16,6 +16,10 @@
 //! plain occlusion test, or that have BLEND coverage, are traced by the recursion throughout
 //! ([`Whitted::breadth_first`]).
 //!
+//! Some of the shading runs four hits at a time in SIMD lanes, bit for bit the scalar code per
+//! lane: the shadow rays of point lights ([`point_light4`]) and the split at smooth
+//! dielectrics ([`split4`], for the level's dielectric hits once all are known).
+//!
 //! Layout: a level's rays are stored as the query takes them (`&[Ray]`), what shading needs
 //! besides in a parallel array; the nodes of a level follow those of the level before, in
 //! the level's ray order; the next level holds the reflected rays first, then the
