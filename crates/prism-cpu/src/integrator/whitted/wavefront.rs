@@ -16,6 +16,10 @@
 //! plain occlusion test, or that have BLEND coverage, are traced by the recursion throughout
 //! ([`Whitted::breadth_first`]).
 //!
+//! Some of the shading runs four hits at a time in SIMD lanes, bit for bit the scalar code per
+//! lane: the shadow rays of point lights ([`point_light4`]) and the split at smooth
+//! dielectrics ([`split4`], for the level's dielectric hits once all are known).
+//!
 //! Layout: a level's rays are stored as the query takes them (`&[Ray]`), what shading needs
 //! besides in a parallel array; the nodes of a level follow those of the level before, in
 //! the level's ray order; the next level holds the reflected rays first, then the
@@ -25,6 +29,8 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
+use super::dielectric_lanes::{DielectricHit, split4};
+use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
 use crate::integrator::TraceStats;
@@ -33,8 +39,8 @@ use crate::light::sample_light;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
-use prism_core::{Material, RayKind};
-use prism_math::{Ray, Rgb, Vec3};
+use prism_core::{Light, Material, RayKind};
+use prism_math::{Ray, Rgb};
 use std::f32::consts::FRAC_1_PI;
 
 /// No child: its radiance reads as black.
@@ -97,19 +103,29 @@ struct Traced {
     kind: RayKind,
 }
 
-/// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point, the
-/// offset shadow-ray origin, the normals turned to the side lit, the ray's instant, and the
-/// irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
+/// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point with
+/// its offset shadow-ray origin and its normals turned to the side lit, the ray's instant, and
+/// the irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
 #[derive(Clone, Copy, Debug)]
 struct DiffusePoint {
     node: u32,
-    p: Vec3,
-    origin: Vec3,
-    ng: Vec3,
-    ns: Vec3,
+    lit: LitPoint,
     time: f32,
     e: Rgb,
     e_emitters: Rgb,
+}
+
+/// A dielectric hit whose split waits for the level's others, to be computed four at a time
+/// ([`split4`]): its node, the split's input, the ray's instant, its path weight (after the
+/// Beer transmittance), medium, and the material's absorption.
+#[derive(Clone, Copy, Debug)]
+struct PendingSplit {
+    node: u32,
+    hit: DielectricHit,
+    time: f32,
+    weight: Rgb,
+    medium: Medium,
+    absorption: Rgb,
 }
 
 /// A shadow ray's recipe: the diffuse point it serves, whether its source is a point emitter,
@@ -156,6 +172,7 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
+    splits: Vec<PendingSplit>,
     shadow_rays: Vec<Ray>,
     shadow_terms: Vec<ShadowTerm>,
     blocked: Vec<bool>,
@@ -230,6 +247,7 @@ impl Wavefront {
         let hits_n = &mut hits[..n];
         world.accel.closest_hits(&level.rays, hits_n);
         self.points.clear();
+        self.splits.clear();
         let emits = !world.emission.is_empty();
         // The level's nodes, filled in place.
         let start = self.nodes.len();
@@ -250,6 +268,7 @@ impl Wavefront {
                 }
             }
         }
+        self.split_dielectrics(whitted, depth, &mut nodes, stats);
         self.nodes = nodes;
         self.level = level;
         self.hits = hits;
@@ -258,9 +277,11 @@ impl Wavefront {
 
     /// Shades the hit `hit` of `ray` (of `traced`, at `depth`) as [`Whitted::trace`] does into
     /// `node` (an empty one, number `index`): the children it admits are queued for the next
-    /// level, a diffuse term's point for the shadow rays.
+    /// level, a diffuse term's point for the shadow rays, a dielectric hit (of an exact point)
+    /// for [`Wavefront::split_dielectrics`]. Not inlined: inlined into the level loop it cost
+    /// ~4 M instructions more per default-scene frame (callgrind).
     #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
+    #[inline(never)]
     fn shade(
         &mut self,
         whitted: &Whitted,
@@ -321,6 +342,25 @@ impl Wavefront {
                 if s < 1.0 {
                     node.direct = self.diffuse_point(index, ray, &surf, rho);
                 }
+            }
+            Material::Dielectric {
+                ior, absorption, ..
+            } if surf.p_exact() => {
+                // Split later with the level's other dielectric hits, four at a time.
+                self.splits.push(PendingSplit {
+                    node: index,
+                    hit: DielectricHit {
+                        dir: ray.dir,
+                        p: surf.p,
+                        ng: surf.ng,
+                        ns: surf.ns,
+                        ior,
+                    },
+                    time: ray.time,
+                    weight,
+                    medium,
+                    absorption,
+                });
             }
             Material::Dielectric {
                 ior, absorption, ..
@@ -401,6 +441,90 @@ impl Wavefront {
         }
     }
 
+    /// The splits of the level's pending dielectric hits ([`split4`], four at a time), each
+    /// then admitted, queued and written into its node in hit order as the scalar case does.
+    /// The children go to the next level after those the level's other hits queued (their
+    /// places, not their order, link them to their nodes). Not inlined, like
+    /// [`Wavefront::shade`].
+    #[inline(never)]
+    fn split_dielectrics(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        let splits = std::mem::take(&mut self.splits);
+        let count = splits.len();
+        let tail = count % 4;
+        let padded: Option<[PendingSplit; 4]> =
+            (tail > 0).then(|| std::array::from_fn(|k| splits[count - tail + k.min(tail - 1)]));
+        let groups = splits
+            .chunks_exact(4)
+            .map(|g| <&[PendingSplit; 4]>::try_from(g).unwrap());
+        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
+            let lanes = split4(group, |s| &s.hit);
+            let used = (count - 4 * g).min(4);
+            for (k, pending) in group[..used].iter().enumerate() {
+                let split = lanes.lane(k);
+                let (weight, fr) = (pending.weight, split.fr);
+                let ft = 1.0 - fr;
+                let node = &mut nodes[pending.node as usize];
+                let (mut reflect_term, mut refract_term) = (false, false);
+                if fr > 0.0
+                    && whitted.admit(
+                        RayKind::Reflection,
+                        depth,
+                        weight * fr,
+                        stats,
+                        &mut NoRecorder,
+                    )
+                {
+                    let (origin, dir) = split.reflected;
+                    stats.rays.reflection += 1;
+                    node.children[0] = self.reflected.push(
+                        Ray::new(origin, dir).at_time(pending.time),
+                        Traced {
+                            weight: weight * fr,
+                            medium: pending.medium,
+                            kind: RayKind::Reflection,
+                        },
+                    );
+                    reflect_term = true;
+                }
+                if ft > 0.0
+                    && whitted.admit(
+                        RayKind::Refraction,
+                        depth,
+                        weight * ft,
+                        stats,
+                        &mut NoRecorder,
+                    )
+                    && let Some((origin, dir)) = split.refracted
+                {
+                    let inside = split.entering.then_some(pending.absorption);
+                    stats.rays.refraction += 1;
+                    node.children[1] = self.transmitted.push(
+                        Ray::new(origin, dir).at_time(pending.time),
+                        Traced {
+                            weight: weight * ft,
+                            medium: inside,
+                            kind: RayKind::Refraction,
+                        },
+                    );
+                    refract_term = true;
+                }
+                node.recipe = Recipe::Dielectric {
+                    reflect: reflect_term,
+                    refract: refract_term,
+                };
+                node.a = Rgb::splat(fr);
+                node.b = ft;
+            }
+        }
+        self.splits = splits;
+    }
+
     /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
     /// weight `weight` in `medium`; its place among the reflected rays.
     #[inline(always)]
@@ -437,10 +561,12 @@ impl Wavefront {
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
             node,
-            p: surf.p,
-            origin: surf.origin(ng),
-            ng,
-            ns,
+            lit: LitPoint {
+                p: surf.p,
+                origin: surf.origin(ng),
+                ng,
+                ns,
+            },
             time: ray.time,
             e: Rgb::BLACK,
             e_emitters: Rgb::BLACK,
@@ -454,48 +580,75 @@ impl Wavefront {
     fn shadow_rays(&mut self, world: &World, stats: &mut TraceStats) {
         self.shadow_rays.clear();
         self.shadow_terms.clear();
+        let count = self.points.len();
         for light in &world.lights {
-            for (i, pt) in self.points.iter().enumerate() {
-                let Some(ls) = sample_light(light, pt.p) else {
-                    continue;
-                };
-                let cos = pt.ns.dot(ls.wi);
-                if cos <= 0.0 || pt.ng.dot(ls.wi) <= 0.0 {
-                    continue;
+            if let Light::Point {
+                position,
+                intensity,
+            } = *light
+            {
+                // Four points at a time in lanes, the last group padded with its last point.
+                let tail = count % 4;
+                let groups = self.points.chunks_exact(4);
+                let padded: Option<[DiffusePoint; 4]> = (tail > 0)
+                    .then(|| std::array::from_fn(|k| self.points[count - tail + k.min(tail - 1)]));
+                let groups = groups.map(|g| <&[DiffusePoint; 4]>::try_from(g).unwrap());
+                for (g, group) in groups.chain(padded.as_ref()).enumerate() {
+                    let lanes = point_light4(position, intensity, group, |pt| &pt.lit);
+                    let mut lit = lanes.lit;
+                    if 4 * g + 4 > count {
+                        lit &= !(u32::MAX << tail);
+                    }
+                    stats.rays.shadow += u64::from(lit.count_ones());
+                    while lit != 0 {
+                        let k = lit.trailing_zeros() as usize;
+                        lit &= lit - 1;
+                        let pt = &group[k];
+                        let (ray, irradiance_cos) = lanes.lane(k, pt.lit.origin);
+                        self.shadow_rays.push(ray.at_time(pt.time));
+                        self.shadow_terms.push(ShadowTerm {
+                            point: (4 * g + k) as u32,
+                            emitter: false,
+                            irradiance_cos,
+                        });
+                    }
                 }
-                stats.rays.shadow += 1;
-                let shadow = if ls.distance.is_finite() {
-                    let to = pt.p + ls.distance * ls.wi - pt.origin;
-                    let d = to.length();
-                    Ray::segment(pt.origin, to / d, d)
-                } else {
-                    Ray::new(pt.origin, ls.wi)
+                continue;
+            }
+            for (i, pt) in self.points.iter().enumerate() {
+                let Some(ls) = sample_light(light, pt.lit.p) else {
+                    continue;
                 };
+                let Some((shadow, irradiance_cos)) = shadow_ray(&pt.lit, &ls) else {
+                    continue;
+                };
+                stats.rays.shadow += 1;
                 self.shadow_rays.push(shadow.at_time(pt.time));
                 self.shadow_terms.push(ShadowTerm {
                     point: i as u32,
                     emitter: false,
-                    irradiance_cos: ls.irradiance * cos,
+                    irradiance_cos,
                 });
             }
         }
         for emitter in &world.point_emitters {
             for (i, pt) in self.points.iter().enumerate() {
-                let Some(ls) = emitter.sample(pt.p) else {
+                let pt_lit = &pt.lit;
+                let Some(ls) = emitter.sample(pt_lit.p) else {
                     continue;
                 };
-                let cos = pt.ns.dot(ls.wi);
-                if cos <= 0.0 || pt.ng.dot(ls.wi) <= 0.0 {
+                let cos = pt_lit.ns.dot(ls.wi);
+                if cos <= 0.0 || pt_lit.ng.dot(ls.wi) <= 0.0 {
                     continue;
                 }
                 stats.rays.shadow += 1;
-                let to = emitter.shadow_target(pt.p) - pt.origin;
+                let to = emitter.shadow_target(pt_lit.p) - pt_lit.origin;
                 let d = to.length();
                 if d == 0.0 || to.dot(ls.wi) <= 0.0 {
                     continue;
                 }
                 self.shadow_rays
-                    .push(Ray::segment(pt.origin, to / d, d).at_time(pt.time));
+                    .push(Ray::segment(pt_lit.origin, to / d, d).at_time(pt.time));
                 self.shadow_terms.push(ShadowTerm {
                     point: i as u32,
                     emitter: true,
@@ -616,6 +769,7 @@ mod tests {
     use prism_core::{
         Albedo, Environment, Light, RenderCore, RenderSettings, Shape, ShapeGeometry,
     };
+    use prism_math::Vec3;
 
     fn sphere(x: f32, y: f32, z: f32, radius: f32, material: u32) -> Shape {
         Shape {
