@@ -95,6 +95,55 @@ impl Camera {
         })
     }
 
+    /// Whether the camera moves over the shutter ([`Camera::with_motion`]).
+    #[inline]
+    pub fn moves(&self) -> bool {
+        self.motion.is_some()
+    }
+
+    /// [`Camera::shutter_ray`] through the image positions `(raster_x[i], raster_y[i])` of a
+    /// camera that does not move ([`Camera::moves`] false; a moving one is placed where it
+    /// stands in the view), into `out[i]`, bit for bit: the operations of
+    /// [`Camera::shutter_rays`] (those of [`Camera::ray`] in their order, IEEE `+ − × ÷ √`
+    /// only), four lanes at a time in [`F32x4`]; `N` is a multiple of four.
+    #[inline(always)]
+    pub fn still_rays<const N: usize>(
+        &self,
+        raster_x: &[f32; N],
+        raster_y: &[f32; N],
+        out: &mut [Ray; N],
+    ) {
+        const { assert!(N.is_multiple_of(4), "whole groups of four lanes") };
+        let splat = F32x4::splat;
+        let m = &self.world_from_camera;
+        let (ix, iy) = (splat(self.image_size.x), splat(self.image_size.y));
+        let (hx, hy) = (splat(self.half_extent.x), splat(self.half_extent.y));
+        // `Mat4::transform_vector3`'s factors, with z = −1 the same for every lane (its
+        // products made once: `m·(−1)` is exactly `−m`, zeros and infinities included).
+        let axis = |c: usize| (splat(m.x_axis[c]), splat(m.y_axis[c]), splat(-m.z_axis[c]));
+        let axes = [axis(0), axis(1), axis(2)];
+        let origin = m.w_axis.truncate();
+        for q in 0..N / 4 {
+            let lanes = |v: &[f32; N]| F32x4::new(std::array::from_fn(|i| v[4 * q + i]));
+            // `film_direction`: ndc = raster / image_size, then x and y on the plane z = −1.
+            let x = (splat(2.0) * (lanes(raster_x) / ix) - splat(1.0)) * hx;
+            let y = (splat(1.0) - splat(2.0) * (lanes(raster_y) / iy)) * hy;
+            // `Mat4::transform_vector3`: x_axis·x, then y_axis·y + that, then z_axis·z + that.
+            let [dx, dy, dz] = axes.map(|(mx, my, mz)| mz + (my * y + mx * x));
+            // `Vec3::normalize`: d · (1 / √((dx² + dy²) + dz²)).
+            let recip = splat(1.0) / (dx * dx + dy * dy + dz * dz).sqrt();
+            let (dx, dy, dz) = (
+                (dx * recip).to_array(),
+                (dy * recip).to_array(),
+                (dz * recip).to_array(),
+            );
+            for (i, ray) in out[4 * q..4 * q + 4].iter_mut().enumerate() {
+                let dir = Vec3::new(dx[i], dy[i], dz[i]);
+                *ray = Ray::new(origin, dir).at_time(self.shutter_open);
+            }
+        }
+    }
+
     /// Camera-space direction (not normalised, `z = −1`) through image position `raster`.
     #[inline]
     fn film_direction(&self, raster: Vec2) -> Vec3 {
@@ -294,6 +343,13 @@ mod tests {
                 let four = cam.shutter_rays(raster);
                 for (r, ray) in raster.iter().zip(&four) {
                     assert_eq!(bits(ray), bits(&cam.shutter_ray(*r)), "{r:?}");
+                }
+                if !cam.moves() {
+                    let mut lanes = [Ray::new(Vec3::ZERO, Vec3::ZERO); 4];
+                    cam.still_rays(&raster.map(|r| r.x), &raster.map(|r| r.y), &mut lanes);
+                    for (r, ray) in raster.iter().zip(&lanes) {
+                        assert_eq!(bits(ray), bits(&cam.shutter_ray(*r)), "{r:?}");
+                    }
                 }
             }
         }

@@ -6,7 +6,7 @@ use crate::camera::Camera;
 use crate::filter::FilterSampler;
 use crate::integrator::whitted::{Wavefront, Whitted};
 use crate::integrator::{Integrator, TraceStats};
-use crate::sampler::{IndependentSampler, Sampler, SequenceSampler};
+use crate::sampler::{IndependentSampler, PixelJitter, Sampler, SequenceSampler};
 use crate::world::World;
 use prism_core::{FrameBuffer, RenderProgress, RenderSettings, View};
 use prism_math::{Ray, Rgb, Vec2, Vec3};
@@ -216,7 +216,7 @@ impl Batch {
             values,
             sums,
         } = buffers;
-        rays.clear();
+        // Not refilled: `camera_rays` writes every ray before it is read.
         rays.resize(n, Ray::new(Vec3::ZERO, Vec3::NEG_Z));
         values.clear();
         values.resize(n, Rgb::BLACK);
@@ -244,8 +244,10 @@ impl Batch {
     }
 
     /// The camera rays ([`camera_ray`]) of sample `sample` of the batch's first
-    /// `rays.len()` pixels, four at a time ([`Camera::shutter_rays`]; a last group of fewer
-    /// repeats its last pixel in the spare lanes).
+    /// `rays.len()` pixels, bit for bit: for a camera that does not move, [`CAMERA_LANES`]
+    /// at a time in lanes ([`PixelJitter::lanes`], [`Camera::still_rays`]; built for AVX2
+    /// where the CPU has it), else four at a time ([`Camera::shutter_rays`]; a last group of
+    /// fewer repeats its last pixel in the spare lanes).
     #[inline]
     fn camera_rays(
         &self,
@@ -254,6 +256,16 @@ impl Batch {
         sample: u64,
         rays: &mut [Ray],
     ) {
+        if !camera.moves() {
+            let jitter = settings.jitter.then(|| PixelJitter::new(settings.seed));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (just detected), all `still_camera_rays_avx2`
+                // requires.
+                return unsafe { self.still_camera_rays_avx2(camera, jitter, sample, rays) };
+            }
+            return self.still_camera_rays(camera, jitter, sample, rays);
+        }
         let n = rays.len();
         for (group, four) in rays.chunks_mut(4).enumerate() {
             let raster = std::array::from_fn(|lane| {
@@ -263,6 +275,60 @@ impl Batch {
             });
             let made = camera.shutter_rays(raster);
             four.copy_from_slice(&made[..four.len()]);
+        }
+    }
+}
+
+/// Camera rays made side by side for a camera that does not move ([`Batch::camera_rays`]):
+/// eight `f32` lanes fill an AVX2 register.
+const CAMERA_LANES: usize = 8;
+
+impl Batch {
+    /// [`Batch::still_camera_rays`] compiled for AVX2: the same integer and IEEE operations,
+    /// four 64-bit or eight 32-bit lanes per register.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn still_camera_rays_avx2(
+        &self,
+        camera: &Camera,
+        jitter: Option<PixelJitter>,
+        sample: u64,
+        rays: &mut [Ray],
+    ) {
+        self.still_camera_rays(camera, jitter, sample, rays);
+    }
+
+    /// The camera rays of [`Batch::camera_rays`] for a camera that does not move,
+    /// [`CAMERA_LANES`] pixels at a time: `raster_position` of each (the pixel's corner plus
+    /// its jitter, or the centre without `jitter`), then [`Camera::still_rays`]. A last group
+    /// of fewer makes the rays of the pixels to its right too (plain numbers, whether or not
+    /// such pixels exist) and keeps its own.
+    #[inline(always)]
+    fn still_camera_rays(
+        &self,
+        camera: &Camera,
+        jitter: Option<PixelJitter>,
+        sample: u64,
+        rays: &mut [Ray],
+    ) {
+        let y = self.y as f32;
+        let mut made = [Ray::new(Vec3::ZERO, Vec3::NEG_Z); CAMERA_LANES];
+        for (group, out) in rays.chunks_mut(CAMERA_LANES).enumerate() {
+            let first = group * CAMERA_LANES;
+            let (jx, jy) = match &jitter {
+                Some(j) => j.lanes::<CAMERA_LANES>(self.pixel_index(first), sample),
+                None => ([0.5; CAMERA_LANES], [0.5; CAMERA_LANES]),
+            };
+            let x0 = self.x0 + first as u32;
+            let rx: [f32; CAMERA_LANES] = std::array::from_fn(|i| (x0 + i as u32) as f32 + jx[i]);
+            let ry: [f32; CAMERA_LANES] = std::array::from_fn(|i| y + jy[i]);
+            if out.len() == CAMERA_LANES {
+                let out: &mut [Ray; CAMERA_LANES] = out.try_into().expect("a full group");
+                camera.still_rays(&rx, &ry, out);
+            } else {
+                camera.still_rays(&rx, &ry, &mut made);
+                out.copy_from_slice(&made[..out.len()]);
+            }
         }
     }
 }
@@ -372,4 +438,72 @@ fn raster_position(
         Vec2::splat(0.5)
     };
     Vec2::new(x as f32, y as f32) + jitter
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A batch's camera rays, made in lanes, are [`camera_ray`]'s pixel by pixel bit for bit:
+    /// still and moving cameras, with and without jitter, batches of every length up to 19
+    /// (whole groups of eight and a last group of fewer) anywhere in the image, several
+    /// samples and seeds.
+    #[test]
+    fn batch_camera_rays_are_the_one_pixel_rays_bit_for_bit() {
+        let bits = |r: &Ray| {
+            (
+                r.origin.to_array().map(f32::to_bits),
+                r.dir.to_array().map(f32::to_bits),
+                r.t_max.to_bits(),
+                r.time.to_bits(),
+            )
+        };
+        let view = View::look_at(
+            Vec3::new(0.3, 1.6, 6.5),
+            Vec3::new(0.2, 0.9, -1.0),
+            Vec3::Y,
+            0.7,
+        )
+        .unwrap();
+        let (width, height) = (37u32, 23u32);
+        let key = |time: f32, x: f32| prism_core::TransformKey {
+            time,
+            translation: Vec3::new(x, 1.0, 5.0),
+            rotation: prism_math::Quat::from_rotation_y(0.3 * x),
+            scale: Vec3::ONE,
+        };
+        let moving = prism_core::Motion {
+            target: prism_core::MotionTarget::Camera,
+            keys: vec![key(0.0, 0.0), key(1.0, 1.0)],
+        };
+        let still = Camera::new(&view, width, height);
+        let cameras = [still.clone(), still.with_motion(Some(moving))];
+        for camera in &cameras {
+            for (jitter, seed) in [(false, 0), (true, 0), (true, 0x5EED)] {
+                let settings = RenderSettings {
+                    jitter,
+                    seed,
+                    ..RenderSettings::default()
+                };
+                for sample in [0u64, 1, 9] {
+                    for (x0, y, n) in [(0, 0, 1), (0, 5, 8), (3, 22, 19), (29, 11, 8), (30, 7, 7)] {
+                        let batch = Batch {
+                            x0,
+                            y,
+                            width,
+                            first_sample: 0,
+                        };
+                        let mut rays = vec![Ray::new(Vec3::ZERO, Vec3::ZERO); n];
+                        batch.camera_rays(camera, &settings, sample, &mut rays);
+                        for (i, ray) in rays.iter().enumerate() {
+                            let x = x0 + i as u32;
+                            let index = y as u64 * width as u64 + x as u64;
+                            let one = camera_ray(camera, &settings, index, x, y, sample);
+                            assert_eq!(bits(ray), bits(&one), "pixel ({x}, {y}), sample {sample}");
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -42,7 +42,7 @@ impl IndependentSampler {
     fn step(&mut self) {
         self.state = self
             .state
-            .wrapping_mul(6364136223846793005)
+            .wrapping_mul(PCG_MULTIPLIER)
             .wrapping_add(self.inc);
     }
 
@@ -51,18 +51,85 @@ impl IndependentSampler {
     pub fn next_u32(&mut self) -> u32 {
         let old = self.state;
         self.step();
-        let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
-        let rot = (old >> 59) as u32;
-        xorshifted.rotate_right(rot)
+        pcg_output(old)
     }
 }
 
 impl Sampler for IndependentSampler {
     #[inline]
     fn next_1d(&mut self) -> f32 {
-        // 24 random bits: exactly representable, strictly below 1.
-        (self.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+        unit_f32(self.next_u32())
     }
+}
+
+/// The PCG32 multiplier (O'Neill 2014; Knuth's MMIX LCG multiplier).
+const PCG_MULTIPLIER: u64 = 6364136223846793005;
+
+/// The first two numbers of [`IndependentSampler`] for runs of consecutive pixels: the
+/// jitter of the camera rays of the integrators that draw nothing else for them (`whitted`, the
+/// debug views). The hash of the seed is made once, not once per pixel, and a run's pixels
+/// go through the same integer operations side by side in plain arrays, which the compiler
+/// can keep in SIMD lanes (in the AVX2 build of the caller, four 64-bit lanes per register);
+/// integer operations are exact, so every lane is bit for bit the one-pixel stream.
+#[derive(Clone, Copy, Debug)]
+pub struct PixelJitter {
+    /// `splitmix64(seed)`.
+    seed_hash: u64,
+}
+
+impl PixelJitter {
+    /// The jitter under `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self {
+            seed_hash: splitmix64(seed),
+        }
+    }
+
+    /// `IndependentSampler::new(first_pixel + i, sample, seed).next_2d()` for each lane `i`,
+    /// as `(x, y)` arrays (pixel indices wrap around `u64::MAX`).
+    ///
+    /// Unrolled from [`IndependentSampler::new`] and two [`IndependentSampler::next_u32`]:
+    /// the first step from state 0 leaves `inc`, so the stream starts at
+    /// `s₀ = (inc + a)·M + inc`, and draws its numbers from `s₀` and `s₁ = s₀·M + inc`.
+    #[inline(always)]
+    pub fn lanes<const N: usize>(&self, first_pixel: u64, sample: u64) -> ([f32; N], [f32; N]) {
+        let mut a = [0u64; N];
+        for (i, a) in a.iter_mut().enumerate() {
+            *a = splitmix64(first_pixel.wrapping_add(i as u64) ^ self.seed_hash);
+        }
+        let mut inc = [0u64; N];
+        for (inc, a) in inc.iter_mut().zip(&a) {
+            *inc = (splitmix64(sample.wrapping_add(*a)) << 1) | 1;
+        }
+        let mut x = [0f32; N];
+        let mut y = [0f32; N];
+        for i in 0..N {
+            let s0 = inc[i]
+                .wrapping_add(a[i])
+                .wrapping_mul(PCG_MULTIPLIER)
+                .wrapping_add(inc[i]);
+            let s1 = s0.wrapping_mul(PCG_MULTIPLIER).wrapping_add(inc[i]);
+            x[i] = unit_f32(pcg_output(s0));
+            y[i] = unit_f32(pcg_output(s1));
+        }
+        (x, y)
+    }
+}
+
+/// PCG32's XSH-RR output of state `old` (O'Neill 2014): the xorshifted high bits, rotated by
+/// the top five.
+#[inline(always)]
+fn pcg_output(old: u64) -> u32 {
+    let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+    let rot = (old >> 59) as u32;
+    xorshifted.rotate_right(rot)
+}
+
+/// A uniform number in `[0, 1)` from 32 random bits: the top 24 (exactly representable,
+/// strictly below 1).
+#[inline(always)]
+fn unit_f32(bits: u32) -> f32 {
+    (bits >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit hash.
@@ -88,6 +155,40 @@ mod tests {
         assert_ne!(draw(7, 3, 1), draw(7, 4, 1));
         assert_ne!(draw(7, 3, 1), draw(8, 3, 1));
         assert_ne!(draw(7, 3, 1), draw(7, 3, 2));
+    }
+
+    /// The jitter's lanes are the one-pixel streams' first two numbers bit for bit, for runs
+    /// of several widths, at small and huge pixel indices (wrapping past `u64::MAX`), sample
+    /// indices and seeds.
+    #[test]
+    fn jitter_lanes_are_the_one_pixel_streams_bit_for_bit() {
+        fn check<const N: usize>(first: u64, sample: u64, seed: u64) {
+            let (x, y) = PixelJitter::new(seed).lanes::<N>(first, sample);
+            for i in 0..N {
+                let mut one = IndependentSampler::new(first.wrapping_add(i as u64), sample, seed);
+                let want = one.next_2d();
+                assert_eq!(
+                    (x[i].to_bits(), y[i].to_bits()),
+                    (want.x.to_bits(), want.y.to_bits()),
+                    "lane {i} of {N} from pixel {first}, sample {sample}, seed {seed}"
+                );
+            }
+        }
+        for seed in [0, 1, 0xDEAD_BEEF, u64::MAX] {
+            for sample in [0, 1, 17, 1 << 40, u64::MAX] {
+                for first in [0, 7, 409_592, u64::MAX - 3, 0x8000_0000_0000_0000] {
+                    check::<1>(first, sample, seed);
+                    check::<4>(first, sample, seed);
+                    check::<8>(first, sample, seed);
+                    check::<13>(first, sample, seed);
+                }
+            }
+        }
+        let mut p = 0u64;
+        for _ in 0..2000 {
+            p = splitmix64(p);
+            check::<8>(p >> 20, p & 0xFFFF, p >> 50);
+        }
     }
 
     #[test]
