@@ -224,9 +224,7 @@ impl Batch {
             // Straight to the pixel, as in `render_plain`.
             self.camera_rays(camera, settings, self.first_sample, rays);
             wave.radiance(whitted, rays, values, stats);
-            for (l, pixel_sum) in values.iter().zip(pixels.iter_mut()) {
-                add(pixel_sum, *l);
-            }
+            add_values(pixels, values);
             return;
         }
         sums.clear();
@@ -341,6 +339,28 @@ fn add(sum: &mut [f64; 3], l: Rgb) {
     sum[2] += l.b as f64;
 }
 
+/// [`add`] of each value to its pixel's sum, four pixels at a time: their twelve channels
+/// side by side, so that the compiler converts and adds several in one SIMD instruction (the
+/// `f32 → f64` conversions are exact, each channel gets the same one addition: the same bits).
+#[inline]
+fn add_values(sums: &mut [[f64; 3]], values: &[Rgb]) {
+    let mut sum_quads = sums.chunks_exact_mut(4);
+    let mut value_quads = values.chunks_exact(4);
+    for (s, v) in (&mut sum_quads).zip(&mut value_quads) {
+        let v: [f32; 12] = std::array::from_fn(|k| {
+            let c = v[k / 3];
+            [c.r, c.g, c.b][k % 3]
+        });
+        for (s, v) in s.as_flattened_mut().iter_mut().zip(v) {
+            *s += v as f64;
+        }
+    }
+    let rest = sum_quads.into_remainder().iter_mut();
+    for (s, v) in rest.zip(value_quads.remainder()) {
+        add(s, *v);
+    }
+}
+
 /// Adds a pixel's sum of samples to its entry of the frame buffer, as
 /// `FrameBuffer::add_to_pixel`.
 #[inline]
@@ -443,6 +463,37 @@ fn raster_position(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `add_values` is `add` pixel by pixel, bit for bit, for runs of every length up to 11
+    /// (whole quads and a remainder), with awkward values (tiny, huge, negative zero).
+    #[test]
+    fn add_values_is_add_pixel_by_pixel() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state = crate::sampler::splitmix64(state);
+            let special = [0.0, -0.0, 1e-30, 3.0e38, 0.1];
+            match state % 7 {
+                k @ 0..5 => special[k as usize],
+                _ => f32::from_bits((state >> 33) as u32) * if state & 1 == 0 { 1.0 } else { -1.0 },
+            }
+        };
+        for n in 0..12 {
+            let values: Vec<Rgb> = (0..n).map(|_| Rgb::new(next(), next(), next())).collect();
+            let start: Vec<[f64; 3]> = (0..n)
+                .map(|_| [next() as f64 * 7.0, next() as f64, 0.0])
+                .collect();
+            let mut quads = start.clone();
+            add_values(&mut quads, &values);
+            let mut one = start;
+            for (s, v) in one.iter_mut().zip(&values) {
+                add(s, *v);
+            }
+            let bits = |v: &[[f64; 3]]| -> Vec<u64> {
+                v.as_flattened().iter().map(|x| x.to_bits()).collect()
+            };
+            assert_eq!(bits(&quads), bits(&one), "{n} pixels");
+        }
+    }
 
     /// A batch's camera rays, made in lanes, are [`camera_ray`]'s pixel by pixel bit for bit:
     /// still and moving cameras, with and without jitter, batches of every length up to 19
