@@ -150,6 +150,12 @@ impl Level {
         self.traced.clear();
     }
 
+    /// Room for `additional` more rays.
+    fn reserve(&mut self, additional: usize) {
+        self.rays.reserve(additional);
+        self.traced.reserve(additional);
+    }
+
     /// Appends a ray; its place.
     #[inline]
     fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
@@ -249,6 +255,15 @@ impl Wavefront {
         self.points.clear();
         self.splits.clear();
         let emits = !world.emission.is_empty();
+        // Sized once per level, so that no push below grows a buffer: a ray has at most one
+        // child of each kind, one diffuse point and one pending split.
+        self.reflected.reserve(n);
+        self.transmitted.reserve(n);
+        self.points.reserve(n);
+        self.splits.reserve(n);
+        if emits {
+            self.emitted.reserve(n);
+        }
         // The level's nodes, filled in place.
         let start = self.nodes.len();
         let mut nodes = std::mem::take(&mut self.nodes);
@@ -581,6 +596,10 @@ impl Wavefront {
         self.shadow_rays.clear();
         self.shadow_terms.clear();
         let count = self.points.len();
+        // At most one shadow ray per point and light or point emitter.
+        let most = count * (world.lights.len() + world.point_emitters.len());
+        self.shadow_rays.reserve(most);
+        self.shadow_terms.reserve(most);
         for light in &world.lights {
             if let Light::Point {
                 position,
@@ -702,13 +721,8 @@ impl Wavefront {
             // The next level's radiance: its reflected rays', then its transmitted ones'.
             let (here, below) = self.radiance.split_at_mut(end);
             let (below_r, below_t) = below.split_at(reflected.min(below.len()));
-            let at = |list: &[Rgb], c: u32| {
-                if c == NONE {
-                    Rgb::BLACK
-                } else {
-                    list[c as usize]
-                }
-            };
+            // [`NONE`] is past the end of any list: one comparison tells it and checks bounds.
+            let at = |list: &[Rgb], c: u32| list.get(c as usize).copied().unwrap_or(Rgb::BLACK);
             for (i, (node, out)) in self.nodes[start..end]
                 .iter()
                 .zip(&mut here[start..])
