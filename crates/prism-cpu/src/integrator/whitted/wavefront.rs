@@ -261,20 +261,18 @@ impl Wavefront {
         self.transmitted.reserve(n);
         self.points.reserve(n);
         self.splits.reserve(n);
-        if emits {
-            self.emitted.reserve(n);
-        }
         // The level's nodes, filled in place.
         let start = self.nodes.len();
         let mut nodes = std::mem::take(&mut self.nodes);
         nodes.resize(start + n, Node::EMPTY);
+        if emits {
+            // Black for the misses; each hit writes its own.
+            self.emitted.resize(start + n, Rgb::BLACK);
+        }
         let rays = level.rays.iter().zip(&level.traced).zip(hits_n.iter());
         for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
             match hit {
                 None => {
-                    if emits {
-                        self.emitted.push(Rgb::BLACK);
-                    }
                     node.a = world.escaped(ray.dir);
                 }
                 Some(hit) => {
@@ -314,7 +312,7 @@ impl Wavefront {
         let weight = traced.weight * transmittance;
         let surf = world.surface(ray, hit);
         if !world.emission.is_empty() {
-            self.emitted.push(world.emitted(&surf));
+            self.emitted[index as usize] = world.emitted(&surf);
         }
         node.transmittance = transmittance;
         match world.materials[surf.material as usize] {
