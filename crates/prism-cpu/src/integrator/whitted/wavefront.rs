@@ -104,15 +104,14 @@ struct Traced {
 }
 
 /// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point with
-/// its offset shadow-ray origin and its normals turned to the side lit, the ray's instant, and
-/// the irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
+/// its offset shadow-ray origin and its normals turned to the side lit, and the ray's instant
+/// (its irradiance sums are kept apart, in [`Wavefront`]'s `irradiance`, so that the record
+/// copied into lanes stays small).
 #[derive(Clone, Copy, Debug)]
 struct DiffusePoint {
     node: u32,
     lit: LitPoint,
     time: f32,
-    e: Rgb,
-    e_emitters: Rgb,
 }
 
 /// A dielectric hit whose split waits for the level's others, to be computed four at a time
@@ -178,6 +177,8 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
+    /// Per diffuse point, the irradiance sums of the lights and of the point emitters.
+    irradiance: Vec<[Rgb; 2]>,
     splits: Vec<PendingSplit>,
     shadow_rays: Vec<Ray>,
     shadow_terms: Vec<ShadowTerm>,
@@ -581,8 +582,6 @@ impl Wavefront {
                 ns,
             },
             time: ray.time,
-            e: Rgb::BLACK,
-            e_emitters: Rgb::BLACK,
         });
         rho
     }
@@ -679,21 +678,19 @@ impl Wavefront {
         }
         let blocked = &mut self.blocked[..n];
         world.accel.any_hits(&self.shadow_rays, blocked);
+        self.irradiance.clear();
+        self.irradiance.resize(count, [Rgb::BLACK; 2]);
         for (term, blocked) in self.shadow_terms.iter().zip(blocked.iter()) {
             if !blocked {
-                let pt = &mut self.points[term.point as usize];
-                if term.emitter {
-                    pt.e_emitters += term.irradiance_cos;
-                } else {
-                    pt.e += term.irradiance_cos;
-                }
+                self.irradiance[term.point as usize][usize::from(term.emitter)] +=
+                    term.irradiance_cos;
             }
         }
         let emitters = !world.point_emitters.is_empty();
-        for pt in &self.points {
-            let mut e = pt.e;
+        for (pt, &[lights, point_emitters]) in self.points.iter().zip(&self.irradiance) {
+            let mut e = lights;
             if emitters {
-                e += pt.e_emitters;
+                e += point_emitters;
             }
             let direct = &mut self.nodes[pt.node as usize].direct;
             // `ρ/π · E`, as `direct_diffuse` computes it.
