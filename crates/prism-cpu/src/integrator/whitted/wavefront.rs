@@ -104,15 +104,14 @@ struct Traced {
 }
 
 /// A diffuse shading point waiting for its shadow rays: its node (holding `ρ`), the point with
-/// its offset shadow-ray origin and its normals turned to the side lit, the ray's instant, and
-/// the irradiance sums of the lights (`e`) and of the point emitters (`e_emitters`).
+/// its offset shadow-ray origin and its normals turned to the side lit, and the ray's instant
+/// (its irradiance sums are kept apart, in [`Wavefront`]'s `irradiance`, so that the record
+/// copied into lanes stays small).
 #[derive(Clone, Copy, Debug)]
 struct DiffusePoint {
     node: u32,
     lit: LitPoint,
     time: f32,
-    e: Rgb,
-    e_emitters: Rgb,
 }
 
 /// A dielectric hit whose split waits for the level's others, to be computed four at a time
@@ -150,6 +149,12 @@ impl Level {
         self.traced.clear();
     }
 
+    /// Room for `additional` more rays.
+    fn reserve(&mut self, additional: usize) {
+        self.rays.reserve(additional);
+        self.traced.reserve(additional);
+    }
+
     /// Appends a ray; its place.
     #[inline]
     fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
@@ -172,6 +177,8 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
+    /// Per diffuse point, the irradiance sums of the lights and of the point emitters.
+    irradiance: Vec<[Rgb; 2]>,
     splits: Vec<PendingSplit>,
     shadow_rays: Vec<Ray>,
     shadow_terms: Vec<ShadowTerm>,
@@ -249,17 +256,24 @@ impl Wavefront {
         self.points.clear();
         self.splits.clear();
         let emits = !world.emission.is_empty();
+        // Sized once per level, so that no push below grows a buffer: a ray has at most one
+        // child of each kind, one diffuse point and one pending split.
+        self.reflected.reserve(n);
+        self.transmitted.reserve(n);
+        self.points.reserve(n);
+        self.splits.reserve(n);
         // The level's nodes, filled in place.
         let start = self.nodes.len();
         let mut nodes = std::mem::take(&mut self.nodes);
         nodes.resize(start + n, Node::EMPTY);
+        if emits {
+            // Black for the misses; each hit writes its own.
+            self.emitted.resize(start + n, Rgb::BLACK);
+        }
         let rays = level.rays.iter().zip(&level.traced).zip(hits_n.iter());
         for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
             match hit {
                 None => {
-                    if emits {
-                        self.emitted.push(Rgb::BLACK);
-                    }
                     node.a = world.escaped(ray.dir);
                 }
                 Some(hit) => {
@@ -299,7 +313,7 @@ impl Wavefront {
         let weight = traced.weight * transmittance;
         let surf = world.surface(ray, hit);
         if !world.emission.is_empty() {
-            self.emitted.push(world.emitted(&surf));
+            self.emitted[index as usize] = world.emitted(&surf);
         }
         node.transmittance = transmittance;
         match world.materials[surf.material as usize] {
@@ -568,8 +582,6 @@ impl Wavefront {
                 ns,
             },
             time: ray.time,
-            e: Rgb::BLACK,
-            e_emitters: Rgb::BLACK,
         });
         rho
     }
@@ -581,6 +593,10 @@ impl Wavefront {
         self.shadow_rays.clear();
         self.shadow_terms.clear();
         let count = self.points.len();
+        // At most one shadow ray per point and light or point emitter.
+        let most = count * (world.lights.len() + world.point_emitters.len());
+        self.shadow_rays.reserve(most);
+        self.shadow_terms.reserve(most);
         for light in &world.lights {
             if let Light::Point {
                 position,
@@ -662,21 +678,19 @@ impl Wavefront {
         }
         let blocked = &mut self.blocked[..n];
         world.accel.any_hits(&self.shadow_rays, blocked);
+        self.irradiance.clear();
+        self.irradiance.resize(count, [Rgb::BLACK; 2]);
         for (term, blocked) in self.shadow_terms.iter().zip(blocked.iter()) {
             if !blocked {
-                let pt = &mut self.points[term.point as usize];
-                if term.emitter {
-                    pt.e_emitters += term.irradiance_cos;
-                } else {
-                    pt.e += term.irradiance_cos;
-                }
+                self.irradiance[term.point as usize][usize::from(term.emitter)] +=
+                    term.irradiance_cos;
             }
         }
         let emitters = !world.point_emitters.is_empty();
-        for pt in &self.points {
-            let mut e = pt.e;
+        for (pt, &[lights, point_emitters]) in self.points.iter().zip(&self.irradiance) {
+            let mut e = lights;
             if emitters {
-                e += pt.e_emitters;
+                e += point_emitters;
             }
             let direct = &mut self.nodes[pt.node as usize].direct;
             // `ρ/π · E`, as `direct_diffuse` computes it.
@@ -702,13 +716,8 @@ impl Wavefront {
             // The next level's radiance: its reflected rays', then its transmitted ones'.
             let (here, below) = self.radiance.split_at_mut(end);
             let (below_r, below_t) = below.split_at(reflected.min(below.len()));
-            let at = |list: &[Rgb], c: u32| {
-                if c == NONE {
-                    Rgb::BLACK
-                } else {
-                    list[c as usize]
-                }
-            };
+            // [`NONE`] is past the end of any list: one comparison tells it and checks bounds.
+            let at = |list: &[Rgb], c: u32| list.get(c as usize).copied().unwrap_or(Rgb::BLACK);
             for (i, (node, out)) in self.nodes[start..end]
                 .iter()
                 .zip(&mut here[start..])
