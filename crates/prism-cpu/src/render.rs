@@ -25,7 +25,9 @@ pub const BAND_ROWS: u32 = 2;
 /// Every band adds its pixels' sums to its own rows of `frame` in place (no per-band buffers:
 /// at 30 frames a second their allocation, page faults included, was a few percent of a
 /// frame). A pixel receives exactly one addition per pass, of the sum of its samples in
-/// sample order, so the result is the same bit for bit whatever the order of the bands.
+/// sample order, so the result is the same bit for bit whatever the order of the bands. The
+/// first pass after `FrameBuffer::clear` overwrites instead (`FrameBuffer::pass_sums_mut`):
+/// the clear leaves the sums unzeroed.
 pub fn render_pass(
     world: &World,
     view: &View,
@@ -48,8 +50,9 @@ pub fn render_pass(
         _ => None,
     };
     let band_pixels = (BAND_ROWS * width) as usize;
-    let total = frame
-        .sums_mut()
+    // The first pass after a clear overwrites the (unzeroed) sums: every pixel is written once.
+    let (frame_sums, overwrite) = frame.pass_sums_mut();
+    let total = frame_sums
         .par_chunks_mut(band_pixels)
         .enumerate()
         .map_init(WaveBuffers::default, |buffers, (band, sums)| {
@@ -64,6 +67,7 @@ pub fn render_pass(
                             y,
                             width,
                             first_sample,
+                            overwrite,
                         };
                         batch.render_wavefront(
                             whitted, buffers, &camera, settings, pixels, &mut stats,
@@ -78,6 +82,7 @@ pub fn render_pass(
                         y,
                         width,
                         first_sample,
+                        overwrite,
                     };
                     match &cook {
                         Some((cook, camera)) => {
@@ -120,12 +125,14 @@ struct WaveBuffers {
 }
 
 /// A run of at most [`RAY_BATCH`] (or [`WAVE_BATCH`]) pixels of one row: `(x0, y)` the first, `first_sample` the
-/// first sample of the pass.
+/// first sample of the pass; `overwrite`: the pass writes the pixels' sums rather than adding
+/// to them ([`FrameBuffer::pass_sums_mut`]).
 struct Batch {
     x0: u32,
     y: u32,
     width: u32,
     first_sample: u64,
+    overwrite: bool,
 }
 
 impl Batch {
@@ -154,7 +161,7 @@ impl Batch {
                 let (ray, w) = camera.ray(x, self.y, &mut sampler);
                 add(&mut sum, w * cook.radiance(&ray, &mut sampler, stats));
             }
-            add_sum(pixel_sum, &sum);
+            add_sum(pixel_sum, &sum, self.overwrite);
         }
     }
 
@@ -179,7 +186,12 @@ impl Batch {
             // `−0` (it starts at `+0`), so adding `−0` or `+0` to it gives the same.
             self.camera_rays(camera, settings, self.first_sample, rays);
             for (ray, pixel_sum) in rays.iter().zip(pixels.iter_mut()) {
-                add(pixel_sum, integrator.radiance(ray, stats));
+                let l = integrator.radiance(ray, stats);
+                add_sum(
+                    pixel_sum,
+                    &[l.r as f64, l.g as f64, l.b as f64],
+                    self.overwrite,
+                );
             }
             return;
         }
@@ -191,7 +203,7 @@ impl Batch {
             }
         }
         for (pixel_sum, sum) in pixels.iter_mut().zip(&sums) {
-            add_sum(pixel_sum, sum);
+            add_sum(pixel_sum, sum, self.overwrite);
         }
     }
 }
@@ -224,7 +236,7 @@ impl Batch {
             // Straight to the pixel, as in `render_plain`.
             self.camera_rays(camera, settings, self.first_sample, rays);
             wave.radiance(whitted, rays, values, stats);
-            add_values(pixels, values);
+            add_values(pixels, values, self.overwrite);
             return;
         }
         sums.clear();
@@ -237,7 +249,7 @@ impl Batch {
             }
         }
         for (pixel_sum, sum) in pixels.iter_mut().zip(sums.iter()) {
-            add_sum(pixel_sum, sum);
+            add_sum(pixel_sum, sum, self.overwrite);
         }
     }
 
@@ -341,9 +353,10 @@ fn add(sum: &mut [f64; 3], l: Rgb) {
 
 /// [`add`] of each value to its pixel's sum, four pixels at a time: their twelve channels
 /// side by side, so that the compiler converts and adds several in one SIMD instruction (the
-/// `f32 → f64` conversions are exact, each channel gets the same one addition: the same bits).
+/// `f32 → f64` conversions are exact, each channel gets the same one addition: the same bits);
+/// with `overwrite`, to `+0` instead ([`pixel_base`]).
 #[inline]
-fn add_values(sums: &mut [[f64; 3]], values: &[Rgb]) {
+fn add_values(sums: &mut [[f64; 3]], values: &[Rgb], overwrite: bool) {
     let mut sum_quads = sums.chunks_exact_mut(4);
     let mut value_quads = values.chunks_exact(4);
     for (s, v) in (&mut sum_quads).zip(&mut value_quads) {
@@ -352,22 +365,30 @@ fn add_values(sums: &mut [[f64; 3]], values: &[Rgb]) {
             [c.r, c.g, c.b][k % 3]
         });
         for (s, v) in s.as_flattened_mut().iter_mut().zip(v) {
-            *s += v as f64;
+            *s = pixel_base(*s, overwrite) + v as f64;
         }
     }
     let rest = sum_quads.into_remainder().iter_mut();
     for (s, v) in rest.zip(value_quads.remainder()) {
-        add(s, *v);
+        add_sum(s, &[v.r as f64, v.g as f64, v.b as f64], overwrite);
     }
 }
 
 /// Adds a pixel's sum of samples to its entry of the frame buffer, as
-/// `FrameBuffer::add_to_pixel`.
+/// `FrameBuffer::add_to_pixel`; with `overwrite`, to `+0` instead ([`pixel_base`]).
 #[inline]
-fn add_sum(pixel_sum: &mut [f64; 3], sum: &[f64; 3]) {
-    pixel_sum[0] += sum[0];
-    pixel_sum[1] += sum[1];
-    pixel_sum[2] += sum[2];
+fn add_sum(pixel_sum: &mut [f64; 3], sum: &[f64; 3], overwrite: bool) {
+    for (p, s) in pixel_sum.iter_mut().zip(sum) {
+        *p = pixel_base(*p, overwrite) + s;
+    }
+}
+
+/// What a pixel's sum of this pass is added to: its entry of the frame buffer, or `+0` in a
+/// pass that overwrites ([`FrameBuffer::pass_sums_mut`]) — the same bits as adding to a zeroed
+/// entry, `−0` included (`+0 + −0 = +0`).
+#[inline(always)]
+fn pixel_base(entry: f64, overwrite: bool) -> f64 {
+    if overwrite { 0.0 } else { entry }
 }
 
 /// The camera samples of the `cook` integrator: each sample of a pixel draws, in this order,
@@ -467,7 +488,7 @@ mod tests {
     /// `add_values` is `add` pixel by pixel, bit for bit, for runs of every length up to 11
     /// (whole quads and a remainder), with awkward values (tiny, huge, negative zero).
     #[test]
-    fn add_values_is_add_pixel_by_pixel() {
+    fn add_values_is_add_pixel_by_pixel_or_to_zero() {
         let mut state = 0x9E37_79B9_7F4A_7C15u64;
         let mut next = || {
             state = crate::sampler::splitmix64(state);
@@ -482,16 +503,24 @@ mod tests {
             let start: Vec<[f64; 3]> = (0..n)
                 .map(|_| [next() as f64 * 7.0, next() as f64, 0.0])
                 .collect();
-            let mut quads = start.clone();
-            add_values(&mut quads, &values);
-            let mut one = start;
-            for (s, v) in one.iter_mut().zip(&values) {
-                add(s, *v);
-            }
             let bits = |v: &[[f64; 3]]| -> Vec<u64> {
                 v.as_flattened().iter().map(|x| x.to_bits()).collect()
             };
+            let mut quads = start.clone();
+            add_values(&mut quads, &values, false);
+            let mut one = start.clone();
+            for (s, v) in one.iter_mut().zip(&values) {
+                add(s, *v);
+            }
             assert_eq!(bits(&quads), bits(&one), "{n} pixels");
+            // Overwriting stale sums is adding to zeroed ones, `−0` values included.
+            let mut overwritten = start;
+            add_values(&mut overwritten, &values, true);
+            let mut zeroed = vec![[0.0; 3]; n];
+            for (s, v) in zeroed.iter_mut().zip(&values) {
+                add(s, *v);
+            }
+            assert_eq!(bits(&overwritten), bits(&zeroed), "{n} pixels overwritten");
         }
     }
 
@@ -543,6 +572,7 @@ mod tests {
                             y,
                             width,
                             first_sample: 0,
+                            overwrite: false,
                         };
                         let mut rays = vec![Ray::new(Vec3::ZERO, Vec3::ZERO); n];
                         batch.camera_rays(camera, &settings, sample, &mut rays);

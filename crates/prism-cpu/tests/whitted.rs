@@ -248,8 +248,8 @@ fn glass_slab_conserves_energy_and_absorbs_by_beer_over_the_true_distance() {
     }
 }
 
-#[test]
-fn image_is_identical_for_any_thread_count() {
+/// A floor, a glass and a mirror sphere under a point light: every kind of Whitted ray.
+fn glass_and_mirror_core() -> CpuCore {
     let materials = [
         diffuse(Rgb::new(0.7, 0.7, 0.7)),
         Material::Dielectric {
@@ -284,12 +284,54 @@ fn image_is_identical_for_any_thread_count() {
         0.8,
     )
     .unwrap();
-    let mut a = core_with(&materials, &shapes, &lights, Rgb::splat(0.1), view);
+    core_with(&materials, &shapes, &lights, Rgb::splat(0.1), view)
+}
+
+#[test]
+fn image_is_identical_for_any_thread_count() {
+    let mut a = glass_and_mirror_core();
     let one = render(&mut a, 67, 41, 4, 1);
     let two = render(&mut a, 67, 41, 4, 2);
     let three = render(&mut a, 67, 41, 4, 3);
     assert_eq!(one, two);
     assert_eq!(one, three);
+}
+
+/// A pass into a cleared frame buffer (its sums left stale, overwritten by the pass) gives the
+/// same sums bit for bit as one into a new buffer, for each way a pass writes its pixels.
+#[test]
+fn a_cleared_frame_renders_as_a_new_one() {
+    let mut core = glass_and_mirror_core();
+    for (integrator, spp) in [
+        (IntegratorKind::Whitted, 1),
+        (IntegratorKind::Whitted, 2),
+        (IntegratorKind::Cook, 1),
+        (IntegratorKind::Cook, 2),
+        (IntegratorKind::Normals, 1),
+        (IntegratorKind::Normals, 2),
+    ] {
+        let settings = RenderSettings {
+            spp,
+            jitter: true,
+            threads: 1,
+            integrator,
+            ..RenderSettings::default()
+        };
+        let mut fresh = FrameBuffer::new(23, 17).unwrap();
+        core.render(&settings, &mut fresh, &NoProgress).unwrap();
+        let mut cleared = FrameBuffer::new(23, 17).unwrap();
+        for _ in 0..2 {
+            core.render(&settings, &mut cleared, &NoProgress).unwrap();
+        }
+        cleared.clear();
+        core.render(&settings, &mut cleared, &NoProgress).unwrap();
+        assert_eq!(cleared.samples_per_pixel(), spp);
+        assert_eq!(
+            cleared.sums_mut(),
+            fresh.sums_mut(),
+            "{integrator:?} at {spp} spp"
+        );
+    }
 }
 
 #[test]
