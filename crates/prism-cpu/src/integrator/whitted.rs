@@ -18,6 +18,7 @@
 mod dielectric_lanes;
 mod point_light_lanes;
 mod straight;
+mod vec3x4;
 mod wavefront;
 
 pub use wavefront::Wavefront;

@@ -13,7 +13,7 @@
 //! [`spawn`]: super::spawn
 //! [`offset_ray_origin`]: prism_math::offset_ray_origin
 
-use crate::world::offset_origin_axes;
+use super::vec3x4::Vec3x4;
 use prism_bvh::F32x4;
 use prism_math::Vec3;
 
@@ -65,75 +65,15 @@ impl Splits4 {
     }
 }
 
-/// Three coordinates of four vectors, transposed.
-#[derive(Clone, Copy)]
-struct V4 {
-    x: F32x4,
-    y: F32x4,
-    z: F32x4,
-}
-
-impl V4 {
-    #[inline(always)]
-    fn gather<T>(items: &[T; 4], f: impl Fn(&T) -> Vec3) -> Self {
-        let [a, b, c, d] = [f(&items[0]), f(&items[1]), f(&items[2]), f(&items[3])];
-        Self {
-            x: F32x4::new([a.x, b.x, c.x, d.x]),
-            y: F32x4::new([a.y, b.y, c.y, d.y]),
-            z: F32x4::new([a.z, b.z, c.z, d.z]),
-        }
-    }
-
-    /// glam's `Vec3::dot`: `(x·x' + y·y') + z·z'`.
-    #[inline(always)]
-    fn dot(self, o: Self) -> F32x4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-
-    #[inline(always)]
-    fn select(m: prism_bvh::Mask4, a: Self, b: Self) -> Self {
-        Self {
-            x: m.select(a.x, b.x),
-            y: m.select(a.y, b.y),
-            z: m.select(a.z, b.z),
-        }
-    }
-
-    #[inline(always)]
-    fn neg(self) -> Self {
-        Self {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        }
-    }
-
-    /// [`offset_ray_origin`](prism_math::offset_ray_origin) of the points `self` along the
-    /// unit normals `n`, per axis.
-    #[inline(always)]
-    fn offset(self, n: Self) -> Self {
-        Self {
-            x: offset_origin_axes(self.x, n.x),
-            y: offset_origin_axes(self.y, n.y),
-            z: offset_origin_axes(self.z, n.z),
-        }
-    }
-
-    #[inline(always)]
-    fn to_arrays(self) -> [[f32; 4]; 3] {
-        [self.x.to_array(), self.y.to_array(), self.z.to_array()]
-    }
-}
-
 /// The four splits of `hits` (`hit` finds a [`DielectricHit`] in a `T`), lane by lane. Pad a
 /// short group with copies of a hit and ignore its lanes. Not inlined: inlined into its
 /// caller's loop it cost ~20 M instructions more per default-scene frame (callgrind).
 #[inline(never)]
 pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> Splits4 {
-    let d = V4::gather(items, |h| hit(h).dir);
-    let ng = V4::gather(items, |h| hit(h).ng);
-    let ns = V4::gather(items, |h| hit(h).ns);
-    let p = V4::gather(items, |h| hit(h).p);
+    let d = Vec3x4::gather(items, |h| hit(h).dir);
+    let ng = Vec3x4::gather(items, |h| hit(h).ng);
+    let ns = Vec3x4::gather(items, |h| hit(h).ns);
+    let p = Vec3x4::gather(items, |h| hit(h).p);
     let ior = F32x4::new([
         hit(&items[0]).ior,
         hit(&items[1]).ior,
@@ -143,7 +83,7 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
     let (zero, one) = (F32x4::splat(0.0), F32x4::splat(1.0));
     // `entering = d·ng < 0`; `n = ±ns`, `η = 1/ior` or `ior`.
     let entering = d.dot(ng).lt(zero);
-    let n = V4::select(entering, ns, ns.neg());
+    let n = Vec3x4::select(entering, ns, ns.neg());
     let eta = entering.select(one / ior, ior);
     // `(−d·n).clamp(0, 1)` (a NaN stays NaN, as `f32::clamp`), clamped again by `fresnel_sp`.
     let d_dot_n = d.dot(n);
@@ -164,7 +104,7 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
         .select(half * (one + one), half * (rs * rs + rp * rp));
     // `reflect`: `d − (2·(d·n))·n`.
     let twice = F32x4::splat(2.0) * d_dot_n;
-    let r = V4 {
+    let r = Vec3x4 {
         x: d.x - twice * n.x,
         y: d.y - twice * n.y,
         z: d.z - twice * n.z,
@@ -175,14 +115,14 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
     let k = one - eta2 * (one - c * c);
     let tir = k.lt(zero);
     let m = eta * c - k.sqrt();
-    let t = V4 {
+    let t = Vec3x4 {
         x: eta * d.x + m * n.x,
         y: eta * d.y + m * n.y,
         z: eta * d.z + m * n.z,
     };
     // `spawn`: the origin offset along `ng` when the direction leaves on its side
     // (`dir·ng ≥ 0`), else along `−ng`.
-    let side = |dir: V4| V4::select(dir.dot(ng).ge(zero), ng, ng.neg());
+    let side = |dir: Vec3x4| Vec3x4::select(dir.dot(ng).ge(zero), ng, ng.neg());
     let r_origin = p.offset(side(r));
     let t_origin = p.offset(side(t));
     Splits4 {

@@ -7,6 +7,7 @@
 //!
 //! [`sample_light`]: crate::light::sample_light
 
+use super::vec3x4::Vec3x4;
 use crate::light::LightSample;
 use prism_bvh::F32x4;
 use prism_math::{Ray, Rgb, Vec3};
@@ -39,43 +40,6 @@ pub(super) fn shadow_ray(pt: &LitPoint, ls: &LightSample) -> Option<(Ray, Rgb)> 
         Ray::new(pt.origin, ls.wi)
     };
     Some((ray, ls.irradiance * cos))
-}
-
-/// Three coordinates of four points (or vectors), transposed: one lane per point.
-#[derive(Clone, Copy)]
-struct Vec3x4 {
-    x: F32x4,
-    y: F32x4,
-    z: F32x4,
-}
-
-impl Vec3x4 {
-    /// The vectors `f(point)` of the four points.
-    #[inline(always)]
-    fn gather<T>(points: &[T; 4], f: impl Fn(&T) -> Vec3) -> Self {
-        let [a, b, c, d] = [f(&points[0]), f(&points[1]), f(&points[2]), f(&points[3])];
-        Self {
-            x: F32x4::new([a.x, b.x, c.x, d.x]),
-            y: F32x4::new([a.y, b.y, c.y, d.y]),
-            z: F32x4::new([a.z, b.z, c.z, d.z]),
-        }
-    }
-
-    /// glam's `Vec3::dot`, lane-wise: `(x·x' + y·y') + z·z'`.
-    #[inline(always)]
-    fn dot(self, o: Self) -> F32x4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-
-    /// `self / s` coordinate by coordinate, lane-wise.
-    #[inline(always)]
-    fn div(self, s: F32x4) -> Self {
-        Self {
-            x: self.x / s,
-            y: self.y / s,
-            z: self.z / s,
-        }
-    }
 }
 
 /// The shadow rays of a point light at `position` of intensity `intensity` toward four
