@@ -141,6 +141,7 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrator::whitted::vec3x4::test_rng::{uniform, unit};
     use crate::optics::{fresnel_dielectric, reflect, refract};
     use crate::world::SurfaceHit;
     use prism_math::Vec2;
@@ -201,27 +202,6 @@ mod tests {
             }
         }
         (inside, tir)
-    }
-
-    fn uniform(state: &mut u64) -> f32 {
-        *state ^= *state << 13;
-        *state ^= *state >> 7;
-        *state ^= *state << 17;
-        (*state >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn unit(state: &mut u64) -> Vec3 {
-        loop {
-            let d = Vec3::new(
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-            );
-            let l = d.length();
-            if l > 0.1 && l <= 1.0 {
-                return d / l;
-            }
-        }
     }
 
     /// Random hits on spheres (points anywhere, some within 1/32 of an axis plane, the

@@ -127,6 +127,7 @@ pub(super) fn point_light4<T>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrator::whitted::vec3x4::test_rng::{uniform, unit};
     use crate::light::sample_light;
     use prism_core::Light;
 
@@ -166,28 +167,6 @@ mod tests {
             }
         }
         lit_count
-    }
-
-    /// xorshift in [0, 1): the same values every run.
-    fn uniform(state: &mut u64) -> f32 {
-        *state ^= *state << 13;
-        *state ^= *state >> 7;
-        *state ^= *state << 17;
-        (*state >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn unit(state: &mut u64) -> Vec3 {
-        loop {
-            let d = Vec3::new(
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-            );
-            let l = d.length();
-            if l > 0.1 && l <= 1.0 {
-                return d / l;
-            }
-        }
     }
 
     fn random_point(state: &mut u64, scale: f32) -> LitPoint {
