@@ -54,6 +54,14 @@ pub struct SurfaceHit {
 }
 
 impl SurfaceHit {
+    /// `−1` for a ray of direction `dir` that arrives from behind the geometric normal
+    /// (`dir · ng > 0`), else `1`: the sign that turns the normals to the side the ray came
+    /// from (surfaces are two-sided).
+    #[inline(always)]
+    pub fn facing(&self, dir: Vec3) -> f32 {
+        if dir.dot(self.ng) > 0.0 { -1.0 } else { 1.0 }
+    }
+
     /// The origin of a ray leaving the surface to the side of the unit geometric normal `n`
     /// (the side it goes to): [`offset_ray_origin`], pushed on along `n` past the error box of
     /// `p` (by `|n|·p_error`, as pbrt-v4's `OffsetRayOrigin`, §6.8.6) when the point came

@@ -297,11 +297,7 @@ impl<'a> Cook<'a> {
         if rho.is_black() {
             return Rgb::BLACK;
         }
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         let origin = surf.origin(ng);
         let mut e = Rgb::BLACK;
@@ -439,11 +435,7 @@ impl<'a> Cook<'a> {
         if !self.admit(depth, weight, stats) {
             return Rgb::BLACK;
         }
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         if roughness == 0.0 {
             stats.rays.reflection += 1;

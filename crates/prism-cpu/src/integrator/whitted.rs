@@ -168,11 +168,7 @@ impl<'a> Whitted<'a> {
             rec.direct_done(Rgb::BLACK);
             return Rgb::BLACK;
         }
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         let origin = surf.origin(ng);
         let mut e = Rgb::BLACK;
@@ -247,11 +243,7 @@ impl<'a> Whitted<'a> {
         if !self.admit(RayKind::Reflection, depth, weight, stats, rec) {
             return Rgb::BLACK;
         }
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let dir = reflect(ray.dir, facing * surf.ns);
         let r = spawn(surf, dir, ray.time);
         stats.rays.reflection += 1;

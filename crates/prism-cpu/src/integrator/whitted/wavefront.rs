@@ -543,11 +543,7 @@ impl Wavefront {
     /// weight `weight` in `medium`; its place among the reflected rays.
     #[inline(always)]
     fn mirror_child(&mut self, ray: &Ray, surf: &SurfaceHit, weight: Rgb, medium: Medium) -> u32 {
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let r = spawn(surf, reflect(ray.dir, facing * surf.ns), ray.time);
         self.reflected.push(
             r,
@@ -567,11 +563,7 @@ impl Wavefront {
         if rho.is_black() {
             return Rgb::BLACK;
         }
-        let facing = if ray.dir.dot(surf.ng) > 0.0 {
-            -1.0
-        } else {
-            1.0
-        };
+        let facing = surf.facing(ray.dir);
         let (ng, ns) = (facing * surf.ng, facing * surf.ns);
         self.points.push(DiffusePoint {
             node,
