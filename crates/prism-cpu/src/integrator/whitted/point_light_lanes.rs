@@ -48,27 +48,21 @@ pub(super) struct PointLight4 {
     /// Bit `i` set where lane `i` casts a shadow ray (the light neither at the point nor
     /// behind either normal).
     pub lit: u32,
-    distance: [f32; 4],
-    len: [f32; 4],
+    /// Per lane, the shadow ray's direction and far end: toward the light and ending at it,
+    /// or along `wi` without end where the distance is not finite ([`shadow_ray`]).
     dir: [[f32; 4]; 3],
-    wi: [[f32; 4]; 3],
-    irradiance_cos: [[f32; 4]; 3],
+    t_max: [f32; 4],
+    /// Per lane, `E · cosθ` (red, green, blue lanes).
+    pub irradiance_cos: [F32x4; 3],
 }
 
 impl PointLight4 {
-    /// Lane `i`'s shadow ray from `origin` (its point's; instant 0) and `E · cosθ`;
-    /// meaningful where bit `i` of [`PointLight4::lit`] is set.
+    /// Lane `i`'s shadow ray from `origin` (its point's) at instant `time`; meaningful where
+    /// bit `i` of [`PointLight4::lit`] is set.
     #[inline(always)]
-    pub fn lane(&self, i: usize, origin: Vec3) -> (Ray, Rgb) {
+    pub fn ray(&self, i: usize, origin: Vec3, time: f32) -> Ray {
         let [x, y, z] = &self.dir;
-        let ray = if self.distance[i].is_finite() {
-            Ray::segment(origin, Vec3::new(x[i], y[i], z[i]), self.len[i])
-        } else {
-            let [x, y, z] = &self.wi;
-            Ray::new(origin, Vec3::new(x[i], y[i], z[i]))
-        };
-        let [r, g, b] = &self.irradiance_cos;
-        (ray, Rgb::new(r[i], g[i], b[i]))
+        Ray::segment(origin, Vec3::new(x[i], y[i], z[i]), self.t_max[i]).at_time(time)
     }
 }
 
@@ -108,19 +102,20 @@ pub(super) fn point_light4<T>(
         z: p.z + distance * wi.z - origin.z,
     };
     let len = seg.dot(seg).sqrt();
-    let dir = seg.div(len);
-    let (er, eg, eb) = (
+    // `d.is_finite()`: `|d| < ∞` (false on NaN). Elsewhere the unbounded ray along `wi`.
+    let finite = distance.abs().lt(F32x4::splat(f32::INFINITY));
+    let dir = Vec3x4::select(finite, seg.div(len), wi);
+    let t_max = finite.select(len, F32x4::splat(f32::INFINITY));
+    let irradiance_cos = [
         F32x4::splat(intensity.r) / d2 * cos,
         F32x4::splat(intensity.g) / d2 * cos,
         F32x4::splat(intensity.b) / d2 * cos,
-    );
+    ];
     PointLight4 {
         lit: lit_lanes,
-        distance: distance.to_array(),
-        len: len.to_array(),
-        dir: [dir.x.to_array(), dir.y.to_array(), dir.z.to_array()],
-        wi: [wi.x.to_array(), wi.y.to_array(), wi.z.to_array()],
-        irradiance_cos: [er.to_array(), eg.to_array(), eb.to_array()],
+        dir: dir.to_arrays(),
+        t_max: t_max.to_array(),
+        irradiance_cos,
     }
 }
 
@@ -160,7 +155,9 @@ mod tests {
                 let want = scalar(position, intensity, pt);
                 assert_eq!(lanes.lit & (1 << i) != 0, want.is_some(), "{pt:?}");
                 if let Some((ray, e)) = want {
-                    let (got_ray, got_e) = lanes.lane(i, pt.origin);
+                    let got_ray = lanes.ray(i, pt.origin, 0.0);
+                    let got_e = lanes.irradiance_cos.map(|c| c.to_array()[i]);
+                    let got_e = Rgb::new(got_e[0], got_e[1], got_e[2]);
                     assert_eq!(bits(&got_ray, &got_e), bits(&ray, &e), "{pt:?}");
                     lit_count += 1;
                 }

@@ -39,8 +39,9 @@ use crate::light::sample_light;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
+use prism_bvh::{F32x4, Mask4};
 use prism_core::{Light, Material, RayKind};
-use prism_math::{Ray, Rgb};
+use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
 /// No child: its radiance reads as black.
@@ -127,13 +128,34 @@ struct PendingSplit {
     absorption: Rgb,
 }
 
-/// A shadow ray's recipe: the diffuse point it serves, whether its source is a point emitter,
-/// and the `E · cosθ` it adds when unblocked.
+/// The shadow rays of one light (or point emitter) toward four consecutive diffuse points
+/// (a group of [`Wavefront`]'s `points`): which lanes cast one (bit `k` for the group's point
+/// `k`), where the first of them is among the level's shadow rays (the others follow in lane
+/// order), and per lane the `E · cosθ` it adds when unblocked (0 in the lanes that cast none).
 #[derive(Clone, Copy, Debug)]
-struct ShadowTerm {
-    point: u32,
-    emitter: bool,
-    irradiance_cos: Rgb,
+struct ShadowGroup {
+    irradiance_cos: [F32x4; 3],
+    first: u32,
+    lit: u32,
+}
+
+impl ShadowGroup {
+    /// The group's `E · cosθ` where its shadow rays are unblocked (`blocked` the level's
+    /// answers, readable for four places from `first`), 0 elsewhere.
+    #[inline(always)]
+    fn unblocked(&self, blocked: &[bool]) -> [F32x4; 3] {
+        let mut at = self.first as usize;
+        let mut open = 0;
+        for k in 0..4 {
+            // Branch-free: a lane that casts no ray reads its neighbour's answer and drops it.
+            let casts = (self.lit >> k) & 1;
+            open |= (casts & u32::from(!blocked[at])) << k;
+            at += casts as usize;
+        }
+        let open = Mask4::from_bitmask(open);
+        let zero = F32x4::splat(0.0);
+        self.irradiance_cos.map(|c| open.select(c, zero))
+    }
 }
 
 /// Rays of one level (structure of arrays: the rays for the query, the rest for shading).
@@ -177,12 +199,16 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
-    /// Per diffuse point, the irradiance sums of the lights and of the point emitters.
-    irradiance: Vec<[Rgb; 2]>,
     splits: Vec<PendingSplit>,
+    /// The level's shadow rays, written by place (the query reads the first ones; the rest
+    /// is room for the lanes' writes), and the groups of points they serve, light by light
+    /// (each light's groups in point order), then point emitter by point emitter.
     shadow_rays: Vec<Ray>,
-    shadow_terms: Vec<ShadowTerm>,
+    shadow_groups: Vec<ShadowGroup>,
+    /// The shadow rays' answers (four spare places for [`ShadowGroup::unblocked`]'s reads).
     blocked: Vec<bool>,
+    /// What the camera rays carry ([`Traced`]), the same for all; grown, never refilled.
+    primary: Vec<Traced>,
     nodes: Vec<Node>,
     /// Per node, the emission of the surface it hit (only in worlds that emit).
     emitted: Vec<Rgb>,
@@ -206,26 +232,30 @@ impl Wavefront {
     ) {
         assert_eq!(rays.len(), out.len());
         debug_assert!(whitted.breadth_first());
+        if rays.is_empty() {
+            return;
+        }
         self.nodes.clear();
         self.emitted.clear();
         self.levels.clear();
-        self.level.clear();
         stats.rays.primary += rays.len() as u64;
-        self.level.rays.extend_from_slice(rays);
-        self.level.traced.resize(
-            rays.len(),
-            Traced {
+        // The camera rays are traced where they lie (not copied into a level), with what they
+        // all carry from a buffer filled once.
+        if self.primary.len() < rays.len() {
+            let camera = Traced {
                 weight: Rgb::WHITE,
                 medium: None,
                 kind: RayKind::Primary,
-            },
-        );
-        let mut reflected = rays.len() as u32;
-        let mut depth = 0;
-        while !self.level.rays.is_empty() {
-            self.levels.push((self.nodes.len() as u32, reflected));
-            self.trace_level(whitted, depth, stats);
-            reflected = self.reflected.rays.len() as u32;
+            };
+            self.primary.resize(rays.len(), camera);
+        }
+        let primary = std::mem::take(&mut self.primary);
+        self.levels.push((0, rays.len() as u32));
+        self.trace_level(whitted, rays, &primary[..rays.len()], 0, stats);
+        self.primary = primary;
+        let mut depth = 1;
+        loop {
+            let reflected = self.reflected.rays.len() as u32;
             self.level.clear();
             std::mem::swap(&mut self.level, &mut self.reflected);
             self.level.rays.extend_from_slice(&self.transmitted.rays);
@@ -233,26 +263,40 @@ impl Wavefront {
                 .traced
                 .extend_from_slice(&self.transmitted.traced);
             self.transmitted.clear();
+            if self.level.rays.is_empty() {
+                break;
+            }
+            self.levels.push((self.nodes.len() as u32, reflected));
+            let level = std::mem::take(&mut self.level);
+            self.trace_level(whitted, &level.rays, &level.traced, depth, stats);
+            self.level = level;
             depth += 1;
         }
         self.combine(!whitted.world.emission.is_empty());
         out.copy_from_slice(&self.radiance[..rays.len()]);
     }
 
-    /// Traces the rays of `self.level` (all at `depth`): their closest hits in one query, each
-    /// shaded into its node (children into `self.reflected`, `self.transmitted`, diffuse
-    /// points into `self.points`), then the shadow rays of the diffuse points.
-    fn trace_level(&mut self, whitted: &Whitted, depth: u32, stats: &mut TraceStats) {
+    /// Traces the rays `rays` of a level (all at `depth`, carrying `traced`): their closest
+    /// hits in one query, each shaded into its node (children into `self.reflected`,
+    /// `self.transmitted`, diffuse points into `self.points`), then the shadow rays of the
+    /// diffuse points.
+    fn trace_level(
+        &mut self,
+        whitted: &Whitted,
+        rays: &[Ray],
+        traced: &[Traced],
+        depth: u32,
+        stats: &mut TraceStats,
+    ) {
         let world = whitted.world;
-        let level = std::mem::take(&mut self.level);
         let mut hits = std::mem::take(&mut self.hits);
-        let n = level.rays.len();
+        let n = rays.len();
         stats.max_depth_reached = stats.max_depth_reached.max(depth);
         if hits.len() < n {
             hits.resize(n, None);
         }
         let hits_n = &mut hits[..n];
-        world.accel.closest_hits(&level.rays, hits_n);
+        world.accel.closest_hits(rays, hits_n);
         self.points.clear();
         self.splits.clear();
         let emits = !world.emission.is_empty();
@@ -270,7 +314,7 @@ impl Wavefront {
             // Black for the misses; each hit writes its own.
             self.emitted.resize(start + n, Rgb::BLACK);
         }
-        let rays = level.rays.iter().zip(&level.traced).zip(hits_n.iter());
+        let rays = rays.iter().zip(traced).zip(hits_n.iter());
         for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
             match hit {
                 None => {
@@ -284,7 +328,6 @@ impl Wavefront {
         }
         self.split_dielectrics(whitted, depth, &mut nodes, stats);
         self.nodes = nodes;
-        self.level = level;
         self.hits = hits;
         self.shadow_rays(world, stats);
     }
@@ -580,115 +623,176 @@ impl Wavefront {
 
     /// The shadow rays of the level's diffuse points, light by light (each light's rays
     /// together), then the point emitters', in one occlusion query; each point's sums in
-    /// light order, and its node's `ρ/π · E`.
+    /// light order (four points at a time in lanes, as [`ShadowGroup`]s), and its node's
+    /// `ρ/π · E`.
     fn shadow_rays(&mut self, world: &World, stats: &mut TraceStats) {
-        self.shadow_rays.clear();
-        self.shadow_terms.clear();
         let count = self.points.len();
-        // At most one shadow ray per point and light or point emitter.
-        let most = count * (world.lights.len() + world.point_emitters.len());
-        self.shadow_rays.reserve(most);
-        self.shadow_terms.reserve(most);
+        if count == 0 {
+            return;
+        }
+        self.shadow_groups.clear();
+        // At most one shadow ray per point and light or point emitter, and room for a group's
+        // four lane writes past the last.
+        let sources = world.lights.len() + world.point_emitters.len();
+        let room = count * sources + 4;
+        if self.shadow_rays.len() < room {
+            self.shadow_rays.resize(room, Ray::new(Vec3::ZERO, Vec3::Z));
+        }
+        self.shadow_groups.reserve(count.div_ceil(4) * sources);
+        let mut n = 0;
         for light in &world.lights {
             if let Light::Point {
                 position,
                 intensity,
             } = *light
             {
-                // Four points at a time in lanes, the last group padded with its last point.
-                let tail = count % 4;
-                let groups = self.points.chunks_exact(4);
-                let padded: Option<[DiffusePoint; 4]> = (tail > 0)
-                    .then(|| std::array::from_fn(|k| self.points[count - tail + k.min(tail - 1)]));
-                let groups = groups.map(|g| <&[DiffusePoint; 4]>::try_from(g).unwrap());
-                for (g, group) in groups.chain(padded.as_ref()).enumerate() {
-                    let lanes = point_light4(position, intensity, group, |pt| &pt.lit);
-                    let mut lit = lanes.lit;
-                    if 4 * g + 4 > count {
-                        lit &= !(u32::MAX << tail);
-                    }
-                    stats.rays.shadow += u64::from(lit.count_ones());
-                    while lit != 0 {
-                        let k = lit.trailing_zeros() as usize;
-                        lit &= lit - 1;
-                        let pt = &group[k];
-                        let (ray, irradiance_cos) = lanes.lane(k, pt.lit.origin);
-                        self.shadow_rays.push(ray.at_time(pt.time));
-                        self.shadow_terms.push(ShadowTerm {
-                            point: (4 * g + k) as u32,
-                            emitter: false,
-                            irradiance_cos,
-                        });
-                    }
-                }
+                n = self.point_light_groups(position, intensity, n, stats);
                 continue;
             }
-            for (i, pt) in self.points.iter().enumerate() {
-                let Some(ls) = sample_light(light, pt.lit.p) else {
-                    continue;
-                };
-                let Some((shadow, irradiance_cos)) = shadow_ray(&pt.lit, &ls) else {
-                    continue;
-                };
-                stats.rays.shadow += 1;
-                self.shadow_rays.push(shadow.at_time(pt.time));
-                self.shadow_terms.push(ShadowTerm {
-                    point: i as u32,
-                    emitter: false,
-                    irradiance_cos,
-                });
-            }
+            n = self.scalar_groups(n, stats, |pt| {
+                let ls = sample_light(light, pt.lit.p)?;
+                let (shadow, irradiance_cos) = shadow_ray(&pt.lit, &ls)?;
+                Some((Some(shadow), irradiance_cos))
+            });
         }
         for emitter in &world.point_emitters {
-            for (i, pt) in self.points.iter().enumerate() {
+            n = self.scalar_groups(n, stats, |pt| {
                 let pt_lit = &pt.lit;
-                let Some(ls) = emitter.sample(pt_lit.p) else {
-                    continue;
-                };
+                let ls = emitter.sample(pt_lit.p)?;
                 let cos = pt_lit.ns.dot(ls.wi);
                 if cos <= 0.0 || pt_lit.ng.dot(ls.wi) <= 0.0 {
-                    continue;
+                    return None;
                 }
-                stats.rays.shadow += 1;
+                // Counted as cast even where the segment is empty (as the recursion does).
                 let to = emitter.shadow_target(pt_lit.p) - pt_lit.origin;
                 let d = to.length();
                 if d == 0.0 || to.dot(ls.wi) <= 0.0 {
-                    continue;
+                    return Some((None, Rgb::BLACK));
                 }
-                self.shadow_rays
-                    .push(Ray::segment(pt_lit.origin, to / d, d).at_time(pt.time));
-                self.shadow_terms.push(ShadowTerm {
-                    point: i as u32,
-                    emitter: true,
-                    irradiance_cos: ls.irradiance * cos,
-                });
+                Some((
+                    Some(Ray::segment(pt_lit.origin, to / d, d)),
+                    ls.irradiance * cos,
+                ))
+            });
+        }
+        if self.blocked.len() < n + 4 {
+            self.blocked.resize(n + 4, false);
+        }
+        world
+            .accel
+            .any_hits(&self.shadow_rays[..n], &mut self.blocked[..n]);
+        let groups = count.div_ceil(4);
+        let lights = world.lights.len();
+        let zero = F32x4::splat(0.0);
+        for (g, points) in self.points.chunks(4).enumerate() {
+            // `E = Σ_lights E·cosθ` in light order, from black, then `+ Σ_emitters` (its own
+            // sum from black), as the recursion adds them; an unblocked lane adds 0, which
+            // leaves a sum that starts at +0 unchanged.
+            let at = |source: usize| &self.shadow_groups[source * groups + g];
+            let mut e = [zero; 3];
+            for source in 0..lights {
+                let add = at(source).unblocked(&self.blocked);
+                e = std::array::from_fn(|c| e[c] + add[c]);
+            }
+            if sources > lights {
+                let mut emitted = [zero; 3];
+                for source in lights..sources {
+                    let add = at(source).unblocked(&self.blocked);
+                    emitted = std::array::from_fn(|c| emitted[c] + add[c]);
+                }
+                e = std::array::from_fn(|c| e[c] + emitted[c]);
+            }
+            let [r, gr, b] = e.map(F32x4::to_array);
+            for (k, pt) in points.iter().enumerate() {
+                let direct = &mut self.nodes[pt.node as usize].direct;
+                // `ρ/π · E`, as `direct_diffuse` computes it.
+                let rho = *direct;
+                *direct = rho * FRAC_1_PI * Rgb::new(r[k], gr[k], b[k]);
             }
         }
-        let n = self.shadow_rays.len();
-        if self.blocked.len() < n {
-            self.blocked.resize(n, false);
-        }
-        let blocked = &mut self.blocked[..n];
-        world.accel.any_hits(&self.shadow_rays, blocked);
-        self.irradiance.clear();
-        self.irradiance.resize(count, [Rgb::BLACK; 2]);
-        for (term, blocked) in self.shadow_terms.iter().zip(blocked.iter()) {
-            if !blocked {
-                self.irradiance[term.point as usize][usize::from(term.emitter)] +=
-                    term.irradiance_cos;
+    }
+
+    /// The shadow groups of a point light at `position` of intensity `intensity`
+    /// ([`point_light4`], four points at a time, the last group padded with its last
+    /// point), their rays written from place `n` on; the place after the last.
+    #[inline(always)]
+    fn point_light_groups(
+        &mut self,
+        position: Vec3,
+        intensity: Rgb,
+        mut n: usize,
+        stats: &mut TraceStats,
+    ) -> usize {
+        let count = self.points.len();
+        let tail = count % 4;
+        let padded: Option<[DiffusePoint; 4]> = (tail > 0)
+            .then(|| std::array::from_fn(|k| self.points[count - tail + k.min(tail - 1)]));
+        let groups = self
+            .points
+            .chunks_exact(4)
+            .map(|g| <&[DiffusePoint; 4]>::try_from(g).unwrap());
+        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
+            let lanes = point_light4(position, intensity, group, |pt| &pt.lit);
+            let mut lit = lanes.lit;
+            if 4 * g + 4 > count {
+                lit &= !(u32::MAX << tail);
             }
-        }
-        let emitters = !world.point_emitters.is_empty();
-        for (pt, &[lights, point_emitters]) in self.points.iter().zip(&self.irradiance) {
-            let mut e = lights;
-            if emitters {
-                e += point_emitters;
+            stats.rays.shadow += u64::from(lit.count_ones());
+            self.shadow_groups.push(ShadowGroup {
+                irradiance_cos: lanes.irradiance_cos,
+                first: n as u32,
+                lit,
+            });
+            // Every lane written, each lit one after the last (a dark lane's ray is
+            // overwritten by the next or lies past the level's rays).
+            let out = &mut self.shadow_rays[n..n + 4];
+            let mut at = 0;
+            for (k, pt) in group.iter().enumerate() {
+                out[at] = lanes.ray(k, pt.lit.origin, pt.time);
+                at += ((lit >> k) & 1) as usize;
             }
-            let direct = &mut self.nodes[pt.node as usize].direct;
-            // `ρ/π · E`, as `direct_diffuse` computes it.
-            let rho = *direct;
-            *direct = rho * FRAC_1_PI * e;
+            n += at;
         }
+        n
+    }
+
+    /// The shadow groups of a light or point emitter computed point by point: `cast(point)`
+    /// is `None` where the source casts no shadow ray, else the ray (`None` for one counted
+    /// but not traced, which adds nothing) and its `E · cosθ` when unblocked. Its rays are
+    /// written from place `n` on; the place after the last.
+    fn scalar_groups(
+        &mut self,
+        mut n: usize,
+        stats: &mut TraceStats,
+        cast: impl Fn(&DiffusePoint) -> Option<(Option<Ray>, Rgb)>,
+    ) -> usize {
+        for points in self.points.chunks(4) {
+            let (first, mut lit) = (n, 0);
+            let mut irradiance_cos = [[0.0; 4]; 3];
+            for (k, pt) in points.iter().enumerate() {
+                let Some((shadow, e)) = cast(pt) else {
+                    continue;
+                };
+                stats.rays.shadow += 1;
+                let Some(shadow) = shadow else {
+                    continue;
+                };
+                self.shadow_rays[n] = shadow.at_time(pt.time);
+                n += 1;
+                lit |= 1 << k;
+                [
+                    irradiance_cos[0][k],
+                    irradiance_cos[1][k],
+                    irradiance_cos[2][k],
+                ] = [e.r, e.g, e.b];
+            }
+            self.shadow_groups.push(ShadowGroup {
+                irradiance_cos: irradiance_cos.map(F32x4::new),
+                first: first as u32,
+                lit,
+            });
+        }
+        n
     }
 
     /// Every node's radiance from its children's, last level first, with the expressions of
@@ -973,6 +1077,41 @@ mod tests {
                 if min_weight > 0.0 {
                     assert!(stats.cut_by_weight > 0, "{max_depth} {min_weight}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn point_lights_alone_and_between_others_sum_in_light_order() {
+        let point = |x: f32, intensity: Rgb| Light::Point {
+            position: Vec3::new(x, 5.0, 2.0),
+            intensity,
+        };
+        let spot = Light::Spot {
+            position: Vec3::new(-3.0, 4.0, 2.0),
+            direction: Vec3::new(0.5, -1.0, -0.3).normalize(),
+            intensity: Rgb::splat(80.0),
+            inner_cone: 0.3,
+            outer_cone: 0.6,
+        };
+        let directional = Light::Directional {
+            direction: Vec3::new(0.2, -1.0, -0.4).normalize(),
+            irradiance: Rgb::new(0.5, 0.6, 0.7),
+        };
+        let (a, b) = (
+            point(3.0, Rgb::new(60.0, 50.0, 40.0)),
+            point(-2.0, Rgb::splat(33.0)),
+        );
+        let rays = random_rays(1500);
+        for lights in [vec![a, b], vec![spot, a, directional, b], vec![b]] {
+            let mut core = core(&[]);
+            core.set_lights(&lights).unwrap();
+            let world = core.world().unwrap();
+            let whitted = Whitted::new(world, &RenderSettings::default());
+            // Batches of 1, 5 and 6 rays leave groups of one to three points.
+            for batch in [1, 5, 6, 256] {
+                let stats = assert_same(&whitted, &rays, batch);
+                assert!(stats.rays.shadow > 0);
             }
         }
     }
