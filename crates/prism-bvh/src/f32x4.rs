@@ -45,6 +45,22 @@ impl F32x4 {
     pub fn splat(x: f32) -> Self {
         sse!(Self(_mm_set1_ps(x)))
     }
+    /// The 4×4 transpose of `rows`: lane `j` of result `i` is lane `i` of `rows[j]`
+    /// (`_MM_TRANSPOSE4_PS`: moves only, no arithmetic).
+    #[inline(always)]
+    pub fn transpose(rows: [Self; 4]) -> [Self; 4] {
+        sse!(
+            let [a, b, c, d] = rows.map(|r| r.0);
+            let (ab_lo, ab_hi) = (_mm_unpacklo_ps(a, b), _mm_unpackhi_ps(a, b));
+            let (cd_lo, cd_hi) = (_mm_unpacklo_ps(c, d), _mm_unpackhi_ps(c, d));
+            [
+                Self(_mm_movelh_ps(ab_lo, cd_lo)),
+                Self(_mm_movehl_ps(cd_lo, ab_lo)),
+                Self(_mm_movelh_ps(ab_hi, cd_hi)),
+                Self(_mm_movehl_ps(cd_hi, ab_hi)),
+            ]
+        )
+    }
     /// The lanes as an array.
     #[inline(always)]
     pub fn to_array(self) -> [f32; 4] {
@@ -213,6 +229,11 @@ impl F32x4 {
     #[inline(always)]
     pub fn new(v: [f32; 4]) -> Self {
         Self(v)
+    }
+    /// The 4×4 transpose of `rows`: lane `j` of result `i` is lane `i` of `rows[j]`.
+    #[inline(always)]
+    pub fn transpose(rows: [Self; 4]) -> [Self; 4] {
+        std::array::from_fn(|i| Self(std::array::from_fn(|j| rows[j].0[i])))
     }
     /// `x` in every lane.
     #[inline(always)]
@@ -433,6 +454,19 @@ impl std::ops::Neg for F32x4 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transpose_swaps_rows_and_lanes() {
+        let rows: [F32x4; 4] =
+            std::array::from_fn(|j| F32x4::new(std::array::from_fn(|i| (10 * j + i) as f32)));
+        let columns = F32x4::transpose(rows);
+        for (i, column) in columns.iter().enumerate() {
+            let want: [f32; 4] = std::array::from_fn(|j| (10 * j + i) as f32);
+            assert_eq!(column.to_array(), want);
+        }
+        let back = F32x4::transpose(columns).map(F32x4::to_array);
+        assert_eq!(back, rows.map(F32x4::to_array));
+    }
 
     /// Lane-wise results equal the scalar operations bit for bit, NaN and signed zeros
     /// included where the operation is defined for them.

@@ -13,8 +13,10 @@ use prism_bvh::F32x4;
 use prism_math::{Ray, Rgb, Vec3};
 
 /// A diffuse shading point as its shadow rays need it: the point, the offset ray origin, and
-/// the geometric and shading normals turned to the side lit.
+/// the geometric and shading normals turned to the side lit. In C layout, twelve `f32` in a
+/// row, so that [`point_light4`] loads four at a time.
 #[derive(Clone, Copy, Debug)]
+#[repr(C)]
 pub(super) struct LitPoint {
     pub p: Vec3,
     pub origin: Vec3,
@@ -79,7 +81,22 @@ pub(super) fn point_light4<T>(
     points: &[T; 4],
     lit: impl Fn(&T) -> &LitPoint,
 ) -> PointLight4 {
-    let p = Vec3x4::gather(points, |pt| lit(pt).p);
+    // Each point's twelve coordinates as three rows of four (p, origin, ng, ns in C
+    // layout), the four points' rows transposed into lanes.
+    let rows = |r: usize| {
+        let row = |pt: &LitPoint| match r {
+            0 => [pt.p.x, pt.p.y, pt.p.z, pt.origin.x],
+            1 => [pt.origin.y, pt.origin.z, pt.ng.x, pt.ng.y],
+            _ => [pt.ng.z, pt.ns.x, pt.ns.y, pt.ns.z],
+        };
+        F32x4::transpose(std::array::from_fn(|k| F32x4::new(row(lit(&points[k])))))
+    };
+    let ([px, py, pz, ox], [oy, oz, ngx, ngy], [ngz, nsx, nsy, nsz]) = (rows(0), rows(1), rows(2));
+    let p = Vec3x4 {
+        x: px,
+        y: py,
+        z: pz,
+    };
     let to = Vec3x4 {
         x: F32x4::splat(position.x) - p.x,
         y: F32x4::splat(position.y) - p.y,
@@ -88,13 +105,27 @@ pub(super) fn point_light4<T>(
     let d2 = to.dot(to);
     let distance = d2.sqrt();
     let wi = to.div(distance);
-    let cos = Vec3x4::gather(points, |pt| lit(pt).ns).dot(wi);
-    let cos_g = Vec3x4::gather(points, |pt| lit(pt).ng).dot(wi);
+    let cos = Vec3x4 {
+        x: nsx,
+        y: nsy,
+        z: nsz,
+    }
+    .dot(wi);
+    let cos_g = Vec3x4 {
+        x: ngx,
+        y: ngy,
+        z: ngz,
+    }
+    .dot(wi);
     let zero = F32x4::splat(0.0);
     // `d2 == 0`, `cos <= 0`, `ng·wi <= 0` (each false on NaN, as the scalar tests).
     let unlit = d2.eq(zero).or(zero.ge(cos)).or(zero.ge(cos_g));
     let lit_lanes = !unlit.bitmask() & 0xF;
-    let origin = Vec3x4::gather(points, |pt| lit(pt).origin);
+    let origin = Vec3x4 {
+        x: ox,
+        y: oy,
+        z: oz,
+    };
     // `p + d·wi − origin`, then its length and direction.
     let seg = Vec3x4 {
         x: p.x + distance * wi.x - origin.x,
