@@ -68,6 +68,11 @@ enum Recipe {
 /// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] ends with
 /// `e + l` when the world emits (`e` the surface's emission, kept in [`Wavefront`]'s
 /// `emitted`) and then `transmittance · l` ([`Whitted::trace`]).
+///
+/// Nodes are reused from batch to batch without a refill: before a ray is shaded its node
+/// is reset to [`Recipe::Value`] without children, and whoever then sets the recipe (or
+/// `a`, for `Value`) writes every factor the recipe reads (`transmittance` for all but
+/// `Value`; `a`, `b` and `direct` where the recipe and its flags use them).
 #[derive(Clone, Copy, Debug)]
 struct Node {
     recipe: Recipe,
@@ -209,7 +214,10 @@ pub struct Wavefront {
     blocked: Vec<bool>,
     /// What the camera rays carry ([`Traced`]), the same for all; grown, never refilled.
     primary: Vec<Traced>,
+    /// The nodes of the batch's rays, the first `node_count` (the rest stale, from earlier
+    /// batches).
     nodes: Vec<Node>,
+    node_count: usize,
     /// Per node, the emission of the surface it hit (only in worlds that emit).
     emitted: Vec<Rgb>,
     radiance: Vec<Rgb>,
@@ -235,7 +243,7 @@ impl Wavefront {
         if rays.is_empty() {
             return;
         }
-        self.nodes.clear();
+        self.node_count = 0;
         self.emitted.clear();
         self.levels.clear();
         stats.rays.primary += rays.len() as u64;
@@ -266,7 +274,7 @@ impl Wavefront {
             if self.level.rays.is_empty() {
                 break;
             }
-            self.levels.push((self.nodes.len() as u32, reflected));
+            self.levels.push((self.node_count as u32, reflected));
             let level = std::mem::take(&mut self.level);
             self.trace_level(whitted, &level.rays, &level.traced, depth, stats);
             self.level = level;
@@ -306,16 +314,21 @@ impl Wavefront {
         self.transmitted.reserve(n);
         self.points.reserve(n);
         self.splits.reserve(n);
-        // The level's nodes, filled in place.
-        let start = self.nodes.len();
+        // The level's nodes, written in place (not refilled: see [`Node`]).
+        let start = self.node_count;
+        self.node_count += n;
         let mut nodes = std::mem::take(&mut self.nodes);
-        nodes.resize(start + n, Node::EMPTY);
+        if nodes.len() < start + n {
+            nodes.resize(start + n, Node::EMPTY);
+        }
         if emits {
             // Black for the misses; each hit writes its own.
             self.emitted.resize(start + n, Rgb::BLACK);
         }
         let rays = rays.iter().zip(traced).zip(hits_n.iter());
         for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
+            node.recipe = Recipe::Value;
+            node.children = [NONE, NONE];
             match hit {
                 None => {
                     node.a = world.escaped(ray.dir);
@@ -800,11 +813,11 @@ impl Wavefront {
     fn combine(&mut self, emits: bool) {
         // Not refilled: each entry is written before it is read (a node's children belong to
         // the level after it, combined first).
-        if self.radiance.len() < self.nodes.len() {
-            self.radiance.resize(self.nodes.len(), Rgb::BLACK);
+        if self.radiance.len() < self.node_count {
+            self.radiance.resize(self.node_count, Rgb::BLACK);
         }
         for (level, &(start, _)) in self.levels.iter().enumerate().rev() {
-            let (start, end) = (start as usize, self.nodes.len());
+            let (start, end) = (start as usize, self.node_count);
             let (end, reflected) = match self.levels.get(level + 1) {
                 Some(&(next, reflected)) => (next as usize, reflected as usize),
                 None => (end, 0),
