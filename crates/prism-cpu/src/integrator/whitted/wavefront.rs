@@ -151,11 +151,20 @@ impl ShadowGroup {
     fn unblocked(&self, blocked: &[bool]) -> [F32x4; 3] {
         let mut at = self.first as usize;
         let mut open = 0;
-        for k in 0..4 {
-            // Branch-free: a lane that casts no ray reads its neighbour's answer and drops it.
-            let casts = (self.lit >> k) & 1;
-            open |= (casts & u32::from(!blocked[at])) << k;
-            at += casts as usize;
+        if self.lit == 0xF {
+            // The common case, four rays in a row: their answers at once.
+            let b = &blocked[at..at + 4];
+            for (k, &b) in b.iter().enumerate() {
+                open |= u32::from(!b) << k;
+            }
+        } else {
+            for k in 0..4 {
+                // Branch-free: a lane that casts no ray reads its neighbour's answer and
+                // drops it.
+                let casts = (self.lit >> k) & 1;
+                open |= (casts & u32::from(!blocked[at])) << k;
+                at += casts as usize;
+            }
         }
         let open = Mask4::from_bitmask(open);
         let zero = F32x4::splat(0.0);
@@ -811,6 +820,17 @@ impl Wavefront {
     /// Every node's radiance from its children's, last level first, with the expressions of
     /// [`Whitted::trace`]; `emits` whether the world has emission.
     fn combine(&mut self, emits: bool) {
+        // Compiled for each case, so that the loop of a world without emission neither
+        // tests for it nor counts the nodes' places.
+        if emits {
+            self.combine_levels::<true>();
+        } else {
+            self.combine_levels::<false>();
+        }
+    }
+
+    /// [`Wavefront::combine`], `EMITS` whether the world has emission.
+    fn combine_levels<const EMITS: bool>(&mut self) {
         // Not refilled: each entry is written before it is read (a node's children belong to
         // the level after it, combined first).
         if self.radiance.len() < self.node_count {
@@ -861,7 +881,7 @@ impl Wavefront {
                         l
                     }
                 };
-                let l = if emits {
+                let l = if EMITS {
                     self.emitted[start + i] + l
                 } else {
                     l
