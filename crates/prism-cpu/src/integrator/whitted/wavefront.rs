@@ -24,7 +24,11 @@
 //! besides in a parallel array; the nodes of a level follow those of the level before, in
 //! the level's ray order; the next level holds the reflected rays first, then the
 //! transmitted ones (each kind together for the queries), and a node names its children by
-//! their places among those. Every buffer lives in [`Wavefront`] and is reused.
+//! their places among those (the camera rays are traced where the caller holds them). A
+//! level's shadow rays are written by place, per source (light by light, then the point
+//! emitters) in point order, and their `E · cosθ` kept four points to a group in lanes
+//! ([`ShadowGroup`]), summed per group in light order once the query has answered. Every
+//! buffer lives in [`Wavefront`] and is reused.
 //!
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
