@@ -13,8 +13,10 @@ use prism_bvh::F32x4;
 use prism_math::{Ray, Rgb, Vec3};
 
 /// A diffuse shading point as its shadow rays need it: the point, the offset ray origin, and
-/// the geometric and shading normals turned to the side lit.
+/// the geometric and shading normals turned to the side lit. In C layout, twelve `f32` in a
+/// row, so that [`point_light4`] loads four at a time.
 #[derive(Clone, Copy, Debug)]
+#[repr(C)]
 pub(super) struct LitPoint {
     pub p: Vec3,
     pub origin: Vec3,
@@ -48,27 +50,21 @@ pub(super) struct PointLight4 {
     /// Bit `i` set where lane `i` casts a shadow ray (the light neither at the point nor
     /// behind either normal).
     pub lit: u32,
-    distance: [f32; 4],
-    len: [f32; 4],
+    /// Per lane, the shadow ray's direction and far end: toward the light and ending at it,
+    /// or along `wi` without end where the distance is not finite ([`shadow_ray`]).
     dir: [[f32; 4]; 3],
-    wi: [[f32; 4]; 3],
-    irradiance_cos: [[f32; 4]; 3],
+    t_max: [f32; 4],
+    /// Per lane, `E · cosθ` (red, green, blue lanes).
+    pub irradiance_cos: [F32x4; 3],
 }
 
 impl PointLight4 {
-    /// Lane `i`'s shadow ray from `origin` (its point's; instant 0) and `E · cosθ`;
-    /// meaningful where bit `i` of [`PointLight4::lit`] is set.
+    /// Lane `i`'s shadow ray from `origin` (its point's) at instant `time`; meaningful where
+    /// bit `i` of [`PointLight4::lit`] is set.
     #[inline(always)]
-    pub fn lane(&self, i: usize, origin: Vec3) -> (Ray, Rgb) {
+    pub fn ray(&self, i: usize, origin: Vec3, time: f32) -> Ray {
         let [x, y, z] = &self.dir;
-        let ray = if self.distance[i].is_finite() {
-            Ray::segment(origin, Vec3::new(x[i], y[i], z[i]), self.len[i])
-        } else {
-            let [x, y, z] = &self.wi;
-            Ray::new(origin, Vec3::new(x[i], y[i], z[i]))
-        };
-        let [r, g, b] = &self.irradiance_cos;
-        (ray, Rgb::new(r[i], g[i], b[i]))
+        Ray::segment(origin, Vec3::new(x[i], y[i], z[i]), self.t_max[i]).at_time(time)
     }
 }
 
@@ -85,7 +81,22 @@ pub(super) fn point_light4<T>(
     points: &[T; 4],
     lit: impl Fn(&T) -> &LitPoint,
 ) -> PointLight4 {
-    let p = Vec3x4::gather(points, |pt| lit(pt).p);
+    // Each point's twelve coordinates as three rows of four (p, origin, ng, ns in C
+    // layout), the four points' rows transposed into lanes.
+    let rows = |r: usize| {
+        let row = |pt: &LitPoint| match r {
+            0 => [pt.p.x, pt.p.y, pt.p.z, pt.origin.x],
+            1 => [pt.origin.y, pt.origin.z, pt.ng.x, pt.ng.y],
+            _ => [pt.ng.z, pt.ns.x, pt.ns.y, pt.ns.z],
+        };
+        F32x4::transpose(std::array::from_fn(|k| F32x4::new(row(lit(&points[k])))))
+    };
+    let ([px, py, pz, ox], [oy, oz, ngx, ngy], [ngz, nsx, nsy, nsz]) = (rows(0), rows(1), rows(2));
+    let p = Vec3x4 {
+        x: px,
+        y: py,
+        z: pz,
+    };
     let to = Vec3x4 {
         x: F32x4::splat(position.x) - p.x,
         y: F32x4::splat(position.y) - p.y,
@@ -94,13 +105,27 @@ pub(super) fn point_light4<T>(
     let d2 = to.dot(to);
     let distance = d2.sqrt();
     let wi = to.div(distance);
-    let cos = Vec3x4::gather(points, |pt| lit(pt).ns).dot(wi);
-    let cos_g = Vec3x4::gather(points, |pt| lit(pt).ng).dot(wi);
+    let cos = Vec3x4 {
+        x: nsx,
+        y: nsy,
+        z: nsz,
+    }
+    .dot(wi);
+    let cos_g = Vec3x4 {
+        x: ngx,
+        y: ngy,
+        z: ngz,
+    }
+    .dot(wi);
     let zero = F32x4::splat(0.0);
     // `d2 == 0`, `cos <= 0`, `ng·wi <= 0` (each false on NaN, as the scalar tests).
     let unlit = d2.eq(zero).or(zero.ge(cos)).or(zero.ge(cos_g));
     let lit_lanes = !unlit.bitmask() & 0xF;
-    let origin = Vec3x4::gather(points, |pt| lit(pt).origin);
+    let origin = Vec3x4 {
+        x: ox,
+        y: oy,
+        z: oz,
+    };
     // `p + d·wi − origin`, then its length and direction.
     let seg = Vec3x4 {
         x: p.x + distance * wi.x - origin.x,
@@ -108,19 +133,20 @@ pub(super) fn point_light4<T>(
         z: p.z + distance * wi.z - origin.z,
     };
     let len = seg.dot(seg).sqrt();
-    let dir = seg.div(len);
-    let (er, eg, eb) = (
+    // `d.is_finite()`: `|d| < ∞` (false on NaN). Elsewhere the unbounded ray along `wi`.
+    let finite = distance.abs().lt(F32x4::splat(f32::INFINITY));
+    let dir = Vec3x4::select(finite, seg.div(len), wi);
+    let t_max = finite.select(len, F32x4::splat(f32::INFINITY));
+    let irradiance_cos = [
         F32x4::splat(intensity.r) / d2 * cos,
         F32x4::splat(intensity.g) / d2 * cos,
         F32x4::splat(intensity.b) / d2 * cos,
-    );
+    ];
     PointLight4 {
         lit: lit_lanes,
-        distance: distance.to_array(),
-        len: len.to_array(),
-        dir: [dir.x.to_array(), dir.y.to_array(), dir.z.to_array()],
-        wi: [wi.x.to_array(), wi.y.to_array(), wi.z.to_array()],
-        irradiance_cos: [er.to_array(), eg.to_array(), eb.to_array()],
+        dir: dir.to_arrays(),
+        t_max: t_max.to_array(),
+        irradiance_cos,
     }
 }
 
@@ -160,7 +186,9 @@ mod tests {
                 let want = scalar(position, intensity, pt);
                 assert_eq!(lanes.lit & (1 << i) != 0, want.is_some(), "{pt:?}");
                 if let Some((ray, e)) = want {
-                    let (got_ray, got_e) = lanes.lane(i, pt.origin);
+                    let got_ray = lanes.ray(i, pt.origin, 0.0);
+                    let got_e = lanes.irradiance_cos.map(|c| c.to_array()[i]);
+                    let got_e = Rgb::new(got_e[0], got_e[1], got_e[2]);
                     assert_eq!(bits(&got_ray, &got_e), bits(&ray, &e), "{pt:?}");
                     lit_count += 1;
                 }
