@@ -385,7 +385,36 @@ impl Best4 {
         self.b2 = m.select(b2, self.b2);
     }
 
-    /// Per lane `[t, prim, b1, b2]`: the four rows transposed (the lanes' hit records).
+    /// Per lane `[t, prim, b1, b2]`: the four rows transposed (the lanes' hit records), by
+    /// the SSE 4×4 transpose (eight shuffles, where the compiler picked the lanes one by one
+    /// for three of the four records).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn rows(self) -> [[f32; 4]; LANES] {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE is part of the x86-64 baseline (every x86-64 CPU has it), the
+        // intrinsics touch no memory, and `__m128` and `[f32; 4]` are the same 16 bytes,
+        // every bit pattern valid in both.
+        unsafe {
+            let m128 = |v: F32x4| {
+                let a = v.to_array();
+                _mm_setr_ps(a[0], a[1], a[2], a[3])
+            };
+            let (t, prim, b1, b2) = (m128(self.t), m128(self.prim), m128(self.b1), m128(self.b2));
+            let (tp_lo, tp_hi) = (_mm_unpacklo_ps(t, prim), _mm_unpackhi_ps(t, prim));
+            let (bb_lo, bb_hi) = (_mm_unpacklo_ps(b1, b2), _mm_unpackhi_ps(b1, b2));
+            let rows = [
+                _mm_movelh_ps(tp_lo, bb_lo),
+                _mm_movehl_ps(bb_lo, tp_lo),
+                _mm_movelh_ps(tp_hi, bb_hi),
+                _mm_movehl_ps(bb_hi, tp_hi),
+            ];
+            std::mem::transmute::<[__m128; LANES], [[f32; 4]; LANES]>(rows)
+        }
+    }
+
+    /// Per lane `[t, prim, b1, b2]` (see the x86-64 version).
+    #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
     fn rows(self) -> [[f32; 4]; LANES] {
         let [t, prim, b1, b2] = self.lanes();

@@ -510,19 +510,21 @@ impl RayLanes {
     #[inline(always)]
     pub(crate) unsafe fn octet(rays: &[Ray; 2 * LANES]) -> (LaneRay8, [RayLanes; 2]) {
         use std::arch::x86_64::*;
-        // SAFETY: the CPU has AVX (this function's contract); the intrinsics touch no memory,
-        // and `__m128` and `[f32; 4]` are the same 16 bytes, every bit pattern valid in both.
+        // SAFETY: the CPU has AVX (this function's contract); the loads read the 32 bytes of
+        // a `Ray` (see `row!`), the other intrinsics touch no memory, and `__m128` and
+        // `[f32; 4]` are the same 16 bytes, every bit pattern valid in both.
         unsafe {
             // Straight-line code (macros, no closures): a closure here is not compiled
             // for AVX, so it was neither inlined nor were the intrinsics inlined into it.
             //
-            // One ray per row; the compiler makes it one 32-byte load (the fields are in
-            // this order, without gaps: asserted beside `LaneRay8`).
+            // One ray per row: its 32 bytes are the eight `f32` fields in this order, no
+            // padding (asserted beside `LaneRay8`), so one unaligned load reads them, within
+            // the `Ray` and all initialised. (Built from the fields, the row took five
+            // instructions.)
             macro_rules! row {
                 ($r:expr) => {{
                     let r: &Ray = $r;
-                    let (o, d) = (r.origin, r.dir);
-                    _mm256_setr_ps(o.x, o.y, o.z, d.x, d.y, d.z, r.t_max, r.time)
+                    _mm256_loadu_ps((r as *const Ray).cast::<f32>())
                 }};
             }
             // Four rows to `[ox | dy]`, `[oy | dz]`, `[oz | t_max]`, `[dx | time]`, the four
