@@ -104,13 +104,27 @@ impl SceneAccel {
         self.closest_quads(flat, &direct, rest, hit_octets.into_remainder());
     }
 
-    /// [`SceneAccel::any_hits_lanes`] compiled for AVX2 (see `closest_hits_avx2`), four
-    /// rays at a time: eight at a time (as `closest_hits_avx2`) cost more instructions here
-    /// (see `docs/design.md`).
+    /// [`SceneAccel::any_hits_lanes`] compiled for AVX2, eight rays at a time (see
+    /// `closest_hits_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn any_hits_avx2(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
-        self.any_hits_lanes(flat, rays, blocked);
+        let mut ray_octets = rays.chunks_exact(2 * LANES);
+        let mut out_octets = blocked.chunks_exact_mut(2 * LANES);
+        for (octet, out) in (&mut ray_octets).zip(&mut out_octets) {
+            let octet: &[Ray; 2 * LANES] = octet.try_into().expect("eight rays");
+            // SAFETY: this function runs only where the CPU has AVX2.
+            let (eight, [r_lo, r_hi]) = unsafe { RayLanes::octet(octet) };
+            // SAFETY: as above.
+            let [c_lo, c_hi] = unsafe { flat.sphere_candidates8(&eight) };
+            let (lo, hi) = octet.split_at(LANES);
+            let (lo, hi) = (lo.try_into().expect("four"), hi.try_into().expect("four"));
+            let (out_lo, out_hi) = out.split_at_mut(LANES);
+            write_bits(out_lo, self.any4(flat, lo, &r_lo, 0b1111, c_lo));
+            write_bits(out_hi, self.any4(flat, hi, &r_hi, 0b1111, c_hi));
+        }
+        let rest = ray_octets.remainder();
+        self.any_quads(flat, rest, out_octets.into_remainder());
     }
 
     /// The closest hits through the flat top level, four rays at a time.
@@ -171,12 +185,16 @@ impl SceneAccel {
         let mut out_quads = blocked.chunks_exact_mut(LANES);
         for (quad, out) in (&mut ray_quads).zip(&mut out_quads) {
             let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
-            write_bits(out, self.any4(flat, quad, &RayLanes::new(quad), 0b1111));
+            let r = RayLanes::new(quad);
+            let candidates = flat.sphere_candidates(&r);
+            write_bits(out, self.any4(flat, quad, &r, 0b1111, candidates));
         }
         let (rest, out) = (ray_quads.remainder(), out_quads.into_remainder());
         if !rest.is_empty() {
             let (quad, active) = padded(rest);
-            write_bits(out, self.any4(flat, &quad, &RayLanes::new(&quad), active));
+            let r = RayLanes::new(&quad);
+            let candidates = flat.sphere_candidates(&r);
+            write_bits(out, self.any4(flat, &quad, &r, active, candidates));
         }
     }
 
@@ -284,12 +302,17 @@ impl SceneAccel {
     }
 
     /// The lanes of `active` whose ray (`r`: the four rays' lanes) is blocked, through the
-    /// flat top level. (The spheres' conservative and exact tests together, sphere by
-    /// sphere, stopping once all four are blocked: the candidates of all spheres first, as
-    /// in `closest4`, cost more instructions here.)
+    /// flat top level; `candidates` as in `closest4`.
     #[inline(always)]
-    fn any4(&self, flat: &FlatTop, rays: &[Ray; LANES], r: &RayLanes, active: u32) -> u32 {
-        let mut blocked = flat.any_sphere_lanes(r, active) & active;
+    fn any4(
+        &self,
+        flat: &FlatTop,
+        rays: &[Ray; LANES],
+        r: &RayLanes,
+        active: u32,
+        candidates: u64,
+    ) -> u32 {
+        let mut blocked = flat.any_sphere_lanes(r, candidates, active) & active;
         if blocked == active {
             return blocked;
         }

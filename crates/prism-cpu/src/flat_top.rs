@@ -711,15 +711,19 @@ impl FlatTop {
     }
 
     /// Bit `i` set where some sphere lies on ray `i` in `(0, t_max)`, as in
-    /// [`FlatTop::any_hit`]; stops once every lane of `lanes` is (only those bits count).
+    /// [`FlatTop::any_hit`] (the exact test on the spheres of `candidates`, see
+    /// [`FlatTop::closest_sphere_lanes`]); stops once every lane of `lanes` is (only those
+    /// bits count).
     #[inline(always)]
-    pub(crate) fn any_sphere_lanes(&self, r: &RayLanes, lanes: u32) -> u32 {
+    pub(crate) fn any_sphere_lanes(&self, r: &RayLanes, candidates: u64, lanes: u32) -> u32 {
         let inf = F32x4::splat(f32::INFINITY);
         let mut blocked = 0;
-        for (_, sphere) in &self.broadcast {
-            let Some(ts) = sphere.intersect(&r.ray, r.t_max) else {
-                continue;
-            };
+        let mut m = candidates;
+        while m != 0 {
+            let i = m.trailing_zeros() / 4;
+            m &= !(0xf << (4 * i));
+            let (_, sphere) = &self.broadcast[i as usize];
+            let ts = sphere.solve(&sphere.quadric(&r.ray), &r.ray, r.t_max);
             blocked |= ts.lt(inf).bitmask();
             if blocked & lanes == lanes {
                 break;
