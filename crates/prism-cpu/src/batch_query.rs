@@ -117,11 +117,13 @@ impl SceneAccel {
             let (eight, [r_lo, r_hi]) = unsafe { RayLanes::octet(octet) };
             // SAFETY: as above.
             let [c_lo, c_hi] = unsafe { flat.sphere_candidates8(&eight) };
+            // SAFETY: as above.
+            let [e_lo, e_hi] = unsafe { flat.entered_bits8(&eight) };
             let (lo, hi) = octet.split_at(LANES);
             let (lo, hi) = (lo.try_into().expect("four"), hi.try_into().expect("four"));
             let (out_lo, out_hi) = out.split_at_mut(LANES);
-            write_bits(out_lo, self.any4(flat, lo, &r_lo, 0b1111, c_lo));
-            write_bits(out_hi, self.any4(flat, hi, &r_hi, 0b1111, c_hi));
+            write_bits(out_lo, self.any4(flat, lo, &r_lo, 0b1111, c_lo, e_lo));
+            write_bits(out_hi, self.any4(flat, hi, &r_hi, 0b1111, c_hi, e_hi));
         }
         let rest = ray_octets.remainder();
         self.any_quads(flat, rest, out_octets.into_remainder());
@@ -186,15 +188,15 @@ impl SceneAccel {
         for (quad, out) in (&mut ray_quads).zip(&mut out_quads) {
             let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
             let r = RayLanes::new(quad);
-            let candidates = flat.sphere_candidates(&r);
-            write_bits(out, self.any4(flat, quad, &r, 0b1111, candidates));
+            let (candidates, entered) = (flat.sphere_candidates(&r), flat.entered_bits(&r));
+            write_bits(out, self.any4(flat, quad, &r, 0b1111, candidates, entered));
         }
         let (rest, out) = (ray_quads.remainder(), out_quads.into_remainder());
         if !rest.is_empty() {
             let (quad, active) = padded(rest);
             let r = RayLanes::new(&quad);
-            let candidates = flat.sphere_candidates(&r);
-            write_bits(out, self.any4(flat, &quad, &r, active, candidates));
+            let (candidates, entered) = (flat.sphere_candidates(&r), flat.entered_bits(&r));
+            write_bits(out, self.any4(flat, &quad, &r, active, candidates, entered));
         }
     }
 
@@ -302,7 +304,8 @@ impl SceneAccel {
     }
 
     /// The lanes of `active` whose ray (`r`: the four rays' lanes) is blocked, through the
-    /// flat top level; `candidates` as in `closest4`.
+    /// flat top level; `candidates` as in `closest4`, and `entered` the lanes that enter each
+    /// other item's box ([`FlatTop::entered_bits`]).
     #[inline(always)]
     fn any4(
         &self,
@@ -311,6 +314,7 @@ impl SceneAccel {
         r: &RayLanes,
         active: u32,
         candidates: u64,
+        entered: u64,
     ) -> u32 {
         let mut blocked = flat.any_sphere_lanes(r, candidates, active) & active;
         if blocked == active {
@@ -318,8 +322,8 @@ impl SceneAccel {
         }
         if flat.has_others() {
             let mut watertight = None;
-            for (_, item, entered) in flat.entered_lanes(r, r.t_max) {
-                let lanes = entered & active & !blocked;
+            for (index, item) in flat.other_items().enumerate() {
+                let lanes = (entered >> (4 * index)) as u32 & 0xf & active & !blocked;
                 if lanes == 0 {
                     continue;
                 }

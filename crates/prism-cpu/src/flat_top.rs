@@ -438,6 +438,7 @@ pub(crate) struct LaneRay8 {
     o: [std::arch::x86_64::__m256; 3],
     d: [std::arch::x86_64::__m256; 3],
     a: std::arch::x86_64::__m256,
+    t_max: std::arch::x86_64::__m256,
 }
 
 // A `Ray` is the row `origin.x, .y, .z, dir.x, .y, .z, t_max, time` of eight `f32`
@@ -582,6 +583,7 @@ impl RayLanes {
                 o: [ox, oy, oz],
                 d: [dx, dy, dz],
                 a,
+                t_max,
             };
             (eight, [lanes!(0), lanes!(1)])
         }
@@ -675,6 +677,60 @@ impl FlatTop {
                 let lanes = _mm256_movemask_ps(_mm256_andnot_ps(behind, near_line)) as u64;
                 bits[0] |= (lanes & 0xf) << (4 * s);
                 bits[1] |= (lanes >> 4) << (4 * s);
+            }
+            bits
+        }
+    }
+
+    /// Nibble `i` (bits `4·i..4·i + 4`) set to the lanes whose ray enters the box of item
+    /// `i` (of the items other than spheres, in order) before its own `t_max`
+    /// ([`RayLanes::entered`] of each).
+    #[inline(always)]
+    pub(crate) fn entered_bits(&self, r: &RayLanes) -> u64 {
+        self.others.iter().enumerate().fold(0, |bits, (i, b)| {
+            bits | u64::from(r.entered(&b.bounds, r.t_max)) << (4 * i)
+        })
+    }
+
+    /// [`FlatTop::entered_bits`] of eight rays at once in AVX lanes: `[rays 0..4, rays
+    /// 4..8]`. Per lane the operations of [`RayLanes::entered`] on the same values in the same
+    /// order (the reciprocals by the same division, the near and far bound picked by the
+    /// direction's sign bit, `maxps`/`minps` with the same operand order), so the same bits.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX (see [`RayLanes::octet`]).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) unsafe fn entered_bits8(&self, r: &LaneRay8) -> [u64; 2] {
+        use std::arch::x86_64::*;
+        // SAFETY: the CPU has AVX (this function's contract); the intrinsics touch no memory.
+        unsafe {
+            let one = _mm256_set1_ps(1.0);
+            let inv = [
+                _mm256_div_ps(one, r.d[0]),
+                _mm256_div_ps(one, r.d[1]),
+                _mm256_div_ps(one, r.d[2]),
+            ];
+            let robust = _mm256_set1_ps(ROBUST_FAR);
+            let mut bits = [0u64; 2];
+            for (i, b) in self.others.iter().enumerate() {
+                let (min, max) = (b.bounds.min.to_array(), b.bounds.max.to_array());
+                let mut t0 = _mm256_setzero_ps();
+                let mut t1 = r.t_max;
+                for k in 0..3 {
+                    let lo = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(min[k]), r.o[k]), inv[k]);
+                    let hi = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(max[k]), r.o[k]), inv[k]);
+                    // `neg.select(hi, lo)`: `hi` where the direction's sign bit is set.
+                    let near = _mm256_blendv_ps(lo, hi, r.d[k]);
+                    let far = _mm256_blendv_ps(hi, lo, r.d[k]);
+                    t0 = _mm256_max_ps(near, t0);
+                    t1 = _mm256_min_ps(far, t1);
+                }
+                let inside = _mm256_cmp_ps::<_CMP_GE_OS>(_mm256_mul_ps(t1, robust), t0);
+                let lanes = _mm256_movemask_ps(inside) as u64;
+                bits[0] |= (lanes & 0xf) << (4 * i);
+                bits[1] |= (lanes >> 4) << (4 * i);
             }
             bits
         }
