@@ -773,8 +773,8 @@ mod tests {
         let want: Vec<_> = rays.iter().map(|r| bits(accel.closest_hit(r))).collect();
         let want_any: Vec<_> = rays.iter().map(|r| accel.any_hit(r)).collect();
         let mut slices = vec![(0, rays.len())];
-        for start in 0..4.min(rays.len() + 1) {
-            for len in 0..=9.min(rays.len() - start) {
+        for start in 0..8.min(rays.len() + 1) {
+            for len in 0..=17.min(rays.len() - start) {
                 slices.push((start, start + len));
             }
         }
