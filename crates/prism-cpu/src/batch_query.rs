@@ -5,11 +5,7 @@
 //! For a scene on the flat top level ([`crate::flat_top`]) the rays go four at a time, one
 //! per SIMD lane ([`prism_bvh::F32x4`]), through the items in the one-ray queries' order:
 //! - each sphere, broadcast, against the four rays ([`FlatTop::closest_sphere_lanes`]: the
-//!   operations of `shape::sphere::intersect` per lane). For the closest hits its
-//!   conservative skip test comes first, for all spheres at once
-//!   ([`FlatTop::sphere_candidates`]), on AVX2 for eight rays in one go
-//!   ([`FlatTop::sphere_candidates8`], the rays loaded and transposed by
-//!   [`RayLanes::octet`]); the exact test then runs only for the spheres some lane may hit;
+//!   operations of `shape::sphere::intersect` per lane);
 //! - each other item behind its box, culled per lane by the same slab test against the
 //!   closest sphere hit; a one-group mesh given in world space (the floor quad) by the
 //!   watertight test of Woop, Benthin & Wald ("Watertight Ray/Triangle Intersection", JCGT
@@ -25,17 +21,12 @@
 //! one-ray queries ray by ray.
 
 use crate::accel::{Hit, SceneAccel};
-use crate::flat_top::{FlatItem, FlatItems, FlatTop, MAX_FLAT_ITEMS, RayLanes};
+use crate::flat_top::{FlatItem, FlatItems, FlatTop, RayLanes};
 use prism_bvh::{F32x4, Mask4, Tri4};
 use prism_math::Ray;
 
 /// Rays per lane group.
 const LANES: usize = 4;
-
-/// Per item of the flat top level other than the spheres (by its index among them): the
-/// one-group mesh and first primitive id of a world-space instance the lanes test
-/// ([`SceneAccel::direct_instance`]), looked up once per batch.
-type DirectItems<'a> = [Option<(&'a DirectGroup, u32)>; MAX_FLAT_ITEMS];
 
 impl SceneAccel {
     /// `hits[i] = self.closest_hit(&rays[i])` for every `i`, bit for bit.
@@ -76,148 +67,72 @@ impl SceneAccel {
         self.any_hits_lanes(flat, rays, blocked);
     }
 
-    /// [`SceneAccel::closest_hits_lanes`] compiled for AVX2, eight rays at a time: loaded
-    /// and transposed at once ([`RayLanes::octet`]) and their sphere candidates found in one
-    /// eight-lane test ([`FlatTop::sphere_candidates8`], the same bits as the four-lane
-    /// one); the rest four rays at a time as there, the same SSE operations in VEX form
-    /// (three operands, no register copies) with the lane selects as `blendvps`. The same
-    /// IEEE results.
+    /// [`SceneAccel::closest_hits_lanes`] compiled for AVX2: the same SSE operations in VEX
+    /// form (three operands, no register copies) and the lane selects as `blendvps`; the
+    /// same IEEE results.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn closest_hits_avx2(&self, flat: &FlatTop, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        let direct = self.direct_items(flat);
-        let mut ray_octets = rays.chunks_exact(2 * LANES);
-        let mut hit_octets = hits.chunks_exact_mut(2 * LANES);
-        for (octet, out) in (&mut ray_octets).zip(&mut hit_octets) {
-            let octet: &[Ray; 2 * LANES] = octet.try_into().expect("eight rays");
-            // SAFETY: this function runs only where the CPU has AVX2.
-            let (eight, [r_lo, r_hi]) = unsafe { RayLanes::octet(octet) };
-            // SAFETY: as above.
-            let [c_lo, c_hi] = unsafe { flat.sphere_candidates8(&eight) };
-            let (lo, hi) = octet.split_at(LANES);
-            let (lo, hi) = (lo.try_into().expect("four"), hi.try_into().expect("four"));
-            let (out_lo, out_hi) = out.split_at_mut(LANES);
-            self.closest4(flat, &direct, lo, &r_lo, 0b1111, c_lo, out_lo);
-            self.closest4(flat, &direct, hi, &r_hi, 0b1111, c_hi, out_hi);
-        }
-        let rest = ray_octets.remainder();
-        self.closest_quads(flat, &direct, rest, hit_octets.into_remainder());
+        self.closest_hits_lanes(flat, rays, hits);
     }
 
-    /// [`SceneAccel::any_hits_lanes`] compiled for AVX2, eight rays at a time (see
-    /// `closest_hits_avx2`).
+    /// [`SceneAccel::any_hits_lanes`] compiled for AVX2 (see `closest_hits_avx2`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn any_hits_avx2(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
-        let mut ray_octets = rays.chunks_exact(2 * LANES);
-        let mut out_octets = blocked.chunks_exact_mut(2 * LANES);
-        for (octet, out) in (&mut ray_octets).zip(&mut out_octets) {
-            let octet: &[Ray; 2 * LANES] = octet.try_into().expect("eight rays");
-            // SAFETY: this function runs only where the CPU has AVX2.
-            let (eight, [r_lo, r_hi]) = unsafe { RayLanes::octet(octet) };
-            // SAFETY: as above.
-            let [c_lo, c_hi] = unsafe { flat.sphere_candidates8(&eight) };
-            // SAFETY: as above.
-            let [e_lo, e_hi] = unsafe { flat.entered_bits8(&eight) };
-            let (lo, hi) = octet.split_at(LANES);
-            let (lo, hi) = (lo.try_into().expect("four"), hi.try_into().expect("four"));
-            let (out_lo, out_hi) = out.split_at_mut(LANES);
-            write_bits(out_lo, self.any4(flat, lo, &r_lo, 0b1111, c_lo, e_lo));
-            write_bits(out_hi, self.any4(flat, hi, &r_hi, 0b1111, c_hi, e_hi));
-        }
-        let rest = ray_octets.remainder();
-        self.any_quads(flat, rest, out_octets.into_remainder());
+        self.any_hits_lanes(flat, rays, blocked);
     }
 
-    /// The closest hits through the flat top level, four rays at a time.
+    /// The closest hits through the flat top level, four rays at a time (a last group of
+    /// fewer padded with copies of its last ray).
     #[inline(always)]
     fn closest_hits_lanes(&self, flat: &FlatTop, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        self.closest_quads(flat, &self.direct_items(flat), rays, hits);
+        let mut ray_quads = rays.chunks_exact(LANES);
+        let mut hit_quads = hits.chunks_exact_mut(LANES);
+        for (quad, out) in (&mut ray_quads).zip(&mut hit_quads) {
+            let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
+            let found = self.closest4(flat, quad, 0b1111);
+            out.copy_from_slice(&found);
+        }
+        let (rest, out) = (ray_quads.remainder(), hit_quads.into_remainder());
+        if !rest.is_empty() {
+            let (quad, active) = padded(rest);
+            let found = self.closest4(flat, &quad, active);
+            out.copy_from_slice(&found[..rest.len()]);
+        }
     }
 
     /// The occlusion of each ray through the flat top level, four rays at a time.
     #[inline(always)]
     fn any_hits_lanes(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
-        self.any_quads(flat, rays, blocked);
-    }
-
-    /// The world-space one-group meshes among the flat top level's other items.
-    #[inline(always)]
-    fn direct_items(&self, flat: &FlatTop) -> DirectItems<'_> {
-        let mut direct = [None; MAX_FLAT_ITEMS];
-        for (slot, item) in direct.iter_mut().zip(flat.other_items()) {
-            if let FlatItem::Instance(i) = item {
-                *slot = self.direct_instance(i);
-            }
-        }
-        direct
-    }
-
-    /// The closest hits, four rays at a time (a last group of fewer padded with copies of
-    /// its last ray), each group's sphere candidates from the four-lane test.
-    #[inline(always)]
-    fn closest_quads(
-        &self,
-        flat: &FlatTop,
-        direct: &DirectItems,
-        rays: &[Ray],
-        hits: &mut [Option<Hit>],
-    ) {
-        let mut ray_quads = rays.chunks_exact(LANES);
-        let mut hit_quads = hits.chunks_exact_mut(LANES);
-        for (quad, out) in (&mut ray_quads).zip(&mut hit_quads) {
-            let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
-            let r = RayLanes::new(quad);
-            let candidates = flat.sphere_candidates(&r);
-            self.closest4(flat, direct, quad, &r, 0b1111, candidates, out);
-        }
-        let (rest, out) = (ray_quads.remainder(), hit_quads.into_remainder());
-        if !rest.is_empty() {
-            let (quad, active) = padded(rest);
-            let r = RayLanes::new(&quad);
-            let candidates = flat.sphere_candidates(&r);
-            self.closest4(flat, direct, &quad, &r, active, candidates, out);
-        }
-    }
-
-    /// The occlusion of each ray, four rays at a time (a last group of fewer padded).
-    #[inline(always)]
-    fn any_quads(&self, flat: &FlatTop, rays: &[Ray], blocked: &mut [bool]) {
         let mut ray_quads = rays.chunks_exact(LANES);
         let mut out_quads = blocked.chunks_exact_mut(LANES);
+        // Bit `i` of `bits` to byte `i` (shifts by 0, 7, 14, 21 put bit `i` at bit `8·i`).
+        let write = |out: &mut [bool], bits: u32| {
+            let bytes = (bits.wrapping_mul(0x0020_4081) & 0x0101_0101).to_le_bytes();
+            for (b, &byte) in out.iter_mut().zip(&bytes) {
+                *b = byte != 0;
+            }
+        };
         for (quad, out) in (&mut ray_quads).zip(&mut out_quads) {
             let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
-            let r = RayLanes::new(quad);
-            let (candidates, entered) = (flat.sphere_candidates(&r), flat.entered_bits(&r));
-            write_bits(out, self.any4(flat, quad, &r, 0b1111, candidates, entered));
+            write(out, self.any4(flat, quad, 0b1111));
         }
         let (rest, out) = (ray_quads.remainder(), out_quads.into_remainder());
         if !rest.is_empty() {
             let (quad, active) = padded(rest);
-            let r = RayLanes::new(&quad);
-            let (candidates, entered) = (flat.sphere_candidates(&r), flat.entered_bits(&r));
-            write_bits(out, self.any4(flat, &quad, &r, active, candidates, entered));
+            write(out, self.any4(flat, &quad, active));
         }
     }
 
-    /// The closest hits of four rays (`r`: their lanes) through the flat top level, into
-    /// `out` (one per lane of `active`; lanes outside it are padding: computed, never read).
-    /// `candidates`: the lanes that may hit each sphere ([`FlatTop::sphere_candidates`]).
-    #[allow(clippy::too_many_arguments)]
+    /// The closest hits of four rays through the flat top level (lanes outside `active` are
+    /// padding: computed, never read).
     #[inline(always)]
-    fn closest4(
-        &self,
-        flat: &FlatTop,
-        direct: &DirectItems,
-        rays: &[Ray; LANES],
-        r: &RayLanes,
-        active: u32,
-        candidates: u64,
-        out: &mut [Option<Hit>],
-    ) {
+    fn closest4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32) -> [Option<Hit>; LANES] {
+        let r = RayLanes::new(rays);
         let zero = F32x4::splat(0.0);
         let first_shape = self.triangle_count();
-        let (t, prim) = flat.closest_sphere_lanes(r, first_shape, candidates);
+        let (t, prim) = flat.closest_sphere_lanes(&r, first_shape);
         let mut best = Best4 {
             t,
             prim,
@@ -227,13 +142,15 @@ impl SceneAccel {
         if flat.has_others() {
             // Every box is culled against the spheres' hit, as in `FlatTop::closest_hit`.
             let mut watertight = None;
-            for (index, item, entered) in flat.entered_lanes(r, best.t) {
+            for (item, entered) in flat.entered_lanes(&r, best.t) {
                 let lanes = entered & active;
                 if lanes == 0 {
                     continue;
                 }
-                if let Some((group, first)) = direct[index] {
-                    let w = watertight.get_or_insert_with(|| WatertightLanes::new(r));
+                if let FlatItem::Instance(i) = item
+                    && let Some((group, first)) = self.direct_instance(i)
+                {
+                    let w = watertight.get_or_insert_with(|| WatertightLanes::new(&r));
                     let redo = w.closest(group, first, lanes, &mut best);
                     if redo != 0 {
                         best = self.closest_per_ray(item, rays, redo, best);
@@ -257,20 +174,20 @@ impl SceneAccel {
             best.take(t.gt(zero).and(t.lt(best.t)), t, prim, zero, zero);
         }
         let found = best.t.lt(r.t_max).bitmask();
-        let rows = best.rows();
-        for (i, (h, [t, prim, b1, b2])) in out.iter_mut().zip(rows).enumerate() {
-            // The record is written whole and then, where no hit, its tag alone: no branch
-            // on the (data-dependent) lane bit around the record's stores.
-            *h = Some(Hit {
-                t,
-                prim: prim.to_bits(),
-                b1,
-                b2,
-            });
-            if found >> i & 1 == 0 {
-                *h = None;
-            }
-        }
+        let (t, prim, b1, b2) = (
+            best.t.to_array(),
+            best.prim.to_array(),
+            best.b1.to_array(),
+            best.b2.to_array(),
+        );
+        std::array::from_fn(|i| {
+            (found >> i & 1 != 0).then(|| Hit {
+                t: t[i],
+                prim: prim[i].to_bits(),
+                b1: b1[i],
+                b2: b2[i],
+            })
+        })
     }
 
     /// `best` with the lanes of `lanes` given the one-ray test of `item` on their rays
@@ -303,36 +220,25 @@ impl SceneAccel {
         Best4::from_lanes(out)
     }
 
-    /// The lanes of `active` whose ray (`r`: the four rays' lanes) is blocked, through the
-    /// flat top level; `candidates` as in `closest4`, and `entered` the lanes that enter each
-    /// other item's box ([`FlatTop::entered_bits`]).
+    /// The lanes of `active` whose ray is blocked, through the flat top level.
     #[inline(always)]
-    fn any4(
-        &self,
-        flat: &FlatTop,
-        rays: &[Ray; LANES],
-        r: &RayLanes,
-        active: u32,
-        candidates: u64,
-        entered: u64,
-    ) -> u32 {
-        let mut blocked = flat.any_sphere_lanes(r, candidates, active) & active;
+    fn any4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32) -> u32 {
+        let r = RayLanes::new(rays);
+        let mut blocked = flat.any_sphere_lanes(&r, active) & active;
         if blocked == active {
             return blocked;
         }
         if flat.has_others() {
             let mut watertight = None;
-            for (index, item) in flat.other_items().enumerate() {
-                let lanes = (entered >> (4 * index)) as u32 & 0xf & active & !blocked;
+            for (item, entered) in flat.entered_lanes(&r, r.t_max) {
+                let lanes = entered & active & !blocked;
                 if lanes == 0 {
                     continue;
                 }
-                // (The instance's mesh looked up here, not once per batch as in `closest4`:
-                // that cost instructions here.)
                 let redo = if let FlatItem::Instance(i) = item
                     && let Some((group, _)) = self.direct_instance(i)
                 {
-                    let w = watertight.get_or_insert_with(|| WatertightLanes::new(r));
+                    let w = watertight.get_or_insert_with(|| WatertightLanes::new(&r));
                     let (hit, redo) = w.any(group, r.t_max, lanes);
                     blocked |= hit;
                     redo & !blocked
@@ -371,16 +277,6 @@ impl SceneAccel {
     }
 }
 
-/// Bit `i` of `bits` to `out[i]`, for up to four (shifts by 0, 7, 14, 21 put bit `i` at
-/// bit `8·i`, and no two of the shifted copies of four bits meet).
-#[inline(always)]
-fn write_bits(out: &mut [bool], bits: u32) {
-    let bytes = ((bits & 0xf).wrapping_mul(0x0020_4081) & 0x0101_0101).to_le_bytes();
-    for (b, &byte) in out.iter_mut().zip(&bytes) {
-        *b = byte != 0;
-    }
-}
-
 /// Up to four rays as four lanes, the last repeated in the spare ones, and the bits of the
 /// lanes that hold the given rays.
 #[inline(always)]
@@ -410,42 +306,6 @@ impl Best4 {
         self.prim = m.select(prim, self.prim);
         self.b1 = m.select(b1, self.b1);
         self.b2 = m.select(b2, self.b2);
-    }
-
-    /// Per lane `[t, prim, b1, b2]`: the four rows transposed (the lanes' hit records), by
-    /// the SSE 4×4 transpose (eight shuffles, where the compiler picked the lanes one by one
-    /// for three of the four records).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    fn rows(self) -> [[f32; 4]; LANES] {
-        use std::arch::x86_64::*;
-        // SAFETY: SSE is part of the x86-64 baseline (every x86-64 CPU has it), the
-        // intrinsics touch no memory, and `__m128` and `[f32; 4]` are the same 16 bytes,
-        // every bit pattern valid in both.
-        unsafe {
-            let m128 = |v: F32x4| {
-                let a = v.to_array();
-                _mm_setr_ps(a[0], a[1], a[2], a[3])
-            };
-            let (t, prim, b1, b2) = (m128(self.t), m128(self.prim), m128(self.b1), m128(self.b2));
-            let (tp_lo, tp_hi) = (_mm_unpacklo_ps(t, prim), _mm_unpackhi_ps(t, prim));
-            let (bb_lo, bb_hi) = (_mm_unpacklo_ps(b1, b2), _mm_unpackhi_ps(b1, b2));
-            let rows = [
-                _mm_movelh_ps(tp_lo, bb_lo),
-                _mm_movehl_ps(bb_lo, tp_lo),
-                _mm_movelh_ps(tp_hi, bb_hi),
-                _mm_movehl_ps(bb_hi, tp_hi),
-            ];
-            std::mem::transmute::<[__m128; LANES], [[f32; 4]; LANES]>(rows)
-        }
-    }
-
-    /// Per lane `[t, prim, b1, b2]` (see the x86-64 version).
-    #[cfg(not(target_arch = "x86_64"))]
-    #[inline(always)]
-    fn rows(self) -> [[f32; 4]; LANES] {
-        let [t, prim, b1, b2] = self.lanes();
-        std::array::from_fn(|i| [t[i], prim[i], b1[i], b2[i]])
     }
 
     /// `[t, prim, b1, b2]`, each lane by lane.
@@ -767,8 +627,9 @@ mod tests {
     }
 
     /// Checks the batched queries against the one-ray ones on `rays` cut into batches of
-    /// every length 0..=9 (from each of the first four offsets, so that every ray sits in
-    /// every lane) and on the whole slice.
+    /// every length 0..=17 (from each of the first eight offsets, so that every ray sits in
+    /// every lane of a group of four and of eight, with every remainder after the groups of
+    /// eight) and on the whole slice.
     fn check(accel: &SceneAccel, rays: &[Ray]) -> Result<(), TestCaseError> {
         let want: Vec<_> = rays.iter().map(|r| bits(accel.closest_hit(r))).collect();
         let want_any: Vec<_> = rays.iter().map(|r| accel.any_hit(r)).collect();

@@ -80,58 +80,27 @@ impl SphereLanes {
     ///   lane with `b² − a·c < −2⁻¹⁵·S` (512 `u·S`) has `disc < 0` in the exact test too.
     #[inline(always)]
     fn intersect(&self, r: &LaneRay, t_max: F32x4) -> Option<F32x4> {
-        let q = self.quadric(r);
-        if !self.may_hit(&q, r.a).any() {
-            return None;
-        }
-        Some(self.solve(&q, r, t_max))
-    }
-
-    /// The terms of the ray's quadric on each lane's sphere (the first lines of
-    /// [`crate::shape::sphere::intersect`]): `f = origin − centre`, `b = f·d` (half of the
-    /// quadratic's `b`), `|f|²` and `c = |f|² − r²`.
-    #[inline(always)]
-    fn quadric(&self, r: &LaneRay) -> Quadric {
+        let zero = F32x4::splat(0.0);
+        let inf = F32x4::splat(f32::INFINITY);
+        // f = origin − centre; b = f·d (half of the quadratic's b); c = |f|² − r².
         let fx = r.ox - self.cx;
         let fy = r.oy - self.cy;
         let fz = r.oz - self.cz;
         let b = fx * r.dx + fy * r.dy + fz * r.dz;
         let ff = fx * fx + fy * fy + fz * fz;
         let c = ff - self.r2;
-        Quadric {
-            fx,
-            fy,
-            fz,
-            b,
-            ff,
-            c,
+        let behind = c.gt(zero).and(b.gt(zero));
+        let b2 = b * b;
+        let scale = b2 + r.a * (ff + self.r2);
+        let near_line = (b2 - r.a * c).ge(scale * F32x4::splat(-1.0 / 32768.0));
+        if !near_line.and_not(behind).any() {
+            return None;
         }
-    }
-
-    /// The lanes the two conservative tests of [`SphereLanes::intersect`] keep (where the
-    /// sphere may be hit); `a = dir·dir`.
-    #[inline(always)]
-    fn may_hit(&self, q: &Quadric, a: F32x4) -> Mask4 {
-        let zero = F32x4::splat(0.0);
-        let behind = q.c.gt(zero).and(q.b.gt(zero));
-        let b2 = q.b * q.b;
-        let scale = b2 + a * (q.ff + self.r2);
-        let near_line = (b2 - a * q.c).ge(scale * F32x4::splat(-1.0 / 32768.0));
-        near_line.and_not(behind)
-    }
-
-    /// The exact test of [`SphereLanes::intersect`] from the quadric's terms: per lane the
-    /// nearest `t ∈ (0, t_max)`, `+∞` where there is none.
-    #[inline(always)]
-    fn solve(&self, q: &Quadric, r: &LaneRay, t_max: F32x4) -> F32x4 {
-        let zero = F32x4::splat(0.0);
-        let inf = F32x4::splat(f32::INFINITY);
-        let (b, c) = (q.b, q.c);
         // l = f − (b/a)·d: the centre's offset from the ray line.
         let k = b / r.a;
-        let lx = q.fx - k * r.dx;
-        let ly = q.fy - k * r.dy;
-        let lz = q.fz - k * r.dz;
+        let lx = fx - k * r.dx;
+        let ly = fy - k * r.dy;
+        let lz = fz - k * r.dz;
         let disc = self.r2 - (lx * lx + ly * ly + lz * lz);
         // q = −b − sign(b)·√(a·disc), t0 = c/q, t1 = q/a.
         let q = -b - b.signum() * (r.a * disc).sqrt();
@@ -143,18 +112,8 @@ impl SphereLanes {
         let near = lo.gt(zero).and(lo.lt(t_max));
         let far = hi.gt(zero).and(hi.lt(t_max));
         let t = near.select(lo, hi);
-        near.or(far).and(disc.ge(zero)).select(t, inf)
+        Some(near.or(far).and(disc.ge(zero)).select(t, inf))
     }
-}
-
-/// The terms of a ray's quadric on a sphere, per lane ([`SphereLanes::quadric`]).
-struct Quadric {
-    fx: F32x4,
-    fy: F32x4,
-    fz: F32x4,
-    b: F32x4,
-    ff: F32x4,
-    c: F32x4,
 }
 
 /// A ray's origin, direction and `a = dir·dir` in every lane, or (for the batched queries,
@@ -232,10 +191,6 @@ pub struct FlatTop {
     /// Every sphere alone in all four lanes, in scene order, with its shape index: the
     /// sphere test of four rays at once ([`FlatTop::closest_sphere_lanes`]).
     broadcast: Vec<(u32, SphereLanes)>,
-    /// Every sphere's `[centre.x, centre.y, centre.z, radius²]`, in scene order (`radius²`
-    /// the same product as [`SphereLanes::r2`]): the eight-ray candidate test
-    /// ([`FlatTop::sphere_candidates8`]).
-    scalars: Vec<[f32; 4]>,
 }
 
 /// A ray prepared for the slab tests of [`FlatTop`] (octant form, as `prism_bvh::raybox`),
@@ -315,15 +270,10 @@ impl FlatTop {
             .iter()
             .map(|&s| (s.0, SphereLanes::new(&[s; LANES])))
             .collect();
-        let scalars = spheres_in_order
-            .iter()
-            .map(|&(_, c, r)| [c.x, c.y, c.z, r * r])
-            .collect();
         Some(Self {
             spheres,
             others,
             broadcast,
-            scalars,
         })
     }
 
@@ -431,26 +381,6 @@ pub(crate) struct RayLanes {
     neg: [Mask4; 3],
 }
 
-/// Eight rays' origins, directions and `dir·dir` in AVX lanes, lane `i` ray `i`
-/// ([`RayLanes::octet`]).
-#[cfg(target_arch = "x86_64")]
-pub(crate) struct LaneRay8 {
-    o: [std::arch::x86_64::__m256; 3],
-    d: [std::arch::x86_64::__m256; 3],
-    a: std::arch::x86_64::__m256,
-    t_max: std::arch::x86_64::__m256,
-}
-
-// A `Ray` is the row `origin.x, .y, .z, dir.x, .y, .z, t_max, time` of eight `f32`
-// (`RayLanes::octet` reads it so).
-const _: () = assert!(
-    std::mem::size_of::<Ray>() == 32
-        && std::mem::offset_of!(Ray, origin) == 0
-        && std::mem::offset_of!(Ray, dir) == 12
-        && std::mem::offset_of!(Ray, t_max) == 24
-        && std::mem::offset_of!(Ray, time) == 28
-);
-
 impl RayLanes {
     /// Lane `i` holds `rays[i]`.
     #[inline(always)]
@@ -458,144 +388,30 @@ impl RayLanes {
         let lane =
             |f: fn(&Ray) -> f32| F32x4::new([f(&rays[0]), f(&rays[1]), f(&rays[2]), f(&rays[3])]);
         let (dx, dy, dz) = (lane(|r| r.dir.x), lane(|r| r.dir.y), lane(|r| r.dir.z));
-        let o = [
-            lane(|r| r.origin.x),
-            lane(|r| r.origin.y),
-            lane(|r| r.origin.z),
-        ];
-        Self::from_lanes(
-            o,
-            [dx, dy, dz],
-            dx * dx + dy * dy + dz * dz,
-            lane(|r| r.t_max),
-        )
-    }
-
-    /// The lanes of four rays from their origins, directions, `dir·dir` (summed as
-    /// [`LaneRay::a`]) and `t_max`.
-    #[inline(always)]
-    fn from_lanes(
-        [ox, oy, oz]: [F32x4; 3],
-        [dx, dy, dz]: [F32x4; 3],
-        a: F32x4,
-        t_max: F32x4,
-    ) -> Self {
         let one = F32x4::splat(1.0);
         Self {
             ray: LaneRay {
-                ox,
-                oy,
-                oz,
+                ox: lane(|r| r.origin.x),
+                oy: lane(|r| r.origin.y),
+                oz: lane(|r| r.origin.z),
                 dx,
                 dy,
                 dz,
-                a,
+                a: dx * dx + dy * dy + dz * dz,
             },
-            t_max,
+            t_max: lane(|r| r.t_max),
             inv: [one / dx, one / dy, one / dz],
             neg: [dx.sign_mask(), dy.sign_mask(), dz.sign_mask()],
         }
     }
 
-    /// Eight rays in AVX lanes for [`FlatTop::sphere_candidates8`], and as two [`RayLanes`]
-    /// (`rays[0..4]`, `rays[4..8]`), each lane the values [`RayLanes::new`] gives it. Each
-    /// ray is one 32-byte row (`origin, dir, t_max, time`, the layout asserted below), and
-    /// the eight rows are transposed with unpacks and shuffles (16 operations for the eight
-    /// fields of eight rays, where building each field lane by lane took four).
-    ///
-    /// # Safety
-    ///
-    /// The CPU must have AVX (the batched queries call it only from their AVX2 code, behind
-    /// runtime detection).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    pub(crate) unsafe fn octet(rays: &[Ray; 2 * LANES]) -> (LaneRay8, [RayLanes; 2]) {
-        use std::arch::x86_64::*;
-        // SAFETY: the CPU has AVX (this function's contract); the loads read the 32 bytes of
-        // a `Ray` (see `row!`), the other intrinsics touch no memory, and `__m128` and
-        // `[f32; 4]` are the same 16 bytes, every bit pattern valid in both.
-        unsafe {
-            // Straight-line code (macros, no closures): a closure here is not compiled
-            // for AVX, so it was neither inlined nor were the intrinsics inlined into it.
-            //
-            // One ray per row: its 32 bytes are the eight `f32` fields in this order, no
-            // padding (asserted beside `LaneRay8`), so one unaligned load reads them, within
-            // the `Ray` and all initialised. (Built from the fields, the row took five
-            // instructions.)
-            macro_rules! row {
-                ($r:expr) => {{
-                    let r: &Ray = $r;
-                    _mm256_loadu_ps((r as *const Ray).cast::<f32>())
-                }};
-            }
-            // Four rows to `[ox | dy]`, `[oy | dz]`, `[oz | t_max]`, `[dx | time]`, the four
-            // rays in the lanes of each 128-bit half.
-            macro_rules! quad {
-                ($q:expr) => {{
-                    let q: &[Ray] = $q;
-                    let (r0, r1, r2, r3) = (row!(&q[0]), row!(&q[1]), row!(&q[2]), row!(&q[3]));
-                    let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
-                    let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
-                    [
-                        _mm256_shuffle_ps::<0x44>(t0, t2),
-                        _mm256_shuffle_ps::<0xee>(t0, t2),
-                        _mm256_shuffle_ps::<0x44>(t1, t3),
-                        _mm256_shuffle_ps::<0xee>(t1, t3),
-                    ]
-                }};
-            }
-            let (u, v) = (quad!(&rays[..LANES]), quad!(&rays[LANES..]));
-            let ox = _mm256_permute2f128_ps::<0x20>(u[0], v[0]);
-            let oy = _mm256_permute2f128_ps::<0x20>(u[1], v[1]);
-            let oz = _mm256_permute2f128_ps::<0x20>(u[2], v[2]);
-            let dx = _mm256_permute2f128_ps::<0x20>(u[3], v[3]);
-            let dy = _mm256_permute2f128_ps::<0x31>(u[0], v[0]);
-            let dz = _mm256_permute2f128_ps::<0x31>(u[1], v[1]);
-            let t_max = _mm256_permute2f128_ps::<0x31>(u[2], v[2]);
-            // `LaneRay::a`, the same sum per lane.
-            let a = _mm256_add_ps(
-                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-                _mm256_mul_ps(dz, dz),
-            );
-            macro_rules! half {
-                ($x:expr, 0) => {
-                    F32x4::new(std::mem::transmute::<__m128, [f32; 4]>(
-                        _mm256_castps256_ps128($x),
-                    ))
-                };
-                ($x:expr, 1) => {
-                    F32x4::new(std::mem::transmute::<__m128, [f32; 4]>(
-                        _mm256_extractf128_ps::<1>($x),
-                    ))
-                };
-            }
-            macro_rules! lanes {
-                ($h:tt) => {
-                    Self::from_lanes(
-                        [half!(ox, $h), half!(oy, $h), half!(oz, $h)],
-                        [half!(dx, $h), half!(dy, $h), half!(dz, $h)],
-                        half!(a, $h),
-                        half!(t_max, $h),
-                    )
-                };
-            }
-            let eight = LaneRay8 {
-                o: [ox, oy, oz],
-                d: [dx, dy, dz],
-                a,
-                t_max,
-            };
-            (eight, [lanes!(0), lanes!(1)])
-        }
-    }
-
-    /// Bit `i` set where ray `i` enters `b` before its `t_max`: [`SlabRay::hits`] for
+    /// Per lane, whether its ray enters `b` before the lane's `t_max`: [`SlabRay::hits`] for
     /// each ray. The same slab distances from the same operations; `t0` is the largest of `0`
     /// and the non-NaN near distances and `t1` the smallest of `t_max` and the non-NaN far
     /// ones, as there (which distance is folded in first cannot change the value: no NaN
     /// reaches a comparison that keeps it, and a `±0` tie gives the same `t0 ≤ t1·(1+16ε)`).
     #[inline(always)]
-    fn entered(&self, b: &Aabb, t_max: F32x4) -> u32 {
+    fn entered(&self, b: &Aabb, t_max: F32x4) -> Mask4 {
         let r = &self.ray;
         let (min, max) = (b.min.to_array(), b.max.to_array());
         let o = [r.ox, r.oy, r.oz];
@@ -608,156 +424,31 @@ impl RayLanes {
             t0 = near.greater_or(t0);
             t1 = far.less_or(t1);
         }
-        (t1 * F32x4::splat(ROBUST_FAR)).ge(t0).bitmask()
+        (t1 * F32x4::splat(ROBUST_FAR)).ge(t0)
     }
 }
 
 /// The flat top level's queries of four rays at once: the pieces [`crate::batch_query`]
 /// puts together in the one-ray queries' order.
 impl FlatTop {
-    /// Nibble `s` (bits `4·s..4·s + 4`) set to the lanes whose ray may hit sphere `s` (in
-    /// scene order): the lanes the conservative tests of [`SphereLanes::intersect`] keep.
-    /// Only where it is set can the exact test find a hit ([`FlatTop::closest_sphere_lanes`]
-    /// runs it there); at most [`MAX_FLAT_ITEMS`] spheres, so the nibbles fit.
-    #[inline(always)]
-    pub(crate) fn sphere_candidates(&self, r: &RayLanes) -> u64 {
-        self.broadcast
-            .iter()
-            .enumerate()
-            .fold(0, |bits, (s, (_, sphere))| {
-                let lanes = sphere.may_hit(&sphere.quadric(&r.ray), r.ray.a).bitmask();
-                bits | u64::from(lanes) << (4 * s)
-            })
-    }
-
-    /// [`FlatTop::sphere_candidates`] of eight rays at once in AVX lanes: `[rays 0..4, rays
-    /// 4..8]`. Each lane computes the operations of [`SphereLanes::quadric`] and
-    /// [`SphereLanes::may_hit`] on the same values in the same order (IEEE `f32`, no FMA),
-    /// so the same bits as the four-lane test, for half the instructions.
-    ///
-    /// # Safety
-    ///
-    /// The CPU must have AVX (see [`RayLanes::octet`]).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    pub(crate) unsafe fn sphere_candidates8(&self, r: &LaneRay8) -> [u64; 2] {
-        use std::arch::x86_64::*;
-        // SAFETY: the CPU has AVX (this function's contract); the intrinsics touch no memory.
-        unsafe {
-            let ([ox, oy, oz], [dx, dy, dz], dd) = (r.o, r.d, r.a);
-            let zero = _mm256_setzero_ps();
-            let k = _mm256_set1_ps(-1.0 / 32768.0);
-            let mut bits = [0u64; 2];
-            for (s, &[cx, cy, cz, r2]) in self.scalars.iter().enumerate() {
-                let r2 = _mm256_set1_ps(r2);
-                // `SphereLanes::quadric`.
-                let fx = _mm256_sub_ps(ox, _mm256_set1_ps(cx));
-                let fy = _mm256_sub_ps(oy, _mm256_set1_ps(cy));
-                let fz = _mm256_sub_ps(oz, _mm256_set1_ps(cz));
-                let b = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(fx, dx), _mm256_mul_ps(fy, dy)),
-                    _mm256_mul_ps(fz, dz),
-                );
-                let ff = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_mul_ps(fx, fx), _mm256_mul_ps(fy, fy)),
-                    _mm256_mul_ps(fz, fz),
-                );
-                let c = _mm256_sub_ps(ff, r2);
-                // `SphereLanes::may_hit` (the `cmpps` predicates of `F32x4::gt` and `ge`).
-                let behind = _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_GT_OS>(c, zero),
-                    _mm256_cmp_ps::<_CMP_GT_OS>(b, zero),
-                );
-                let b2 = _mm256_mul_ps(b, b);
-                let scale = _mm256_add_ps(b2, _mm256_mul_ps(dd, _mm256_add_ps(ff, r2)));
-                let near_line = _mm256_cmp_ps::<_CMP_GE_OS>(
-                    _mm256_sub_ps(b2, _mm256_mul_ps(dd, c)),
-                    _mm256_mul_ps(scale, k),
-                );
-                let lanes = _mm256_movemask_ps(_mm256_andnot_ps(behind, near_line)) as u64;
-                bits[0] |= (lanes & 0xf) << (4 * s);
-                bits[1] |= (lanes >> 4) << (4 * s);
-            }
-            bits
-        }
-    }
-
-    /// Nibble `i` (bits `4·i..4·i + 4`) set to the lanes whose ray enters the box of item
-    /// `i` (of the items other than spheres, in order) before its own `t_max`
-    /// ([`RayLanes::entered`] of each).
-    #[inline(always)]
-    pub(crate) fn entered_bits(&self, r: &RayLanes) -> u64 {
-        self.others.iter().enumerate().fold(0, |bits, (i, b)| {
-            bits | u64::from(r.entered(&b.bounds, r.t_max)) << (4 * i)
-        })
-    }
-
-    /// [`FlatTop::entered_bits`] of eight rays at once in AVX lanes: `[rays 0..4, rays
-    /// 4..8]`. Per lane the operations of [`RayLanes::entered`] on the same values in the same
-    /// order (the reciprocals by the same division, the near and far bound picked by the
-    /// direction's sign bit, `maxps`/`minps` with the same operand order), so the same bits.
-    ///
-    /// # Safety
-    ///
-    /// The CPU must have AVX (see [`RayLanes::octet`]).
-    #[cfg(target_arch = "x86_64")]
-    #[inline(always)]
-    pub(crate) unsafe fn entered_bits8(&self, r: &LaneRay8) -> [u64; 2] {
-        use std::arch::x86_64::*;
-        // SAFETY: the CPU has AVX (this function's contract); the intrinsics touch no memory.
-        unsafe {
-            let one = _mm256_set1_ps(1.0);
-            let inv = [
-                _mm256_div_ps(one, r.d[0]),
-                _mm256_div_ps(one, r.d[1]),
-                _mm256_div_ps(one, r.d[2]),
-            ];
-            let robust = _mm256_set1_ps(ROBUST_FAR);
-            let mut bits = [0u64; 2];
-            for (i, b) in self.others.iter().enumerate() {
-                let (min, max) = (b.bounds.min.to_array(), b.bounds.max.to_array());
-                let mut t0 = _mm256_setzero_ps();
-                let mut t1 = r.t_max;
-                for k in 0..3 {
-                    let lo = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(min[k]), r.o[k]), inv[k]);
-                    let hi = _mm256_mul_ps(_mm256_sub_ps(_mm256_set1_ps(max[k]), r.o[k]), inv[k]);
-                    // `neg.select(hi, lo)`: `hi` where the direction's sign bit is set.
-                    let near = _mm256_blendv_ps(lo, hi, r.d[k]);
-                    let far = _mm256_blendv_ps(hi, lo, r.d[k]);
-                    t0 = _mm256_max_ps(near, t0);
-                    t1 = _mm256_min_ps(far, t1);
-                }
-                let inside = _mm256_cmp_ps::<_CMP_GE_OS>(_mm256_mul_ps(t1, robust), t0);
-                let lanes = _mm256_movemask_ps(inside) as u64;
-                bits[0] |= (lanes & 0xf) << (4 * i);
-                bits[1] |= (lanes >> 4) << (4 * i);
-            }
-            bits
-        }
-    }
-
     /// Per lane, the nearest sphere hit of its ray in `(0, t_max)` and the sphere's
     /// primitive id `first_shape_prim + shape index` (as `f32` bits): `t_max` and `u32::MAX`
-    /// where no sphere is hit. The spheres in scene order, a later one winning only with a
-    /// strictly smaller `t`: in each lane what [`FlatTop::closest_hit`]'s sphere groups find
-    /// (the first lane of a group on a tie, the earlier group across groups), each `t` from
-    /// [`SphereLanes::intersect`]: its exact test on the spheres of `candidates` (from
-    /// [`FlatTop::sphere_candidates`]; the others it would skip).
+    /// where no sphere is hit. The spheres in
+    /// scene order, a later one winning only with a strictly smaller `t`: in each lane what
+    /// [`FlatTop::closest_hit`]'s sphere groups find (the first lane of a group on a tie,
+    /// the earlier group across groups), each `t` from [`SphereLanes::intersect`].
     #[inline(always)]
     pub(crate) fn closest_sphere_lanes(
         &self,
         r: &RayLanes,
         first_shape_prim: u32,
-        candidates: u64,
     ) -> (F32x4, F32x4) {
         let mut t = r.t_max;
         let mut shape = F32x4::splat(f32::from_bits(u32::MAX));
-        let mut m = candidates;
-        while m != 0 {
-            let i = m.trailing_zeros() / 4;
-            m &= !(0xf << (4 * i));
-            let (s, sphere) = &self.broadcast[i as usize];
-            let ts = sphere.solve(&sphere.quadric(&r.ray), &r.ray, r.t_max);
+        for (s, sphere) in &self.broadcast {
+            let Some(ts) = sphere.intersect(&r.ray, r.t_max) else {
+                continue;
+            };
             let nearer = ts.lt(t);
             t = nearer.select(ts, t);
             let prim = first_shape_prim.wrapping_add(*s);
@@ -767,19 +458,15 @@ impl FlatTop {
     }
 
     /// Bit `i` set where some sphere lies on ray `i` in `(0, t_max)`, as in
-    /// [`FlatTop::any_hit`] (the exact test on the spheres of `candidates`, see
-    /// [`FlatTop::closest_sphere_lanes`]); stops once every lane of `lanes` is (only those
-    /// bits count).
+    /// [`FlatTop::any_hit`]; stops once every lane of `lanes` is (only those bits count).
     #[inline(always)]
-    pub(crate) fn any_sphere_lanes(&self, r: &RayLanes, candidates: u64, lanes: u32) -> u32 {
+    pub(crate) fn any_sphere_lanes(&self, r: &RayLanes, lanes: u32) -> u32 {
         let inf = F32x4::splat(f32::INFINITY);
         let mut blocked = 0;
-        let mut m = candidates;
-        while m != 0 {
-            let i = m.trailing_zeros() / 4;
-            m &= !(0xf << (4 * i));
-            let (_, sphere) = &self.broadcast[i as usize];
-            let ts = sphere.solve(&sphere.quadric(&r.ray), &r.ray, r.t_max);
+        for (_, sphere) in &self.broadcast {
+            let Some(ts) = sphere.intersect(&r.ray, r.t_max) else {
+                continue;
+            };
             blocked |= ts.lt(inf).bitmask();
             if blocked & lanes == lanes {
                 break;
@@ -789,23 +476,17 @@ impl FlatTop {
     }
 
     /// The items other than spheres, in the order [`FlatTop::closest_hit`] tests them, each
-    /// with its index among them and the bits of the lanes whose ray enters its box before
-    /// the lane's `t_max` ([`SlabRay::entered`] per lane).
+    /// with the bits of the lanes whose ray enters its box before the lane's `t_max`
+    /// ([`SlabRay::entered`] per lane).
     #[inline(always)]
     pub(crate) fn entered_lanes(
         &self,
         r: &RayLanes,
         t_max: F32x4,
-    ) -> impl Iterator<Item = (usize, FlatItem, u32)> {
+    ) -> impl Iterator<Item = (FlatItem, u32)> {
         self.others
             .iter()
-            .enumerate()
-            .map(move |(i, b)| (i, b.item, r.entered(&b.bounds, t_max)))
-    }
-
-    /// The items other than spheres, in order.
-    pub(crate) fn other_items(&self) -> impl Iterator<Item = FlatItem> + '_ {
-        self.others.iter().map(|b| b.item)
+            .map(move |b| (b.item, r.entered(&b.bounds, t_max).bitmask()))
     }
 
     /// Whether there are items other than spheres.
