@@ -627,14 +627,15 @@ mod tests {
     }
 
     /// Checks the batched queries against the one-ray ones on `rays` cut into batches of
-    /// every length 0..=9 (from each of the first four offsets, so that every ray sits in
-    /// every lane) and on the whole slice.
+    /// every length 0..=17 (from each of the first eight offsets, so that every ray sits in
+    /// every lane of a group of four and of eight, with every remainder after the groups of
+    /// eight) and on the whole slice.
     fn check(accel: &SceneAccel, rays: &[Ray]) -> Result<(), TestCaseError> {
         let want: Vec<_> = rays.iter().map(|r| bits(accel.closest_hit(r))).collect();
         let want_any: Vec<_> = rays.iter().map(|r| accel.any_hit(r)).collect();
         let mut slices = vec![(0, rays.len())];
-        for start in 0..4.min(rays.len() + 1) {
-            for len in 0..=9.min(rays.len() - start) {
+        for start in 0..8.min(rays.len() + 1) {
+            for len in 0..=17.min(rays.len() - start) {
                 slices.push((start, start + len));
             }
         }
