@@ -288,13 +288,10 @@ impl FmaRay {
     }
 }
 
-/// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`; one
-/// closure for both in the subtract form) into the hit mask and the entry distances.
+/// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`) into the
+/// hit mask and the eight lanes' keys `$key(t0, t1)` of their entry and exit distances.
 macro_rules! fold_slabs {
-    ($br:expr, $node:expr, $t_max:expr, $slab:expr) => {
-        fold_slabs!($br, $node, $t_max, $slab, $slab)
-    };
-    ($br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr) => {{
+    ($br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr, $key:expr) => {{
         let (node, t_max): (&Node8, f32) = ($node, $t_max);
         let (near_rows, far_rows) = ($br.near, $br.far);
         let b = &node.bounds;
@@ -319,30 +316,58 @@ macro_rules! fold_slabs {
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
         let mut tn = [0.0f32; 8];
         // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
-        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
+        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), ($key)(t0, t1)) };
         (_mm256_movemask_ps(hit) as u32, tn)
     }};
 }
 
+/// The key of a node test for closest hit: the entry distance `t0` (the order and the
+/// pop-time cull).
+macro_rules! entry_key {
+    () => {
+        |t0: __m256, _t1: __m256| t0
+    };
+}
+
+/// The key of a node test for any hit: `t0 + t1` (`wide::any_key`, lane-wise), twice the distance to the middle of the
+/// part of the ray inside the box (entry `t0`, exit `t1` clipped to `t_max`). The any-hit
+/// query continues with the child of the largest key ([`farthest_lane`]): its rays start
+/// on a surface, which the near children hold, and the middle of a child's segment, unlike
+/// its entry alone, also counts how much of the ray lies inside it (measured against the
+/// entry distance, the exit alone and the segment's length: crate README, "Issue 3, seventh
+/// round"). Any-hit entries are pushed at distance 0, so the key is used for nothing else.
+macro_rules! any_key {
+    () => {
+        |t0: __m256, t1: __m256| _mm256_add_ps(t0, t1)
+    };
+}
+
 /// The mask of lanes of `$node` that the [`BoxRay`] `$br` enters before `$t_max`, and the
-/// entry distances: the subtract form `(bound − origin)·inv` (a macro, so that it is expanded
-/// inside each AVX2 function: a `#[target_feature]` function cannot be forced inline).
+/// lanes' keys (`$key`: [`entry_key`] when not given): the subtract form
+/// `(bound − origin)·inv` (a macro, so that it is expanded inside each AVX2 function: a
+/// `#[target_feature]` function cannot be forced inline).
 macro_rules! node_test {
-    ($br:expr, $node:expr, $t_max:expr) => {{
+    ($br:expr, $node:expr, $t_max:expr) => {
+        node_test!($br, $node, $t_max, entry_key!())
+    };
+    ($br:expr, $node:expr, $t_max:expr, $key:expr) => {{
         let br: &BoxRay = $br;
         let slab = |row: &[f32; 8], k: usize| {
             // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
             let v = unsafe { _mm256_loadu_ps(row.as_ptr()) };
             _mm256_mul_ps(_mm256_sub_ps(v, br.o[k]), br.inv[k])
         };
-        fold_slabs!(br, $node, $t_max, slab)
+        fold_slabs!(br, $node, $t_max, slab, slab, $key)
     }};
 }
 
 /// [`node_test`] for an [`FmaRay`]: the FMA form `bound·inv − q`, one fused operation per
 /// slab (`q_near` for the near planes, `q_far` for the far ones; see [`crate::raybox`]).
 macro_rules! node_test_fma {
-    ($br:expr, $node:expr, $t_max:expr) => {{
+    ($br:expr, $node:expr, $t_max:expr) => {
+        node_test_fma!($br, $node, $t_max, entry_key!())
+    };
+    ($br:expr, $node:expr, $t_max:expr, $key:expr) => {{
         let br: &FmaRay = $br;
         let slab = |row: &[f32; 8], k: usize, q: &[__m256; 3]| {
             // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
@@ -351,15 +376,29 @@ macro_rules! node_test_fma {
         };
         let near = |row: &[f32; 8], k: usize| slab(row, k, &br.q_near);
         let far = |row: &[f32; 8], k: usize| slab(row, k, &br.q_far);
-        fold_slabs!(br, $node, $t_max, near, far)
+        fold_slabs!(br, $node, $t_max, near, far, $key)
     }};
 }
 
+/// [`node_test`] with the any-hit keys ([`any_key`]).
+macro_rules! node_test_any {
+    ($br:expr, $node:expr, $t_max:expr) => {
+        node_test!($br, $node, $t_max, any_key!())
+    };
+}
+
+/// [`node_test_fma`] with the any-hit keys ([`any_key`]).
+macro_rules! node_test_fma_any {
+    ($br:expr, $node:expr, $t_max:expr) => {
+        node_test_fma!($br, $node, $t_max, any_key!())
+    };
+}
+
 /// Continues with the nearest hit child of `node` and pushes the others, far first (closest
-/// hit), or continues with the farthest ([`farthest_lane`]) and pushes the others in lane
-/// order (any hit). Returns
-/// the child to visit; the same order as `wide::order_children`, so both traversals visit
-/// the same nodes. Any-hit entries are pushed at distance 0, which the pop-time cull never
+/// hit; `tn` holds the entry distances), or continues with the child of the largest key
+/// ([`farthest_lane`]; `tn` holds the [`any_key`]s) and pushes the others in lane order
+/// (any hit). Returns the child to visit; the same order as `wide::order_children`, so both
+/// traversals visit the same nodes. Any-hit entries are pushed at distance 0, which the pop-time cull never
 /// drops: an any-hit query keeps its `t_max`, and a child is pushed only if entered before
 /// it, so the cull would not drop its distance either (and loading it costs an instruction
 /// per push).
@@ -644,7 +683,7 @@ macro_rules! any_loop {
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let br = BoxRay::new(ray);
-    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
+    let (mask, tn) = node_test_any!(&br, &nodes[0], ray.t_max);
     mask != 0 && any_from_root(nodes, groups, ray, &br, mask, tn)
 }
 
@@ -674,7 +713,7 @@ fn any_from_root(
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
     any_loop!(
-        node_test,
+        node_test_any,
         sse::any,
         nodes,
         groups,
@@ -696,7 +735,7 @@ fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     };
     let br = &br;
     let t_max = ray.t_max;
-    let (mask, tn) = node_test_fma!(br, &nodes[0], t_max);
+    let (mask, tn) = node_test_fma_any!(br, &nodes[0], t_max);
     if mask == 0 {
         return false;
     }
@@ -704,7 +743,7 @@ fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
     any_loop!(
-        node_test_fma,
+        node_test_fma_any,
         sse::any,
         nodes,
         groups,
@@ -741,7 +780,7 @@ pub(crate) fn any_from_entries(
         stack.push(e, 0.0);
     }
     any_loop!(
-        node_test,
+        node_test_any,
         sse::any_entries,
         nodes,
         groups,
@@ -778,7 +817,7 @@ pub(crate) fn any_from_entries_fma(
         stack.push(e, 0.0);
     }
     any_loop!(
-        node_test_fma,
+        node_test_fma_any,
         sse::any_entries_fma,
         nodes,
         groups,

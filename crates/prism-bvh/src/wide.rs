@@ -416,11 +416,13 @@ pub(crate) fn sort_keys(keys: &mut [u32]) {
     }
 }
 
-/// The lane of `mask` (not empty) with the largest entry distance in `tn`, the lowest such
-/// lane on a tie: where the any-hit query continues. Its rays (shadow rays) start on a
-/// surface, so the children entered first hold that surface, which they must not hit, while
-/// the occluders lie further along: farthest-first finds one sooner (measured against lane
-/// order in the crate README's "Performance").
+/// The lane of `mask` (not empty) with the largest key in `tn`, the lowest such lane on a
+/// tie: where the any-hit query continues. The keys are [`any_key`]s, `t0 + t1` of each
+/// child's entry and exit distances (the middle of the ray's segment inside it, doubled).
+/// Its rays (shadow rays) start on a surface, so the children entered first hold that
+/// surface, which they must not hit, while the occluders lie further along: the child
+/// farthest along finds one sooner (measured against lane order in the crate README's
+/// "Performance"; the segment's middle rather than its entry: "Issue 3, seventh round").
 #[inline(always)]
 pub(crate) fn farthest_lane(mask: u32, tn: &[f32; 8]) -> usize {
     let mut far = mask.trailing_zeros() as usize;
@@ -435,9 +437,9 @@ pub(crate) fn farthest_lane(mask: u32, tn: &[f32; 8]) -> usize {
     far
 }
 
-/// Pushes the hit children of a node (lanes in `mask`, entry distances in `tn`), continuing
-/// with the nearest one (closest hit) or the farthest one ([`farthest_lane`], any hit):
-/// returns it.
+/// Pushes the hit children of a node (lanes in `mask`; `tn`: entry distances for closest
+/// hit, [`any_key`]s for any hit), continuing with the nearest one (closest hit) or the
+/// farthest one ([`farthest_lane`], any hit): returns it.
 #[inline(always)]
 fn order_children<const ANY: bool, S: Stack>(
     node: &Node8,
@@ -477,6 +479,14 @@ fn order_children<const ANY: bool, S: Stack>(
         stack.push((node.children[(k & 7) as usize], f32::from_bits(k & !7)));
     }
     node.children[(keys[0] & 7) as usize]
+}
+
+/// The any-hit key of a child entered at `t0` and left at `t1` (`t_max` if sooner): `t0 +
+/// t1`, the order of [`farthest_lane`] (the same operation as `crate::kernel8`'s, so the
+/// same order). Entries in `[0, t_max]` (or `+∞` on a ray without end) never sum to NaN.
+#[inline(always)]
+pub(crate) fn any_key(t0: f32, t1: f32) -> f32 {
+    t0 + t1
 }
 
 /// The shared traversal loop: `test(node, t_max)` gives the mask of hit lanes and their entry
@@ -548,7 +558,7 @@ fn traverse_scalar<const ANY: bool, S: Stack, T: Tally>(
                 t0 = t0.max((node.bounds[near[k]][lane] - rb.origin[k]) * rb.inv_dir[k]);
                 t1 = t1.min((node.bounds[far[k]][lane] - rb.origin[k]) * rb.inv_dir[k]);
             }
-            *tn = t0;
+            *tn = if ANY { any_key(t0, t1) } else { t0 };
             mask |= u32::from(t0 <= t1 * ROBUST_FAR) << lane;
         }
         mask
@@ -609,8 +619,10 @@ pub(crate) mod avx2 {
                 ),
             );
             let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, robust));
+            // The any-hit keys are `super::any_key`'s, lane-wise.
+            let key = if ANY { _mm256_add_ps(t0, t1) } else { t0 };
             // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
-            unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
+            unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), key) };
             _mm256_movemask_ps(hit) as u32
         })
     }
@@ -785,13 +797,52 @@ mod tests {
     use super::*;
 
     #[test]
-    fn farthest_lane_takes_the_largest_entry_distance_and_the_lowest_lane_on_ties() {
+    fn farthest_lane_takes_the_largest_key_and_the_lowest_lane_on_ties() {
         let tn = [0.0, 3.0, 1.0, 3.0, 9.0, 2.0, 0.5, 7.0];
         assert_eq!(farthest_lane(0b0000_0001, &tn), 0);
         assert_eq!(farthest_lane(0b0000_1111, &tn), 1);
         assert_eq!(farthest_lane(0b0010_1100, &tn), 3);
         assert_eq!(farthest_lane(0b1110_0101, &tn), 7);
         assert_eq!(farthest_lane(0xFF, &tn), 4);
+    }
+
+    /// The any-hit traversal continues with the child whose segment of the ray has its middle
+    /// farthest along (`t0 + t1`), not the one entered last, and pops the others in the
+    /// reverse of lane order; closest hit visits near first. Both kernels, leaf by leaf.
+    #[test]
+    fn any_hit_continues_with_the_farthest_segment_middle() {
+        let mut node = Node8::EMPTY;
+        // Along +x from 0 (t = x): lane 0 [1, 2] (key 3), lane 1 [0.5, 9] (9.5, entered
+        // before lanes 0 and 2), lane 2 [3, 4] (7, entered last), lane 3 [−1, 0.2] (0.2).
+        for (lane, (lo, hi)) in [(1.0, 2.0), (0.5, 9.0), (3.0, 4.0), (-1.0, 0.2)]
+            .into_iter()
+            .enumerate()
+        {
+            node.set_lane_bounds(
+                lane,
+                Aabb::new(Vec3::new(lo, -1.0, -1.0), Vec3::new(hi, 1.0, 1.0)),
+            );
+            node.children[lane] = leaf_ref(lane as u32, 1);
+        }
+        let nodes = finish(vec![node]);
+        let ray = Ray::segment(Vec3::new(0.0, 0.1, -0.2), Vec3::X, 10.0);
+        for kernel in [Kernel::Scalar, Kernel::detect()] {
+            let visits = |any: bool| {
+                let mut order = Vec::new();
+                let leaf = |first: u32, _: u32, _: &mut f32| {
+                    order.push(first);
+                    false
+                };
+                if any {
+                    nodes.traverse::<true>(&ray, kernel, leaf);
+                } else {
+                    nodes.traverse::<false>(&ray, kernel, leaf);
+                }
+                order
+            };
+            assert_eq!(visits(true), [1, 3, 2, 0], "{kernel:?}");
+            assert_eq!(visits(false), [3, 1, 0, 2], "{kernel:?}");
+        }
     }
 
     #[test]
