@@ -151,44 +151,6 @@ struct Packet {
     one_origin: bool,
 }
 
-/// The interval node test of [`Packet::node_test`]: `(hit mask, lower bounds of the entry
-/// distances, upper bounds of the exit distances)` of `$node`'s lanes for the packet `$p`
-/// before `$t_max`. A macro, so that each caller expands it in place (a shared
-/// `#[target_feature]` function made LLVM compile the closest-hit loop differently: +0.25 %
-/// instructions on Sponza primary packets).
-macro_rules! slabs {
-    ($p:expr, $node:expr, $t_max:expr) => {{
-        let (p, node, t_max): (&Packet, &Node8, f32) = ($p, $node, $t_max);
-        let zero = _mm256_setzero_ps();
-        let mut t0 = zero;
-        let mut t1 = _mm256_set1_ps(t_max);
-        for k in 0..3 {
-            // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
-            // largest when negative.
-            let (near, far) = p.rows(k);
-            let n = _mm256_sub_ps(p.row(node, near, k), p.o_hi[k]);
-            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
-            let lower = _mm256_blendv_ps(
-                _mm256_mul_ps(n, p.inv_hi[k]),
-                _mm256_mul_ps(n, p.inv_lo[k]),
-                ge,
-            );
-            // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
-            let f = _mm256_sub_ps(p.row(node, far, k), p.o_lo[k]);
-            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
-            let upper = _mm256_blendv_ps(
-                _mm256_mul_ps(f, p.inv_lo[k]),
-                _mm256_mul_ps(f, p.inv_hi[k]),
-                ge,
-            );
-            t0 = _mm256_max_ps(lower, t0);
-            t1 = _mm256_min_ps(upper, t1);
-        }
-        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-        (_mm256_movemask_ps(hit) as u32, t0, t1)
-    }};
-}
-
 impl Packet {
     /// The packet of `rays` and the rays it traces (bit `i` for ray `i`): those whose
     /// directions have, per axis, the sign most rays have, with nonzero components of finite
@@ -315,7 +277,7 @@ impl Packet {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn node_test(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        let (mask, t0, _) = slabs!(self, node, t_max);
+        let (mask, t0, _) = self.slabs(node, t_max);
         let mut tn = [0.0f32; 8];
         // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
         unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
@@ -328,7 +290,7 @@ impl Packet {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn node_test_any(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8], [f32; 8]) {
-        let (mask, t0, t1) = slabs!(self, node, t_max);
+        let (mask, t0, t1) = self.slabs(node, t_max);
         let (mut tn, mut key) = ([0.0f32; 8], [0.0f32; 8]);
         // SAFETY: `tn` and `key` are writable `[f32; 8]`s, exactly the 32 bytes each `storeu`
         // writes.
@@ -337,6 +299,39 @@ impl Packet {
             _mm256_storeu_ps(key.as_mut_ptr(), _mm256_add_ps(t0, t1));
         }
         (mask, tn, key)
+    }
+
+    /// The hit mask, and the bounds of the entry and exit distances, of [`Packet::node_test`].
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn slabs(&self, node: &Node8, t_max: f32) -> (u32, __m256, __m256) {
+        let zero = _mm256_setzero_ps();
+        let mut t0 = zero;
+        let mut t1 = _mm256_set1_ps(t_max);
+        for k in 0..3 {
+            // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
+            // largest when negative.
+            let (near, far) = self.rows(k);
+            let n = _mm256_sub_ps(self.row(node, near, k), self.o_hi[k]);
+            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
+            let lower = _mm256_blendv_ps(
+                _mm256_mul_ps(n, self.inv_hi[k]),
+                _mm256_mul_ps(n, self.inv_lo[k]),
+                ge,
+            );
+            // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
+            let f = _mm256_sub_ps(self.row(node, far, k), self.o_lo[k]);
+            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
+            let upper = _mm256_blendv_ps(
+                _mm256_mul_ps(f, self.inv_lo[k]),
+                _mm256_mul_ps(f, self.inv_hi[k]),
+                ge,
+            );
+            t0 = _mm256_max_ps(lower, t0);
+            t1 = _mm256_min_ps(upper, t1);
+        }
+        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
+        (_mm256_movemask_ps(hit) as u32, t0, t1)
     }
 
     /// The rays (bit `i` for ray `i`) that enter lane `lane` of `node` before their own
