@@ -277,34 +277,6 @@ impl Packet {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn node_test(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8]) {
-        let (mask, t0, _) = self.slabs(node, t_max);
-        let mut tn = [0.0f32; 8];
-        // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
-        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
-        (mask, tn)
-    }
-
-    /// [`Packet::node_test`] for any hit: also the lanes' order keys `t0 + t1` of the lower
-    /// bound of the entry and the upper bound of the exit distances (as the one-ray any-hit
-    /// query's, `crate::wide::any_key`).
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn node_test_any(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8], [f32; 8]) {
-        let (mask, t0, t1) = self.slabs(node, t_max);
-        let (mut tn, mut key) = ([0.0f32; 8], [0.0f32; 8]);
-        // SAFETY: `tn` and `key` are writable `[f32; 8]`s, exactly the 32 bytes each `storeu`
-        // writes.
-        unsafe {
-            _mm256_storeu_ps(tn.as_mut_ptr(), t0);
-            _mm256_storeu_ps(key.as_mut_ptr(), _mm256_add_ps(t0, t1));
-        }
-        (mask, tn, key)
-    }
-
-    /// The hit mask, and the bounds of the entry and exit distances, of [`Packet::node_test`].
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn slabs(&self, node: &Node8, t_max: f32) -> (u32, __m256, __m256) {
         let zero = _mm256_setzero_ps();
         let mut t0 = zero;
         let mut t1 = _mm256_set1_ps(t_max);
@@ -331,7 +303,10 @@ impl Packet {
             t1 = _mm256_min_ps(upper, t1);
         }
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-        (_mm256_movemask_ps(hit) as u32, t0, t1)
+        let mut tn = [0.0f32; 8];
+        // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
+        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), t0) };
+        (_mm256_movemask_ps(hit) as u32, tn)
     }
 
     /// The rays (bit `i` for ray `i`) that enter lane `lane` of `node` before their own
@@ -424,9 +399,9 @@ impl Stack {
     }
 
     /// Pushes the lanes of `node` in `mask` (not empty), far first, so that the nearest is
-    /// popped next (closest hit; any hit: [`Stack::push_sorted_by`]): the order of sorting
-    /// the keys `(distance bits & !7) | lane` ascending (non-negative floats order like their
-    /// bits; rounding the distance down keeps the pop-time cull
+    /// popped next (`FAR_FIRST`: near first, so that the farthest is popped next): the
+    /// order of sorting the keys `(distance bits & !7) | lane` ascending (non-negative floats
+    /// order like their bits; rounding the distance down keeps the pop-time cull
     /// conservative). Branch-free: the eight keys (`u32::MAX` for lanes not in `mask`, which
     /// sort last) go through a sorting network in one register ([`sort8`]), and all eight
     /// entries are stored, of which the first `popcount(mask)` count. (The scalar loop over
@@ -434,7 +409,7 @@ impl Stack {
     /// shadow packets, `callgrind --branch-sim=yes`.)
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn push_sorted(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
+    fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
@@ -443,12 +418,16 @@ impl Stack {
         let keys = _mm256_or_si256(_mm256_and_si256(d, _mm256_set1_epi32(!7)), lanes);
         let keys = sort8(_mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit));
         let n = mask.count_ones() as usize;
-        // Far first: the first `n` reversed.
-        let rev = _mm256_and_si256(
-            _mm256_sub_epi32(_mm256_set1_epi32(n as i32 - 1), lanes),
-            _mm256_set1_epi32(7),
-        );
-        let keys = _mm256_permutevar8x32_epi32(keys, rev);
+        // Near first: ascending as sorted; far first: the first `n` reversed.
+        let keys = if FAR_FIRST {
+            keys
+        } else {
+            let rev = _mm256_and_si256(
+                _mm256_sub_epi32(_mm256_set1_epi32(n as i32 - 1), lanes),
+                _mm256_set1_epi32(7),
+            );
+            _mm256_permutevar8x32_epi32(keys, rev)
+        };
         // Entries `(key & !7) << 32 | node << 3 | (key & 7)`, as `push` makes them.
         let entry = |k: __m128i| {
             let k = _mm256_cvtepu32_epi64(k);
@@ -471,53 +450,6 @@ impl Stack {
             );
         }
         self.len += n;
-    }
-
-    /// Pushes the lanes of `node` in `mask` (not empty) in the ascending order of their keys
-    /// `key`, so that the largest is popped next (any hit: the order of the one-ray query,
-    /// [`crate::wide::farthest_lane`]), each with its entry distance from `tn` for the
-    /// pop-time cull: the keys `(key bits & !7) | lane` (the keys are non-negative) through
-    /// [`sort8`], the distances gathered by the sorted lanes. Branch-free, as
-    /// [`Stack::push_sorted`].
-    #[inline]
-    #[target_feature(enable = "avx2")]
-    fn push_sorted_by(&mut self, node: u32, mask: u32, key: &[f32; 8], tn: &[f32; 8]) {
-        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-        let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
-        // SAFETY: `key` and `tn` are readable `[f32; 8]`s: exactly the 32 bytes each `loadu`
-        // reads.
-        let (k, d) = unsafe {
-            (
-                _mm256_castps_si256(_mm256_loadu_ps(key.as_ptr())),
-                _mm256_castps_si256(_mm256_loadu_ps(tn.as_ptr())),
-            )
-        };
-        let keys = _mm256_or_si256(_mm256_and_si256(k, _mm256_set1_epi32(!7)), lanes);
-        let keys = sort8(_mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit));
-        let lane = _mm256_and_si256(keys, _mm256_set1_epi32(7));
-        let dist = _mm256_permutevar8x32_epi32(d, lane);
-        let child = _mm256_or_si256(lane, _mm256_set1_epi32((node << 3) as i32));
-        // Entries `dist << 32 | node << 3 | lane`, as `push` makes them: the 32-bit
-        // interleave works within each 128-bit half (entries 0, 1, 4, 5 and 2, 3, 6, 7).
-        let (lo, hi) = (
-            _mm256_unpacklo_epi32(child, dist),
-            _mm256_unpackhi_epi32(child, dist),
-        );
-        // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
-        let out = &mut self.items[self.len..self.len + 8];
-        // SAFETY: `out` is a writable `[u64; 8]`: the 64 bytes the two `storeu` write.
-        unsafe {
-            _mm256_storeu_si256(
-                out.as_mut_ptr().cast(),
-                _mm256_permute2x128_si256::<0x20>(lo, hi),
-            );
-            _mm256_storeu_si256(
-                out.as_mut_ptr().add(4).cast(),
-                _mm256_permute2x128_si256::<0x31>(lo, hi),
-            );
-        }
-        self.len += mask.count_ones() as usize;
     }
 }
 
@@ -753,14 +685,14 @@ pub(crate) fn closest(
     let mut stack = Stack::new();
     // Each ray's closest triangle so far, `(group, lane)` (its `t` is `t_max`).
     let mut found = [None; PACKET];
-    stack.push_sorted(0, mask, &tn);
+    stack.push_sorted::<false>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
             let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted(child, mask, &tn);
+                stack.push_sorted::<false>(child, mask, &tn);
             }
             continue;
         }
@@ -899,21 +831,21 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
     });
     let mut occluded = 0u32;
     let mut packet_t = max_of(&t_max);
-    let (mask, tn, key) = packet.node_test_any(&nodes[0], packet_t);
+    let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
         return (0, all & !traced);
     }
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
-    stack.push_sorted_by(0, mask, &key, &tn);
+    stack.push_sorted::<true>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
-            let (mask, tn, key) = packet.node_test_any(&nodes[child as usize], packet_t);
+            let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted_by(child, mask, &key, &tn);
+                stack.push_sorted::<true>(child, mask, &tn);
             }
             continue;
         }
@@ -1042,8 +974,7 @@ mod tests {
     }
 
     /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
-    /// input), and `push_sorted` and `push_sorted_by` push the order of sorting the keys
-    /// (the scalar reference).
+    /// input), and `push_sorted` pushes the order of sorting the keys (the scalar reference).
     #[test]
     fn sorted_push_is_the_sorted_order() {
         if !std::arch::is_x86_feature_detected!("avx2") {
@@ -1081,42 +1012,21 @@ mod tests {
                 .collect();
             keys.sort_unstable();
             let entry = |k: u32| u64::from(k & !7) << 32 | u64::from(node << 3 | (k & 7));
+            let near_first: Vec<u64> = keys.iter().map(|&k| entry(k)).collect();
             let far_first: Vec<u64> = keys.iter().rev().map(|&k| entry(k)).collect();
-            // `push_sorted_by`: ascending by other keys (with the same kinds of ties), each
-            // entry with its lane's distance from `tn`, exactly.
-            let key: [f32; 8] = std::array::from_fn(|_| match next() % 3 {
-                0 => 0.75,
-                _ => (next() >> 8) as f32 * 1e-3,
-            });
-            let mut by: Vec<u32> = (0..8)
-                .filter(|&l| mask >> l & 1 == 1)
-                .map(|l| (key[l as usize].to_bits() & !7) | l)
-                .collect();
-            by.sort_unstable();
-            let by_key: Vec<u64> = by
-                .iter()
-                .map(|&k| {
-                    let lane = k & 7;
-                    u64::from(tn[lane as usize].to_bits()) << 32 | u64::from(node << 3 | lane)
-                })
-                .collect();
-            for (sorted_by, want) in [(false, &far_first), (true, &by_key)] {
+            for (far, want) in [(true, &near_first), (false, &far_first)] {
                 let mut stack = Stack::new();
                 stack.push(7, 1, 0.0);
                 // SAFETY: AVX2 was detected above.
                 unsafe {
-                    if sorted_by {
-                        stack.push_sorted_by(node, mask, &key, &tn);
+                    if far {
+                        stack.push_sorted::<true>(node, mask, &tn);
                     } else {
-                        stack.push_sorted(node, mask, &tn);
+                        stack.push_sorted::<false>(node, mask, &tn);
                     }
                 }
                 assert_eq!(stack.entries()[0], u64::from(7u32 << 3 | 1));
-                assert_eq!(
-                    &stack.entries()[1..],
-                    &want[..],
-                    "mask {mask:#x} {tn:?} {key:?}"
-                );
+                assert_eq!(&stack.entries()[1..], &want[..], "mask {mask:#x} {tn:?}");
             }
         }
     }
