@@ -28,8 +28,38 @@ pub(super) struct DielectricHit {
     pub ior: f32,
 }
 
+/// Four [`DielectricHit`]s as lanes (structure of arrays, per coordinate the four hits'), so
+/// that [`split4`] loads whole vectors. Filled lane by lane ([`DielectricHits4::set`]); a
+/// lane never set holds whatever it held (its split is computed and ignored).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct DielectricHits4 {
+    dir: [[f32; 4]; 3],
+    p: [[f32; 4]; 3],
+    ng: [[f32; 4]; 3],
+    ns: [[f32; 4]; 3],
+    ior: [f32; 4],
+}
+
+impl DielectricHits4 {
+    /// Writes `hit` into lane `k` (`k < 4`).
+    #[inline(always)]
+    pub fn set(&mut self, k: usize, hit: &DielectricHit) {
+        let put = |lanes: &mut [[f32; 4]; 3], v: Vec3| {
+            lanes[0][k] = v.x;
+            lanes[1][k] = v.y;
+            lanes[2][k] = v.z;
+        };
+        put(&mut self.dir, hit.dir);
+        put(&mut self.p, hit.p);
+        put(&mut self.ng, hit.ng);
+        put(&mut self.ns, hit.ns);
+        self.ior[k] = hit.ior;
+    }
+}
+
 /// One hit's split: whether the ray enters, `Fr`, and the children's origins and directions
 /// (the transmitted one `None` under total internal reflection).
+#[cfg(test)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct Split {
     pub entering: bool,
@@ -38,19 +68,20 @@ pub(super) struct Split {
     pub refracted: Option<(Vec3, Vec3)>,
 }
 
-/// Four splits as the lanes left them (per coordinate, the four hits'); [`Splits4::lane`]
-/// reads one.
+/// Four splits as the lanes left them: per lane bit `i` whether hit `i` enters and whether it
+/// is totally reflected (no refracted child), `Fr`, and the children's origins and directions
+/// per coordinate.
 pub(super) struct Splits4 {
-    entering: u32,
-    tir: u32,
-    fr: [f32; 4],
+    pub entering: u32,
+    pub tir: u32,
+    pub fr: F32x4,
     /// Reflected origin, reflected direction, refracted origin, refracted direction.
-    vectors: [[[f32; 4]; 3]; 4],
+    pub vectors: [[[f32; 4]; 3]; 4],
 }
 
 impl Splits4 {
     /// Lane `i`'s split.
-    #[inline(always)]
+    #[cfg(test)]
     pub fn lane(&self, i: usize) -> Split {
         let v = |k: usize| {
             let [x, y, z] = &self.vectors[k];
@@ -58,28 +89,23 @@ impl Splits4 {
         };
         Split {
             entering: self.entering & (1 << i) != 0,
-            fr: self.fr[i],
+            fr: self.fr.to_array()[i],
             reflected: (v(0), v(1)),
             refracted: (self.tir & (1 << i) == 0).then(|| (v(2), v(3))),
         }
     }
 }
 
-/// The four splits of `hits` (`hit` finds a [`DielectricHit`] in a `T`), lane by lane. Pad a
-/// short group with copies of a hit and ignore its lanes. Not inlined: inlined into its
-/// caller's loop it cost ~20 M instructions more per default-scene frame (callgrind).
+/// The four splits of `hits`, lane by lane. Not inlined: inlined into its caller's loop the
+/// earlier, gathering version cost ~20 M instructions more per default-scene frame
+/// (callgrind).
 #[inline(never)]
-pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> Splits4 {
-    let d = Vec3x4::gather(items, |h| hit(h).dir);
-    let ng = Vec3x4::gather(items, |h| hit(h).ng);
-    let ns = Vec3x4::gather(items, |h| hit(h).ns);
-    let p = Vec3x4::gather(items, |h| hit(h).p);
-    let ior = F32x4::new([
-        hit(&items[0]).ior,
-        hit(&items[1]).ior,
-        hit(&items[2]).ior,
-        hit(&items[3]).ior,
-    ]);
+pub(super) fn split4(hits: &DielectricHits4) -> Splits4 {
+    let d = Vec3x4::load(&hits.dir);
+    let ng = Vec3x4::load(&hits.ng);
+    let ns = Vec3x4::load(&hits.ns);
+    let p = Vec3x4::load(&hits.p);
+    let ior = F32x4::new(hits.ior);
     let (zero, one) = (F32x4::splat(0.0), F32x4::splat(1.0));
     // `entering = d·ng < 0`; `n = ±ns`, `η = 1/ior` or `ior`.
     let entering = d.dot(ng).lt(zero);
@@ -128,7 +154,7 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
     Splits4 {
         entering: entering.bitmask(),
         tir: tir.bitmask(),
-        fr: fr.to_array(),
+        fr,
         vectors: [
             r_origin.to_arrays(),
             r.to_arrays(),
@@ -138,13 +164,28 @@ pub(super) fn split4<T>(items: &[T; 4], hit: impl Fn(&T) -> &DielectricHit) -> S
     }
 }
 
+/// The lanes (bits) where `admit`'s weight test cuts a ray of path weight `w` (channels r, g,
+/// b as x, y, z): `w.max_channel() < min_weight` with [`f32::max`]'s NaN rule (a NaN channel
+/// is passed over; all three NaN give NaN, never below). For a limit that is not NaN that is
+/// "no channel reaches the limit and some channel is a number"; `x < NaN` holds nowhere.
+#[inline(always)]
+pub(super) fn below_min_weight(w: Vec3x4, min_weight: f32) -> u32 {
+    if min_weight.is_nan() {
+        return 0;
+    }
+    let m = F32x4::splat(min_weight);
+    let reaches = w.x.ge(m).or(w.y.ge(m)).or(w.z.ge(m));
+    let number = w.x.eq(w.x).or(w.y.eq(w.y)).or(w.z.eq(w.z));
+    number.and_not(reaches).bitmask()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::integrator::whitted::vec3x4::test_rng::{uniform, unit};
     use crate::optics::{fresnel_dielectric, reflect, refract};
     use crate::world::SurfaceHit;
-    use prism_math::Vec2;
+    use prism_math::{Rgb, Vec2};
 
     /// The scalar split, with the functions the wavefront's scalar case calls.
     fn scalar(h: &DielectricHit) -> Split {
@@ -191,9 +232,14 @@ mod tests {
 
     fn assert_lanes(hits: &[DielectricHit]) -> (usize, usize) {
         let (mut inside, mut tir) = (0, 0);
+        // One block reused, as the wavefront does: a short group's other lanes hold the
+        // previous group's hits (zeros at first), computed and ignored.
+        let mut block = DielectricHits4::default();
         for group in hits.chunks(4) {
-            let padded: [DielectricHit; 4] = std::array::from_fn(|i| group[i.min(group.len() - 1)]);
-            let lanes = split4(&padded, |h| h);
+            for (k, h) in group.iter().enumerate() {
+                block.set(k, h);
+            }
+            let lanes = split4(&block);
             for (i, h) in group.iter().enumerate() {
                 let want = scalar(h);
                 assert_eq!(bits(&lanes.lane(i)), bits(&want), "{h:?}");
@@ -270,5 +316,46 @@ mod tests {
         for h in &hits {
             assert_lanes(std::slice::from_ref(h));
         }
+    }
+
+    /// The lane weight test against `admit`'s scalar one, on weights with NaN, infinite,
+    /// signed-zero channels and channels equal to the limit, under several limits (NaN too).
+    #[test]
+    fn weight_lanes_cut_as_admit_does() {
+        let mut state = 0x5DEE_CE66_D1CE_4E5Bu64;
+        let special = [f32::NAN, f32::INFINITY, -0.0, 0.0, 0.05, 0.01, 1.0, -1.0];
+        let channel = |state: &mut u64| {
+            let u = uniform(state);
+            if u < 0.4 {
+                special[(uniform(state) * special.len() as f32) as usize % special.len()]
+            } else {
+                0.1 * uniform(state)
+            }
+        };
+        let mut cuts = [0usize; 2];
+        for min_weight in [0.0, 0.01, 0.05, -1.0, f32::INFINITY, f32::NAN] {
+            for _ in 0..2000 {
+                let w: [Rgb; 4] = std::array::from_fn(|_| {
+                    Rgb::new(
+                        channel(&mut state),
+                        channel(&mut state),
+                        channel(&mut state),
+                    )
+                });
+                let lanes = Vec3x4 {
+                    x: F32x4::new(w.map(|c| c.r)),
+                    y: F32x4::new(w.map(|c| c.g)),
+                    z: F32x4::new(w.map(|c| c.b)),
+                };
+                let got = below_min_weight(lanes, min_weight);
+                for (i, c) in w.iter().enumerate() {
+                    let want = c.max_channel() < min_weight;
+                    assert_eq!(got & (1 << i) != 0, want, "{c:?} against {min_weight}");
+                    cuts[usize::from(want)] += 1;
+                }
+            }
+        }
+        // Both answers were compared many times.
+        assert!(cuts[0] > 1000 && cuts[1] > 1000, "{cuts:?}");
     }
 }

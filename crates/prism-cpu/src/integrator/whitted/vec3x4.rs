@@ -27,6 +27,26 @@ impl Vec3x4 {
         }
     }
 
+    /// The vectors stored as lanes, per coordinate (what [`Vec3x4::to_arrays`] gives).
+    #[inline(always)]
+    pub fn load(a: &[[f32; 4]; 3]) -> Self {
+        Self {
+            x: F32x4::new(a[0]),
+            y: F32x4::new(a[1]),
+            z: F32x4::new(a[2]),
+        }
+    }
+
+    /// `self · s` coordinate by coordinate, lane-wise (glam's `Vec3 * f32`).
+    #[inline(always)]
+    pub fn scale(self, s: F32x4) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+
     /// glam's `Vec3::dot`, lane-wise: `(x·x' + y·y') + z·z'`.
     #[inline(always)]
     pub fn dot(self, o: Self) -> F32x4 {

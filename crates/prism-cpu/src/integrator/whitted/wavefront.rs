@@ -29,8 +29,9 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
-use super::dielectric_lanes::{DielectricHit, split4};
+use super::dielectric_lanes::{DielectricHit, DielectricHits4, below_min_weight, split4};
 use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
+use super::vec3x4::Vec3x4;
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
 use crate::integrator::TraceStats;
@@ -39,9 +40,11 @@ use crate::light::sample_light;
 use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
+use prism_bvh::F32x4;
 use prism_core::{Light, Material, RayKind};
-use prism_math::{Ray, Rgb};
+use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
+use std::mem::MaybeUninit;
 
 /// No child: its radiance reads as black.
 const NONE: u32 = u32::MAX;
@@ -115,16 +118,146 @@ struct DiffusePoint {
 }
 
 /// A dielectric hit whose split waits for the level's others, to be computed four at a time
-/// ([`split4`]): its node, the split's input, the ray's instant, its path weight (after the
-/// Beer transmittance), medium, and the material's absorption.
+/// ([`split4`]), apart from what goes into lanes ([`SplitBlock`]): its node, the ray's
+/// instant, its medium, and the material's absorption.
 #[derive(Clone, Copy, Debug)]
 struct PendingSplit {
     node: u32,
-    hit: DielectricHit,
     time: f32,
-    weight: Rgb,
     medium: Medium,
     absorption: Rgb,
+}
+
+/// Four pending splits' lanes: the split's input and the rays' path weights (after the Beer
+/// transmittance; channels r, g, b per lane, as [`Vec3x4::load`] takes them).
+#[derive(Clone, Copy, Debug, Default)]
+struct SplitBlock {
+    hits: DielectricHits4,
+    weight: [[f32; 4]; 3],
+}
+
+/// A level's pending dielectric splits: block `i / 4`'s lane `i % 4` and `pending[i]` are
+/// hit `i`'s, in hit order. The blocks are kept from level to level (not cleared, so not
+/// refilled): lanes past the count hold earlier hits, whose splits are computed and ignored.
+#[derive(Default)]
+struct PendingSplits {
+    blocks: Vec<SplitBlock>,
+    pending: Vec<PendingSplit>,
+}
+
+impl PendingSplits {
+    fn clear(&mut self) {
+        self.pending.clear();
+    }
+
+    /// Room for `additional` more hits.
+    fn reserve(&mut self, additional: usize) {
+        self.pending.reserve(additional);
+    }
+
+    /// The blocks of the hits pushed, with the hits.
+    fn groups(&self) -> impl Iterator<Item = (&SplitBlock, &[PendingSplit])> {
+        self.blocks.iter().zip(self.pending.chunks(4))
+    }
+
+    /// Appends a hit: the split's input, its ray's path weight, the rest.
+    #[inline(always)]
+    fn push(&mut self, hit: &DielectricHit, weight: Rgb, pending: PendingSplit) {
+        let (i, k) = (self.pending.len(), self.pending.len() % 4);
+        if i / 4 == self.blocks.len() {
+            self.blocks.push(SplitBlock::default());
+        }
+        let block = &mut self.blocks[i / 4];
+        block.hits.set(k, hit);
+        block.weight[0][k] = weight.r;
+        block.weight[1][k] = weight.g;
+        block.weight[2][k] = weight.b;
+        self.pending.push(pending);
+    }
+}
+
+/// Where a level's dielectric splits put their children: the next level's reflected and
+/// transmitted rays, written in place ([`Level::append_in_place`]).
+struct Children<'a, 'r, 't> {
+    reflected: &'a mut Tail<'r>,
+    transmitted: &'a mut Tail<'t>,
+}
+
+impl Children<'_, '_, '_> {
+    /// Splits the hits `pending` of `block` (at `depth`, at most four), admits their children
+    /// and writes them and the hits' nodes, in hit order, as the scalar case does. `admit`
+    /// runs on the lanes: the depth is the level's (one test), `weight·Fr` and `weight·Ft`
+    /// are made and tested four at a time ([`below_min_weight`]), the cuts and rays counted
+    /// by popcount, as many as the scalar case counts.
+    #[inline(always)]
+    fn split4(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        block: &SplitBlock,
+        pending: &[PendingSplit],
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        let (zero, one) = (F32x4::splat(0.0), F32x4::splat(1.0));
+        let count = |bits: u32| u64::from(bits.count_ones());
+        let lanes = split4(&block.hits);
+        let used = u32::MAX >> (32 - pending.len());
+        let fr = lanes.fr;
+        let ft = one - fr;
+        // `admit` is asked for a reflected child where `Fr > 0`, for a transmitted one where
+        // `Ft > 0` (before the total internal reflection is known).
+        let (ask_r, ask_t) = (fr.gt(zero).bitmask() & used, ft.gt(zero).bitmask() & used);
+        let weight = Vec3x4::load(&block.weight);
+        let (weight_r, weight_t) = (weight.scale(fr), weight.scale(ft));
+        let (reflect, refract) = if depth >= whitted.max_depth {
+            stats.cut_by_depth += count(ask_r) + count(ask_t);
+            (0, 0)
+        } else {
+            let cut_r = ask_r & below_min_weight(weight_r, whitted.min_weight);
+            let cut_t = ask_t & below_min_weight(weight_t, whitted.min_weight);
+            stats.cut_by_weight += count(cut_r) + count(cut_t);
+            (ask_r & !cut_r, ask_t & !cut_t & !lanes.tir)
+        };
+        stats.rays.reflection += count(reflect);
+        stats.rays.refraction += count(refract);
+        let (fr, ft) = (fr.to_array(), ft.to_array());
+        let [weight_r, weight_t] = [weight_r.to_arrays(), weight_t.to_arrays()];
+        let [r_origin, r_dir, t_origin, t_dir] = &lanes.vectors;
+        let v = |c: &[[f32; 4]; 3], k: usize| Vec3::new(c[0][k], c[1][k], c[2][k]);
+        let rgb = |c: &[[f32; 4]; 3], k: usize| Rgb::new(c[0][k], c[1][k], c[2][k]);
+        for (k, pending) in pending.iter().enumerate() {
+            let node = &mut nodes[pending.node as usize];
+            let bit = 1 << k;
+            if reflect & bit != 0 {
+                node.children[0] = self.reflected.push(
+                    Ray::new(v(r_origin, k), v(r_dir, k)).at_time(pending.time),
+                    Traced {
+                        weight: rgb(&weight_r, k),
+                        medium: pending.medium,
+                        kind: RayKind::Reflection,
+                    },
+                );
+            }
+            if refract & bit != 0 {
+                let inside = (lanes.entering & bit != 0).then_some(pending.absorption);
+                node.children[1] = self.transmitted.push(
+                    Ray::new(v(t_origin, k), v(t_dir, k)).at_time(pending.time),
+                    Traced {
+                        weight: rgb(&weight_t, k),
+                        medium: inside,
+                        kind: RayKind::Refraction,
+                    },
+                );
+            }
+            node.recipe = Recipe::Dielectric {
+                reflect: reflect & bit != 0,
+                refract: refract & bit != 0,
+            };
+            node.a = Rgb::splat(fr[k]);
+            node.b = ft[k];
+        }
+    }
 }
 
 /// A shadow ray's recipe: the diffuse point it serves, whether its source is a point emitter,
@@ -162,6 +295,55 @@ impl Level {
         self.traced.push(traced);
         (self.rays.len() - 1) as u32
     }
+
+    /// Runs `write` with the room reserved past the level's end ([`Tail`]), then makes the
+    /// rays it wrote there part of the level. Unlike [`Level::push`] nothing in the loop can
+    /// reallocate, so no call forces the caller's SIMD values out of registers around each
+    /// ray (the split's children: ~40 instructions per dielectric hit, callgrind).
+    #[inline(always)]
+    fn append_in_place<R>(&mut self, write: impl FnOnce(&mut Tail<'_>) -> R) -> R {
+        let start = self.rays.len();
+        debug_assert_eq!(start, self.traced.len());
+        let mut tail = Tail {
+            start,
+            written: 0,
+            rays: self.rays.spare_capacity_mut(),
+            traced: self.traced.spare_capacity_mut(),
+        };
+        let result = write(&mut tail);
+        let end = start + tail.written;
+        // SAFETY: `Tail::push` counts a slot only after writing it in both spare slices, and
+        // writes them in order from the first, so the elements `start..end` of both vectors
+        // are initialized, within their capacity (the slices are of their spare room).
+        unsafe {
+            self.rays.set_len(end);
+            self.traced.set_len(end);
+        }
+        result
+    }
+}
+
+/// The room past a [`Level`]'s end, written in order ([`Level::append_in_place`]).
+struct Tail<'a> {
+    /// The level's length before.
+    start: usize,
+    /// How many rays were written.
+    written: usize,
+    rays: &'a mut [MaybeUninit<Ray>],
+    traced: &'a mut [MaybeUninit<Traced>],
+}
+
+impl Tail<'_> {
+    /// Appends a ray; its place in the level. Panics past the reserved room (the level then
+    /// keeps the rays written before).
+    #[inline(always)]
+    fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
+        let i = self.written;
+        self.rays[i].write(ray);
+        self.traced[i].write(traced);
+        self.written = i + 1;
+        (self.start + i) as u32
+    }
 }
 
 /// The buffers of the breadth-first trace, kept from batch to batch (one per worker), so
@@ -179,7 +361,7 @@ pub struct Wavefront {
     points: Vec<DiffusePoint>,
     /// Per diffuse point, the irradiance sums of the lights and of the point emitters.
     irradiance: Vec<[Rgb; 2]>,
-    splits: Vec<PendingSplit>,
+    splits: PendingSplits,
     shadow_rays: Vec<Ray>,
     shadow_terms: Vec<ShadowTerm>,
     blocked: Vec<bool>,
@@ -361,20 +543,20 @@ impl Wavefront {
                 ior, absorption, ..
             } if surf.p_exact() => {
                 // Split later with the level's other dielectric hits, four at a time.
-                self.splits.push(PendingSplit {
+                let hit = DielectricHit {
+                    dir: ray.dir,
+                    p: surf.p,
+                    ng: surf.ng,
+                    ns: surf.ns,
+                    ior,
+                };
+                let pending = PendingSplit {
                     node: index,
-                    hit: DielectricHit {
-                        dir: ray.dir,
-                        p: surf.p,
-                        ng: surf.ng,
-                        ns: surf.ns,
-                        ior,
-                    },
                     time: ray.time,
-                    weight,
                     medium,
                     absorption,
-                });
+                };
+                self.splits.push(&hit, weight, pending);
             }
             Material::Dielectric {
                 ior, absorption, ..
@@ -455,11 +637,11 @@ impl Wavefront {
         }
     }
 
-    /// The splits of the level's pending dielectric hits ([`split4`], four at a time), each
-    /// then admitted, queued and written into its node in hit order as the scalar case does.
-    /// The children go to the next level after those the level's other hits queued (their
-    /// places, not their order, link them to their nodes). Not inlined, like
-    /// [`Wavefront::shade`].
+    /// The splits of the level's pending dielectric hits, four at a time
+    /// ([`Children::split4`]), each then admitted, queued and written into its node in hit
+    /// order as the scalar case does. The children go to the next level after those the
+    /// level's other hits queued (their places, not their order, link them to their nodes).
+    /// Not inlined, like [`Wavefront::shade`].
     #[inline(never)]
     fn split_dielectrics(
         &mut self,
@@ -468,75 +650,19 @@ impl Wavefront {
         nodes: &mut [Node],
         stats: &mut TraceStats,
     ) {
-        let splits = std::mem::take(&mut self.splits);
-        let count = splits.len();
-        let tail = count % 4;
-        let padded: Option<[PendingSplit; 4]> =
-            (tail > 0).then(|| std::array::from_fn(|k| splits[count - tail + k.min(tail - 1)]));
-        let groups = splits
-            .chunks_exact(4)
-            .map(|g| <&[PendingSplit; 4]>::try_from(g).unwrap());
-        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
-            let lanes = split4(group, |s| &s.hit);
-            let used = (count - 4 * g).min(4);
-            for (k, pending) in group[..used].iter().enumerate() {
-                let split = lanes.lane(k);
-                let (weight, fr) = (pending.weight, split.fr);
-                let ft = 1.0 - fr;
-                let node = &mut nodes[pending.node as usize];
-                let (mut reflect_term, mut refract_term) = (false, false);
-                if fr > 0.0
-                    && whitted.admit(
-                        RayKind::Reflection,
-                        depth,
-                        weight * fr,
-                        stats,
-                        &mut NoRecorder,
-                    )
-                {
-                    let (origin, dir) = split.reflected;
-                    stats.rays.reflection += 1;
-                    node.children[0] = self.reflected.push(
-                        Ray::new(origin, dir).at_time(pending.time),
-                        Traced {
-                            weight: weight * fr,
-                            medium: pending.medium,
-                            kind: RayKind::Reflection,
-                        },
-                    );
-                    reflect_term = true;
-                }
-                if ft > 0.0
-                    && whitted.admit(
-                        RayKind::Refraction,
-                        depth,
-                        weight * ft,
-                        stats,
-                        &mut NoRecorder,
-                    )
-                    && let Some((origin, dir)) = split.refracted
-                {
-                    let inside = split.entering.then_some(pending.absorption);
-                    stats.rays.refraction += 1;
-                    node.children[1] = self.transmitted.push(
-                        Ray::new(origin, dir).at_time(pending.time),
-                        Traced {
-                            weight: weight * ft,
-                            medium: inside,
-                            kind: RayKind::Refraction,
-                        },
-                    );
-                    refract_term = true;
-                }
-                node.recipe = Recipe::Dielectric {
-                    reflect: reflect_term,
-                    refract: refract_term,
+        let splits = &self.splits;
+        // The children written in place, into the room reserved for the level.
+        self.reflected.append_in_place(|reflected| {
+            self.transmitted.append_in_place(|transmitted| {
+                let mut children = Children {
+                    reflected,
+                    transmitted,
                 };
-                node.a = Rgb::splat(fr);
-                node.b = ft;
-            }
-        }
-        self.splits = splits;
+                for (block, pending) in splits.groups() {
+                    children.split4(whitted, depth, block, pending, nodes, stats);
+                }
+            })
+        });
     }
 
     /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
