@@ -101,6 +101,22 @@ impl Splits4 {
 /// (callgrind).
 #[inline(never)]
 pub(super) fn split4(hits: &DielectricHits4) -> Splits4 {
+    split4_lanes(hits)
+}
+
+/// [`split4`] compiled for AVX2: the same SSE operations in VEX form (three operands, no
+/// register copies), the lane selects as `blendvps`; the same IEEE results (Rust never
+/// contracts a product and a sum into an FMA).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+pub(super) fn split4_avx2(hits: &DielectricHits4) -> Splits4 {
+    split4_lanes(hits)
+}
+
+/// The body of [`split4`].
+#[inline(always)]
+fn split4_lanes(hits: &DielectricHits4) -> Splits4 {
     let d = Vec3x4::load(&hits.dir);
     let ng = Vec3x4::load(&hits.ng);
     let ns = Vec3x4::load(&hits.ns);
@@ -111,13 +127,12 @@ pub(super) fn split4(hits: &DielectricHits4) -> Splits4 {
     let entering = d.dot(ng).lt(zero);
     let n = Vec3x4::select(entering, ns, ns.neg());
     let eta = entering.select(one / ior, ior);
-    // `(−d·n).clamp(0, 1)` (a NaN stays NaN, as `f32::clamp`), clamped again by `fresnel_sp`.
+    // `(−d·n).clamp(0, 1)` (a NaN stays NaN, as `f32::clamp`); `fresnel_sp` clamps it again,
+    // which gives the same bits (a clamped value, `−0` and NaN included, is its own clamp).
     let d_dot_n = d.dot(n);
-    let clamp = |x: F32x4| {
-        let x = x.lt(zero).select(zero, x);
-        x.gt(one).select(one, x)
-    };
-    let cos_i = clamp(clamp(-d_dot_n));
+    let cos_i = -d_dot_n;
+    let cos_i = cos_i.lt(zero).select(zero, cos_i);
+    let cos_i = cos_i.gt(one).select(one, cos_i);
     // `fresnel_sp`: `sin²θt = η²(1 − cos²θi)`; both reflectances 1 where it is ≥ 1.
     let eta2 = eta * eta;
     let sin2_t = eta2 * (one - cos_i * cos_i);
@@ -240,9 +255,18 @@ mod tests {
                 block.set(k, h);
             }
             let lanes = split4(&block);
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: called only where the CPU has AVX2 (just detected).
+            let avx2 =
+                std::arch::is_x86_feature_detected!("avx2").then(|| unsafe { split4_avx2(&block) });
+            #[cfg(not(target_arch = "x86_64"))]
+            let avx2: Option<Splits4> = None;
             for (i, h) in group.iter().enumerate() {
                 let want = scalar(h);
                 assert_eq!(bits(&lanes.lane(i)), bits(&want), "{h:?}");
+                if let Some(avx2) = &avx2 {
+                    assert_eq!(bits(&avx2.lane(i)), bits(&want), "AVX2: {h:?}");
+                }
                 inside += usize::from(!want.entering);
                 tir += usize::from(want.refracted.is_none());
             }

@@ -29,7 +29,9 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
-use super::dielectric_lanes::{DielectricHit, DielectricHits4, below_min_weight, split4};
+#[cfg(target_arch = "x86_64")]
+use super::dielectric_lanes::split4_avx2;
+use super::dielectric_lanes::{DielectricHit, DielectricHits4, Splits4, below_min_weight, split4};
 use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
 use super::vec3x4::Vec3x4;
 use super::{Medium, Whitted, spawn};
@@ -176,24 +178,27 @@ impl PendingSplits {
     }
 }
 
-/// Where a level's dielectric splits put their children: the next level's reflected and
-/// transmitted rays, written in place ([`Level::append_in_place`]).
+/// Where a level's dielectric splits put their children, the next level's reflected and
+/// transmitted rays, written in place ([`Level::append_in_place`]), and `admit`'s limits for
+/// the level: whether its depth cuts every child, the least path weight.
 struct Children<'a, 'r, 't> {
     reflected: &'a mut Tail<'r>,
     transmitted: &'a mut Tail<'t>,
+    by_depth: bool,
+    min_weight: f32,
 }
 
 impl Children<'_, '_, '_> {
-    /// Splits the hits `pending` of `block` (at `depth`, at most four), admits their children
-    /// and writes them and the hits' nodes, in hit order, as the scalar case does. `admit`
+    /// Admits the children of the hits `pending` of `block` (at most four; `lanes` their
+    /// splits) and writes them and the hits' nodes, in hit order, as the scalar case does.
+    /// `admit`
     /// runs on the lanes: the depth is the level's (one test), `weight·Fr` and `weight·Ft`
     /// are made and tested four at a time ([`below_min_weight`]), the cuts and rays counted
     /// by popcount, as many as the scalar case counts.
     #[inline(always)]
     fn split4(
         &mut self,
-        whitted: &Whitted,
-        depth: u32,
+        lanes: &Splits4,
         block: &SplitBlock,
         pending: &[PendingSplit],
         nodes: &mut [Node],
@@ -201,7 +206,6 @@ impl Children<'_, '_, '_> {
     ) {
         let (zero, one) = (F32x4::splat(0.0), F32x4::splat(1.0));
         let count = |bits: u32| u64::from(bits.count_ones());
-        let lanes = split4(&block.hits);
         let used = u32::MAX >> (32 - pending.len());
         let fr = lanes.fr;
         let ft = one - fr;
@@ -210,12 +214,12 @@ impl Children<'_, '_, '_> {
         let (ask_r, ask_t) = (fr.gt(zero).bitmask() & used, ft.gt(zero).bitmask() & used);
         let weight = Vec3x4::load(&block.weight);
         let (weight_r, weight_t) = (weight.scale(fr), weight.scale(ft));
-        let (reflect, refract) = if depth >= whitted.max_depth {
+        let (reflect, refract) = if self.by_depth {
             stats.cut_by_depth += count(ask_r) + count(ask_t);
             (0, 0)
         } else {
-            let cut_r = ask_r & below_min_weight(weight_r, whitted.min_weight);
-            let cut_t = ask_t & below_min_weight(weight_t, whitted.min_weight);
+            let cut_r = ask_r & below_min_weight(weight_r, self.min_weight);
+            let cut_t = ask_t & below_min_weight(weight_t, self.min_weight);
             stats.cut_by_weight += count(cut_r) + count(cut_t);
             (ask_r & !cut_r, ask_t & !cut_t & !lanes.tir)
         };
@@ -650,6 +654,41 @@ impl Wavefront {
         nodes: &mut [Node],
         stats: &mut TraceStats,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("popcnt")
+        {
+            // SAFETY: the CPU has AVX2 and POPCNT (just detected), all
+            // `split_dielectrics_avx2` requires.
+            return unsafe { self.split_dielectrics_avx2(whitted, depth, nodes, stats) };
+        }
+        self.split_groups(whitted, depth, nodes, stats, split4);
+    }
+
+    /// [`Wavefront::split_dielectrics`] compiled for AVX2 and POPCNT, [`split4_avx2`] for the
+    /// lanes: the same operations in VEX form, the counts one instruction each.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    fn split_dielectrics_avx2(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        self.split_groups(whitted, depth, nodes, stats, |hits| split4_avx2(hits));
+    }
+
+    /// The body of [`Wavefront::split_dielectrics`], `split` the lane kernel.
+    #[inline(always)]
+    fn split_groups(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+        split: impl Fn(&DielectricHits4) -> Splits4,
+    ) {
         let splits = &self.splits;
         // The children written in place, into the room reserved for the level.
         self.reflected.append_in_place(|reflected| {
@@ -657,9 +696,12 @@ impl Wavefront {
                 let mut children = Children {
                     reflected,
                     transmitted,
+                    by_depth: depth >= whitted.max_depth,
+                    min_weight: whitted.min_weight,
                 };
                 for (block, pending) in splits.groups() {
-                    children.split4(whitted, depth, block, pending, nodes, stats);
+                    let lanes = split(&block.hits);
+                    children.split4(&lanes, block, pending, nodes, stats);
                 }
             })
         });
