@@ -18,7 +18,9 @@
 //!
 //! Some of the shading runs four hits at a time in SIMD lanes, bit for bit the scalar code per
 //! lane: the shadow rays of point lights ([`point_light4`]) and the split at smooth
-//! dielectrics ([`split4`], for the level's dielectric hits once all are known).
+//! dielectrics ([`split4`], for the level's dielectric hits once all are known: `shade` writes
+//! them into lanes, four hits to a block, and the split's `admit` tests and children run on
+//! the lanes too, the children written in place into the next level).
 //!
 //! Layout: a level's rays are stored as the query takes them (`&[Ray]`), what shading needs
 //! besides in a parallel array; the nodes of a level follow those of the level before, in
@@ -339,7 +341,7 @@ struct Tail<'a> {
 
 impl Tail<'_> {
     /// Appends a ray; its place in the level. Panics past the reserved room (the level then
-    /// keeps the rays written before).
+    /// keeps what it held before [`Level::append_in_place`]).
     #[inline(always)]
     fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
         let i = self.written;
@@ -1143,6 +1145,37 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn rays_appended_in_place_join_the_level_in_order() {
+        let traced = |w: f32| Traced {
+            weight: Rgb::splat(w),
+            medium: None,
+            kind: RayKind::Reflection,
+        };
+        let ray = |w: f32| Ray::new(Vec3::splat(w), Vec3::Y).at_time(w);
+        let mut level = Level::default();
+        level.push(ray(0.0), traced(0.0));
+        level.reserve(2);
+        let places = level.append_in_place(|tail| [1.0, 2.0].map(|w| tail.push(ray(w), traced(w))));
+        assert_eq!(places, [1, 2]);
+        assert_eq!((level.rays.len(), level.traced.len()), (3, 3));
+        for (i, (r, t)) in level.rays.iter().zip(&level.traced).enumerate() {
+            assert_eq!((*r, t.weight), (ray(i as f32), Rgb::splat(i as f32)));
+        }
+        // Past the reserved room: a panic, and the level as it was before the call.
+        let room = level.rays.capacity().min(level.traced.capacity()) - 3;
+        let overflow = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            level.append_in_place(|tail| {
+                for _ in 0..=room {
+                    tail.push(ray(9.0), traced(9.0));
+                }
+            })
+        }));
+        assert!(overflow.is_err());
+        assert_eq!((level.rays.len(), level.traced.len()), (3, 3));
+        assert_eq!(level.rays[2], ray(2.0));
     }
 
     #[test]
