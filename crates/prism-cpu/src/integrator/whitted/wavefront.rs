@@ -375,6 +375,10 @@ pub struct Wavefront {
     /// Per node, the emission of the surface it hit (only in worlds that emit).
     emitted: Vec<Rgb>,
     radiance: Vec<Rgb>,
+    /// Tests only: the dielectric splits on the SSE2 kernels even where the CPU has AVX2, so
+    /// that both paths are compared with the recursion.
+    #[cfg(test)]
+    sse2_only: bool,
 }
 
 impl Wavefront {
@@ -656,8 +660,16 @@ impl Wavefront {
         nodes: &mut [Node],
         stats: &mut TraceStats,
     ) {
+        // Elsewhere than on x86-64 there is only the SSE2-form (plain) kernel.
+        #[cfg(test)]
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        let avx2 = !self.sse2_only;
+        #[cfg(not(test))]
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        let avx2 = true;
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2")
+        if avx2
+            && std::arch::is_x86_feature_detected!("avx2")
             && std::arch::is_x86_feature_detected!("popcnt")
         {
             // SAFETY: the CPU has AVX2 and POPCNT (just detected), all
@@ -1094,7 +1106,8 @@ mod tests {
     }
 
     /// The recursion's values and stats for `rays`, then the wavefront's (in batches of
-    /// `batch`, through one set of buffers), compared bit for bit.
+    /// `batch`, through one set of buffers; with the dielectric splits on the kernels the CPU
+    /// has, then on the SSE2 ones), compared bit for bit.
     fn assert_same(whitted: &Whitted, rays: &[Ray], batch: usize) -> TraceStats {
         let mut recursive_stats = TraceStats::default();
         let recursive: Vec<Rgb> = rays
@@ -1102,16 +1115,22 @@ mod tests {
             .map(|r| whitted.radiance(r, &mut recursive_stats))
             .collect();
         let mut stats = TraceStats::default();
-        let mut wave = Wavefront::new();
-        let mut values = vec![Rgb::BLACK; rays.len()];
-        for (rays, values) in rays.chunks(batch).zip(values.chunks_mut(batch)) {
-            wave.radiance(whitted, rays, values, &mut stats);
+        for sse2_only in [false, true] {
+            stats = TraceStats::default();
+            let mut wave = Wavefront {
+                sse2_only,
+                ..Wavefront::new()
+            };
+            let mut values = vec![Rgb::BLACK; rays.len()];
+            for (rays, values) in rays.chunks(batch).zip(values.chunks_mut(batch)) {
+                wave.radiance(whitted, rays, values, &mut stats);
+            }
+            for (i, (a, b)) in recursive.iter().zip(&values).enumerate() {
+                let bits = |c: &Rgb| c.to_array().map(f32::to_bits);
+                assert_eq!(bits(a), bits(b), "ray {i} {:?}: {a:?} vs {b:?}", rays[i]);
+            }
+            assert_eq!(recursive_stats, stats, "SSE2 only: {sse2_only}");
         }
-        for (i, (a, b)) in recursive.iter().zip(&values).enumerate() {
-            let bits = |c: &Rgb| c.to_array().map(f32::to_bits);
-            assert_eq!(bits(a), bits(b), "ray {i} {:?}: {a:?} vs {b:?}", rays[i]);
-        }
-        assert_eq!(recursive_stats, stats);
         stats
     }
 
