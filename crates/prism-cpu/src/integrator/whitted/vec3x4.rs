@@ -5,7 +5,6 @@
 
 use crate::world::offset_origin_axes;
 use prism_bvh::{F32x4, Mask4};
-use prism_math::Vec3;
 
 /// Three coordinates of four points (or vectors): one lane per vector.
 #[derive(Clone, Copy)]
@@ -16,14 +15,23 @@ pub(super) struct Vec3x4 {
 }
 
 impl Vec3x4 {
-    /// The vectors `f(item)` of the four items.
+    /// The vectors stored as lanes, per coordinate (what [`Vec3x4::to_arrays`] gives).
     #[inline(always)]
-    pub fn gather<T>(items: &[T; 4], f: impl Fn(&T) -> Vec3) -> Self {
-        let [a, b, c, d] = [f(&items[0]), f(&items[1]), f(&items[2]), f(&items[3])];
+    pub fn load(a: &[[f32; 4]; 3]) -> Self {
         Self {
-            x: F32x4::new([a.x, b.x, c.x, d.x]),
-            y: F32x4::new([a.y, b.y, c.y, d.y]),
-            z: F32x4::new([a.z, b.z, c.z, d.z]),
+            x: F32x4::new(a[0]),
+            y: F32x4::new(a[1]),
+            z: F32x4::new(a[2]),
+        }
+    }
+
+    /// `self · s` coordinate by coordinate, lane-wise (glam's `Vec3 * f32`).
+    #[inline(always)]
+    pub fn scale(self, s: F32x4) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
         }
     }
 

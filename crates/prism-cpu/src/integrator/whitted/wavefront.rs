@@ -18,7 +18,9 @@
 //!
 //! Some of the shading runs four hits at a time in SIMD lanes, bit for bit the scalar code per
 //! lane: the shadow rays of point lights ([`point_light4`]) and the split at smooth
-//! dielectrics ([`split4`], for the level's dielectric hits once all are known).
+//! dielectrics ([`split4`], for the level's dielectric hits once all are known: `shade` writes
+//! them into lanes, four hits to a block, and the split's `admit` tests and children run on
+//! the lanes too, the children written in place into the next level).
 //!
 //! Layout: a level's rays are stored as the query takes them (`&[Ray]`), what shading needs
 //! besides in a parallel array; the nodes of a level follow those of the level before, in
@@ -33,8 +35,11 @@
 //! [`SceneAccel::closest_hits`]: crate::accel::SceneAccel::closest_hits
 //! [`SceneAccel::any_hits`]: crate::accel::SceneAccel::any_hits
 
-use super::dielectric_lanes::{DielectricHit, split4};
+#[cfg(target_arch = "x86_64")]
+use super::dielectric_lanes::split4_avx2;
+use super::dielectric_lanes::{DielectricHit, DielectricHits4, Splits4, below_min_weight, split4};
 use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
+use super::vec3x4::Vec3x4;
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
 use crate::integrator::TraceStats;
@@ -47,6 +52,7 @@ use prism_bvh::{F32x4, Mask4};
 use prism_core::{Light, Material, RayKind};
 use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
+use std::mem::MaybeUninit;
 
 /// No child: its radiance reads as black.
 const NONE: u32 = u32::MAX;
@@ -125,16 +131,148 @@ struct DiffusePoint {
 }
 
 /// A dielectric hit whose split waits for the level's others, to be computed four at a time
-/// ([`split4`]): its node, the split's input, the ray's instant, its path weight (after the
-/// Beer transmittance), medium, and the material's absorption.
+/// ([`split4`]), apart from what goes into lanes ([`SplitBlock`]): its node, the ray's
+/// instant, its medium, and the material's absorption.
 #[derive(Clone, Copy, Debug)]
 struct PendingSplit {
     node: u32,
-    hit: DielectricHit,
     time: f32,
-    weight: Rgb,
     medium: Medium,
     absorption: Rgb,
+}
+
+/// Four pending splits' lanes: the split's input and the rays' path weights (after the Beer
+/// transmittance; channels r, g, b per lane, as [`Vec3x4::load`] takes them).
+#[derive(Clone, Copy, Debug, Default)]
+struct SplitBlock {
+    hits: DielectricHits4,
+    weight: [[f32; 4]; 3],
+}
+
+/// A level's pending dielectric splits: block `i / 4`'s lane `i % 4` and `pending[i]` are
+/// hit `i`'s, in hit order. The blocks are kept from level to level (not cleared, so not
+/// refilled): lanes past the count hold earlier hits, whose splits are computed and ignored.
+#[derive(Default)]
+struct PendingSplits {
+    blocks: Vec<SplitBlock>,
+    pending: Vec<PendingSplit>,
+}
+
+impl PendingSplits {
+    fn clear(&mut self) {
+        self.pending.clear();
+    }
+
+    /// Room for `additional` more hits.
+    fn reserve(&mut self, additional: usize) {
+        self.pending.reserve(additional);
+    }
+
+    /// The blocks of the hits pushed, with the hits.
+    fn groups(&self) -> impl Iterator<Item = (&SplitBlock, &[PendingSplit])> {
+        self.blocks.iter().zip(self.pending.chunks(4))
+    }
+
+    /// Appends a hit: the split's input, its ray's path weight, the rest.
+    #[inline(always)]
+    fn push(&mut self, hit: &DielectricHit, weight: Rgb, pending: PendingSplit) {
+        let (i, k) = (self.pending.len(), self.pending.len() % 4);
+        if i / 4 == self.blocks.len() {
+            self.blocks.push(SplitBlock::default());
+        }
+        let block = &mut self.blocks[i / 4];
+        block.hits.set(k, hit);
+        block.weight[0][k] = weight.r;
+        block.weight[1][k] = weight.g;
+        block.weight[2][k] = weight.b;
+        self.pending.push(pending);
+    }
+}
+
+/// Where a level's dielectric splits put their children, the next level's reflected and
+/// transmitted rays, written in place ([`Level::append_in_place`]), and `admit`'s limits for
+/// the level: whether its depth cuts every child, the least path weight.
+struct Children<'a, 'r, 't> {
+    reflected: &'a mut Tail<'r>,
+    transmitted: &'a mut Tail<'t>,
+    by_depth: bool,
+    min_weight: f32,
+}
+
+impl Children<'_, '_, '_> {
+    /// Admits the children of the hits `pending` of `block` (at most four; `lanes` their
+    /// splits) and writes them and the hits' nodes, in hit order, as the scalar case does.
+    /// `admit`
+    /// runs on the lanes: the depth is the level's (one test), `weight·Fr` and `weight·Ft`
+    /// are made and tested four at a time ([`below_min_weight`]), the cuts and rays counted
+    /// by popcount, as many as the scalar case counts.
+    #[inline(always)]
+    fn split4(
+        &mut self,
+        lanes: &Splits4,
+        block: &SplitBlock,
+        pending: &[PendingSplit],
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        let (zero, one) = (F32x4::splat(0.0), F32x4::splat(1.0));
+        let count = |bits: u32| u64::from(bits.count_ones());
+        let used = u32::MAX >> (32 - pending.len());
+        let fr = lanes.fr;
+        let ft = one - fr;
+        // `admit` is asked for a reflected child where `Fr > 0`, for a transmitted one where
+        // `Ft > 0` (before the total internal reflection is known).
+        let (ask_r, ask_t) = (fr.gt(zero).bitmask() & used, ft.gt(zero).bitmask() & used);
+        let weight = Vec3x4::load(&block.weight);
+        let (weight_r, weight_t) = (weight.scale(fr), weight.scale(ft));
+        let (reflect, refract) = if self.by_depth {
+            stats.cut_by_depth += count(ask_r) + count(ask_t);
+            (0, 0)
+        } else {
+            let cut_r = ask_r & below_min_weight(weight_r, self.min_weight);
+            let cut_t = ask_t & below_min_weight(weight_t, self.min_weight);
+            stats.cut_by_weight += count(cut_r) + count(cut_t);
+            (ask_r & !cut_r, ask_t & !cut_t & !lanes.tir)
+        };
+        stats.rays.reflection += count(reflect);
+        stats.rays.refraction += count(refract);
+        let (fr, ft) = (fr.to_array(), ft.to_array());
+        let [weight_r, weight_t] = [weight_r.to_arrays(), weight_t.to_arrays()];
+        let [r_origin, r_dir, t_origin, t_dir] = &lanes.vectors;
+        let v = |c: &[[f32; 4]; 3], k: usize| Vec3::new(c[0][k], c[1][k], c[2][k]);
+        let rgb = |c: &[[f32; 4]; 3], k: usize| Rgb::new(c[0][k], c[1][k], c[2][k]);
+        for (k, pending) in pending.iter().enumerate() {
+            let node = &mut nodes[pending.node as usize];
+            let bit = 1 << k;
+            if reflect & bit != 0 {
+                node.children[0] = self.reflected.push(
+                    Ray::new(v(r_origin, k), v(r_dir, k)).at_time(pending.time),
+                    Traced {
+                        weight: rgb(&weight_r, k),
+                        medium: pending.medium,
+                        kind: RayKind::Reflection,
+                    },
+                );
+            }
+            if refract & bit != 0 {
+                let inside = (lanes.entering & bit != 0).then_some(pending.absorption);
+                node.children[1] = self.transmitted.push(
+                    Ray::new(v(t_origin, k), v(t_dir, k)).at_time(pending.time),
+                    Traced {
+                        weight: rgb(&weight_t, k),
+                        medium: inside,
+                        kind: RayKind::Refraction,
+                    },
+                );
+            }
+            node.recipe = Recipe::Dielectric {
+                reflect: reflect & bit != 0,
+                refract: refract & bit != 0,
+            };
+            node.a = Rgb::splat(fr[k]);
+            node.b = ft[k];
+        }
+    }
 }
 
 /// The shadow rays of one light (or point emitter) toward four consecutive diffuse points
@@ -202,6 +340,55 @@ impl Level {
         self.traced.push(traced);
         (self.rays.len() - 1) as u32
     }
+
+    /// Runs `write` with the room reserved past the level's end ([`Tail`]), then makes the
+    /// rays it wrote there part of the level. Unlike [`Level::push`] nothing in the loop can
+    /// reallocate, so no call forces the caller's SIMD values out of registers around each
+    /// ray (the split's children: ~40 instructions per dielectric hit, callgrind).
+    #[inline(always)]
+    fn append_in_place<R>(&mut self, write: impl FnOnce(&mut Tail<'_>) -> R) -> R {
+        let start = self.rays.len();
+        debug_assert_eq!(start, self.traced.len());
+        let mut tail = Tail {
+            start,
+            written: 0,
+            rays: self.rays.spare_capacity_mut(),
+            traced: self.traced.spare_capacity_mut(),
+        };
+        let result = write(&mut tail);
+        let end = start + tail.written;
+        // SAFETY: `Tail::push` counts a slot only after writing it in both spare slices, and
+        // writes them in order from the first, so the elements `start..end` of both vectors
+        // are initialized, within their capacity (the slices are of their spare room).
+        unsafe {
+            self.rays.set_len(end);
+            self.traced.set_len(end);
+        }
+        result
+    }
+}
+
+/// The room past a [`Level`]'s end, written in order ([`Level::append_in_place`]).
+struct Tail<'a> {
+    /// The level's length before.
+    start: usize,
+    /// How many rays were written.
+    written: usize,
+    rays: &'a mut [MaybeUninit<Ray>],
+    traced: &'a mut [MaybeUninit<Traced>],
+}
+
+impl Tail<'_> {
+    /// Appends a ray; its place in the level. Panics past the reserved room (the level then
+    /// keeps what it held before [`Level::append_in_place`]).
+    #[inline(always)]
+    fn push(&mut self, ray: Ray, traced: Traced) -> u32 {
+        let i = self.written;
+        self.rays[i].write(ray);
+        self.traced[i].write(traced);
+        self.written = i + 1;
+        (self.start + i) as u32
+    }
 }
 
 /// The buffers of the breadth-first trace, kept from batch to batch (one per worker), so
@@ -217,7 +404,7 @@ pub struct Wavefront {
     levels: Vec<(u32, u32)>,
     hits: Vec<Option<Hit>>,
     points: Vec<DiffusePoint>,
-    splits: Vec<PendingSplit>,
+    splits: PendingSplits,
     /// The level's shadow rays, written by place (the query reads the first ones; the rest
     /// is room for the lanes' writes), and the groups of points they serve, light by light
     /// (each light's groups in point order), then point emitter by point emitter.
@@ -234,6 +421,10 @@ pub struct Wavefront {
     /// Per node, the emission of the surface it hit (only in worlds that emit).
     emitted: Vec<Rgb>,
     radiance: Vec<Rgb>,
+    /// Tests only: the dielectric splits on the SSE2 kernels even where the CPU has AVX2, so
+    /// that both paths are compared with the recursion.
+    #[cfg(test)]
+    sse2_only: bool,
 }
 
 impl Wavefront {
@@ -430,20 +621,20 @@ impl Wavefront {
                 ior, absorption, ..
             } if surf.p_exact() => {
                 // Split later with the level's other dielectric hits, four at a time.
-                self.splits.push(PendingSplit {
+                let hit = DielectricHit {
+                    dir: ray.dir,
+                    p: surf.p,
+                    ng: surf.ng,
+                    ns: surf.ns,
+                    ior,
+                };
+                let pending = PendingSplit {
                     node: index,
-                    hit: DielectricHit {
-                        dir: ray.dir,
-                        p: surf.p,
-                        ng: surf.ng,
-                        ns: surf.ns,
-                        ior,
-                    },
                     time: ray.time,
-                    weight,
                     medium,
                     absorption,
-                });
+                };
+                self.splits.push(&hit, weight, pending);
             }
             Material::Dielectric {
                 ior, absorption, ..
@@ -524,11 +715,11 @@ impl Wavefront {
         }
     }
 
-    /// The splits of the level's pending dielectric hits ([`split4`], four at a time), each
-    /// then admitted, queued and written into its node in hit order as the scalar case does.
-    /// The children go to the next level after those the level's other hits queued (their
-    /// places, not their order, link them to their nodes). Not inlined, like
-    /// [`Wavefront::shade`].
+    /// The splits of the level's pending dielectric hits, four at a time
+    /// ([`Children::split4`]), each then admitted, queued and written into its node in hit
+    /// order as the scalar case does. The children go to the next level after those the
+    /// level's other hits queued (their places, not their order, link them to their nodes).
+    /// Not inlined, like [`Wavefront::shade`].
     #[inline(never)]
     fn split_dielectrics(
         &mut self,
@@ -537,75 +728,65 @@ impl Wavefront {
         nodes: &mut [Node],
         stats: &mut TraceStats,
     ) {
-        let splits = std::mem::take(&mut self.splits);
-        let count = splits.len();
-        let tail = count % 4;
-        let padded: Option<[PendingSplit; 4]> =
-            (tail > 0).then(|| std::array::from_fn(|k| splits[count - tail + k.min(tail - 1)]));
-        let groups = splits
-            .chunks_exact(4)
-            .map(|g| <&[PendingSplit; 4]>::try_from(g).unwrap());
-        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
-            let lanes = split4(group, |s| &s.hit);
-            let used = (count - 4 * g).min(4);
-            for (k, pending) in group[..used].iter().enumerate() {
-                let split = lanes.lane(k);
-                let (weight, fr) = (pending.weight, split.fr);
-                let ft = 1.0 - fr;
-                let node = &mut nodes[pending.node as usize];
-                let (mut reflect_term, mut refract_term) = (false, false);
-                if fr > 0.0
-                    && whitted.admit(
-                        RayKind::Reflection,
-                        depth,
-                        weight * fr,
-                        stats,
-                        &mut NoRecorder,
-                    )
-                {
-                    let (origin, dir) = split.reflected;
-                    stats.rays.reflection += 1;
-                    node.children[0] = self.reflected.push(
-                        Ray::new(origin, dir).at_time(pending.time),
-                        Traced {
-                            weight: weight * fr,
-                            medium: pending.medium,
-                            kind: RayKind::Reflection,
-                        },
-                    );
-                    reflect_term = true;
-                }
-                if ft > 0.0
-                    && whitted.admit(
-                        RayKind::Refraction,
-                        depth,
-                        weight * ft,
-                        stats,
-                        &mut NoRecorder,
-                    )
-                    && let Some((origin, dir)) = split.refracted
-                {
-                    let inside = split.entering.then_some(pending.absorption);
-                    stats.rays.refraction += 1;
-                    node.children[1] = self.transmitted.push(
-                        Ray::new(origin, dir).at_time(pending.time),
-                        Traced {
-                            weight: weight * ft,
-                            medium: inside,
-                            kind: RayKind::Refraction,
-                        },
-                    );
-                    refract_term = true;
-                }
-                node.recipe = Recipe::Dielectric {
-                    reflect: reflect_term,
-                    refract: refract_term,
-                };
-                node.a = Rgb::splat(fr);
-                node.b = ft;
-            }
+        // Elsewhere than on x86-64 there is only the SSE2-form (plain) kernel.
+        #[cfg(test)]
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        let avx2 = !self.sse2_only;
+        #[cfg(not(test))]
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        let avx2 = true;
+        #[cfg(target_arch = "x86_64")]
+        if avx2
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("popcnt")
+        {
+            // SAFETY: the CPU has AVX2 and POPCNT (just detected), all
+            // `split_dielectrics_avx2` requires.
+            return unsafe { self.split_dielectrics_avx2(whitted, depth, nodes, stats) };
         }
-        self.splits = splits;
+        self.split_groups(whitted, depth, nodes, stats, split4);
+    }
+
+    /// [`Wavefront::split_dielectrics`] compiled for AVX2 and POPCNT, [`split4_avx2`] for the
+    /// lanes: the same operations in VEX form, the counts one instruction each.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    fn split_dielectrics_avx2(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+    ) {
+        self.split_groups(whitted, depth, nodes, stats, |hits| split4_avx2(hits));
+    }
+
+    /// The body of [`Wavefront::split_dielectrics`], `split` the lane kernel.
+    #[inline(always)]
+    fn split_groups(
+        &mut self,
+        whitted: &Whitted,
+        depth: u32,
+        nodes: &mut [Node],
+        stats: &mut TraceStats,
+        split: impl Fn(&DielectricHits4) -> Splits4,
+    ) {
+        let splits = &self.splits;
+        // The children written in place, into the room reserved for the level.
+        self.reflected.append_in_place(|reflected| {
+            self.transmitted.append_in_place(|transmitted| {
+                let mut children = Children {
+                    reflected,
+                    transmitted,
+                    by_depth: depth >= whitted.max_depth,
+                    min_weight: whitted.min_weight,
+                };
+                for (block, pending) in splits.groups() {
+                    let lanes = split(&block.hits);
+                    children.split4(&lanes, block, pending, nodes, stats);
+                }
+            })
+        });
     }
 
     /// Queues the mirror reflection of `ray` at `surf` ([`Whitted::reflected`]), of path
@@ -1065,7 +1246,8 @@ mod tests {
     }
 
     /// The recursion's values and stats for `rays`, then the wavefront's (in batches of
-    /// `batch`, through one set of buffers), compared bit for bit.
+    /// `batch`, through one set of buffers; with the dielectric splits on the kernels the CPU
+    /// has, then on the SSE2 ones), compared bit for bit.
     fn assert_same(whitted: &Whitted, rays: &[Ray], batch: usize) -> TraceStats {
         let mut recursive_stats = TraceStats::default();
         let recursive: Vec<Rgb> = rays
@@ -1073,16 +1255,22 @@ mod tests {
             .map(|r| whitted.radiance(r, &mut recursive_stats))
             .collect();
         let mut stats = TraceStats::default();
-        let mut wave = Wavefront::new();
-        let mut values = vec![Rgb::BLACK; rays.len()];
-        for (rays, values) in rays.chunks(batch).zip(values.chunks_mut(batch)) {
-            wave.radiance(whitted, rays, values, &mut stats);
+        for sse2_only in [false, true] {
+            stats = TraceStats::default();
+            let mut wave = Wavefront {
+                sse2_only,
+                ..Wavefront::new()
+            };
+            let mut values = vec![Rgb::BLACK; rays.len()];
+            for (rays, values) in rays.chunks(batch).zip(values.chunks_mut(batch)) {
+                wave.radiance(whitted, rays, values, &mut stats);
+            }
+            for (i, (a, b)) in recursive.iter().zip(&values).enumerate() {
+                let bits = |c: &Rgb| c.to_array().map(f32::to_bits);
+                assert_eq!(bits(a), bits(b), "ray {i} {:?}: {a:?} vs {b:?}", rays[i]);
+            }
+            assert_eq!(recursive_stats, stats, "SSE2 only: {sse2_only}");
         }
-        for (i, (a, b)) in recursive.iter().zip(&values).enumerate() {
-            let bits = |c: &Rgb| c.to_array().map(f32::to_bits);
-            assert_eq!(bits(a), bits(b), "ray {i} {:?}: {a:?} vs {b:?}", rays[i]);
-        }
-        assert_eq!(recursive_stats, stats);
         stats
     }
 
@@ -1151,6 +1339,37 @@ mod tests {
                 assert!(stats.rays.shadow > 0);
             }
         }
+    }
+
+    #[test]
+    fn rays_appended_in_place_join_the_level_in_order() {
+        let traced = |w: f32| Traced {
+            weight: Rgb::splat(w),
+            medium: None,
+            kind: RayKind::Reflection,
+        };
+        let ray = |w: f32| Ray::new(Vec3::splat(w), Vec3::Y).at_time(w);
+        let mut level = Level::default();
+        level.push(ray(0.0), traced(0.0));
+        level.reserve(2);
+        let places = level.append_in_place(|tail| [1.0, 2.0].map(|w| tail.push(ray(w), traced(w))));
+        assert_eq!(places, [1, 2]);
+        assert_eq!((level.rays.len(), level.traced.len()), (3, 3));
+        for (i, (r, t)) in level.rays.iter().zip(&level.traced).enumerate() {
+            assert_eq!((*r, t.weight), (ray(i as f32), Rgb::splat(i as f32)));
+        }
+        // Past the reserved room: a panic, and the level as it was before the call.
+        let room = level.rays.capacity().min(level.traced.capacity()) - 3;
+        let overflow = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            level.append_in_place(|tail| {
+                for _ in 0..=room {
+                    tail.push(ray(9.0), traced(9.0));
+                }
+            })
+        }));
+        assert!(overflow.is_err());
+        assert_eq!((level.rays.len(), level.traced.len()), (3, 3));
+        assert_eq!(level.rays[2], ray(2.0));
     }
 
     #[test]
