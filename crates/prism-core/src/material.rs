@@ -58,31 +58,54 @@ impl Albedo {
                 v_axis,
             } => {
                 let d = p - origin;
-                let i = floor_to_i64(d.dot(u_axis) / cell_size);
-                let k = floor_to_i64(d.dot(v_axis) / cell_size);
-                if (i + k).rem_euclid(2) == 0 {
-                    even
-                } else {
-                    odd
-                }
+                // `i + k` is even exactly when the two floors have the same parity.
+                let i = floor_parity(d.dot(u_axis) / cell_size);
+                let k = floor_parity(d.dot(v_axis) / cell_size);
+                if i == k { even } else { odd }
             }
             Albedo::Texture { factor, .. } => factor,
         }
     }
 }
 
-/// `x.floor() as i64`, without the call to `floorf` that the baseline x86-64 target makes of
-/// `floor` (it has no rounding instruction before SSE4.1): below 2²³ in magnitude a float's
-/// truncation toward zero is exact in `i32`, and one less than it when that is above `x`
-/// (negative non-integers) is the floor; from 2²³ on (and for NaN) every float is an integer
-/// already and the plain conversion takes over.
-#[inline]
-fn floor_to_i64(x: f32) -> i64 {
-    if x.abs() < 8_388_608.0 {
-        let t = x as i32;
-        (if t as f32 > x { t - 1 } else { t }) as i64
+/// The parity (1 odd, 0 even) of `x.floor() as i64`, the checkerboard's cell index, for every
+/// float (saturating, NaN as 0), without the call to `floorf` that the baseline x86-64 target
+/// makes of `floor` (it has no rounding instruction before SSE4.1; the call made the shading
+/// code around it save its vector registers), and in the common case without the saturating
+/// float-to-integer conversion either. Below 2²² in magnitude, `y = x + 1.5·2²³` is correctly
+/// rounded to an integer (the floats there are 1 apart): `r = y − 1.5·2²³` (exact) is `x`
+/// rounded to the nearest integer, its parity the last bit of `y` (1.5·2²³ is even), and the
+/// floor is `r − 1` when `r > x`, else `r`. Further out, [`floor_parity_far`]. Tested against
+/// `floor() as i64` on a million spread bit patterns and the edges.
+#[inline(always)]
+fn floor_parity(x: f32) -> i32 {
+    /// 1.5·2²³: adding it rounds any `|x| < 2²²` to an integer.
+    const ROUND: f32 = 12_582_912.0;
+    if x.abs() < 4_194_304.0 {
+        let y = x + ROUND;
+        let r = y - ROUND;
+        (y.to_bits() as i32 ^ i32::from(r > x)) & 1
     } else {
-        x.floor() as i64
+        floor_parity_far(x)
+    }
+}
+
+/// [`floor_parity`] for `|x| ≥ 2²²` and NaN. Below 2²⁴ in magnitude a float's truncation
+/// toward zero is exact in `i32`, and one less than it when that is above `x` (negative
+/// non-integers) is the floor. From 2²⁴ on every float is an even integer, except where the
+/// conversion saturates: at 2⁶³ and above (`+∞` included) to `i64::MAX`, which is odd;
+/// below, to `i64::MIN`, and NaN to 0, both even.
+#[inline(always)]
+fn floor_parity_far(x: f32) -> i32 {
+    /// 2²⁴: from here on every float is an even integer.
+    const EXACT: f32 = 16_777_216.0;
+    /// 2⁶³, where `as i64` starts to saturate.
+    const SATURATED: f32 = 9_223_372_036_854_775_808.0;
+    if x.abs() < EXACT {
+        let t = x as i32;
+        (t - i32::from(t as f32 > x)) & 1
+    } else {
+        i32::from(x >= SATURATED)
     }
 }
 
@@ -194,36 +217,100 @@ impl Default for Environment {
 
 #[cfg(test)]
 mod tests {
-    use super::floor_to_i64;
+    use super::*;
 
-    /// `floor_to_i64` is `floor() as i64` on every float class: a million bit patterns
-    /// spread over the whole range (both signs, subnormals, the 2²³ boundary, infinities,
-    /// NaNs), and the integers and half-integers around 0 and 2²³.
+    /// The parity of `floor() as i64`, as the checker used it.
+    fn reference(x: f32) -> i32 {
+        ((x.floor() as i64) & 1) as i32
+    }
+
+    /// `floor_parity` is the parity of `floor() as i64` on every float class: a million bit
+    /// patterns spread over the whole range (both signs, subnormals, infinities, NaNs), and
+    /// the integers, half-integers and their neighbours around 0, 2²¹, 2²², 2²³, 2²⁴, 2³¹ and
+    /// 2⁶³.
     #[test]
-    fn floor_to_i64_is_floor_then_convert() {
+    fn floor_parity_is_that_of_floor_then_convert() {
         let mut bits = 0u32;
         for _ in 0..1_000_000 {
             let x = f32::from_bits(bits);
-            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x:e} ({bits:#x})");
+            assert_eq!(floor_parity(x), reference(x), "{x:e} ({bits:#x})");
             bits = bits.wrapping_add(4_294_967_291 / 1_000_000);
         }
-        for base in [0.0f32, 8_388_608.0, -8_388_608.0] {
-            for k in -8..=8 {
-                let x = base + 0.5 * k as f32;
-                assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
-                let below = f32::from_bits(x.to_bits().wrapping_sub(1));
-                assert_eq!(floor_to_i64(below), below.floor() as i64, "{below}");
+        for e in [0, 21, 22, 23, 24, 31, 63] {
+            let p = (e as f32).exp2();
+            for base in [0.0f32, p, -p] {
+                for k in -8..=8 {
+                    let x = base + 0.5 * k as f32;
+                    for x in [x, f32::from_bits(x.to_bits().wrapping_sub(1)), x.next_up()] {
+                        assert_eq!(floor_parity(x), reference(x), "{x:e}");
+                    }
+                }
             }
         }
         for x in [
             f32::INFINITY,
             f32::NEG_INFINITY,
             f32::NAN,
+            -f32::NAN,
             -0.0,
             f32::MIN,
             f32::MAX,
+            f32::MIN_POSITIVE,
+            -f32::MIN_POSITIVE,
         ] {
-            assert_eq!(floor_to_i64(x), x.floor() as i64, "{x}");
+            assert_eq!(floor_parity(x), reference(x), "{x}");
+        }
+    }
+
+    /// The checker's cells are those of `(i + k).rem_euclid(2)` over the floors (the sum
+    /// taken wrapping, as a release build does), on a grid of points across cell edges, far
+    /// away and at non-finite coordinates.
+    #[test]
+    fn checker_cells_are_the_floor_sums_parity() {
+        let (even, odd) = (Rgb::new(1.0, 0.0, 0.0), Rgb::new(0.0, 1.0, 0.0));
+        let board = Albedo::Checker {
+            even,
+            odd,
+            cell_size: 0.5,
+            origin: Vec3::new(-8.0, 0.0, -16.0),
+            u_axis: Vec3::X,
+            v_axis: Vec3::Z,
+        };
+        let cell = |p: Vec3| {
+            let d = p - Vec3::new(-8.0, 0.0, -16.0);
+            let i = (d.dot(Vec3::X) / 0.5).floor() as i64;
+            let k = (d.dot(Vec3::Z) / 0.5).floor() as i64;
+            if i.wrapping_add(k).rem_euclid(2) == 0 {
+                even
+            } else {
+                odd
+            }
+        };
+        let coords = [
+            -1e30,
+            -3e9,
+            -17.25,
+            -8.0,
+            -7.999,
+            -0.5,
+            -0.0,
+            0.0,
+            0.25,
+            0.5,
+            3.75,
+            4.2e6,
+            1e19,
+            5e19,
+            1e30,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        for x in coords {
+            for z in coords {
+                let p = Vec3::new(x, 0.0, z);
+                assert_eq!(board.at(p), cell(p), "{p}");
+            }
         }
     }
 }
