@@ -239,6 +239,11 @@ impl CpuCore {
                     .iter()
                     .find(|m| m.target == MotionTarget::Camera)
                     .cloned(),
+                uv_unread: World::uv_unread_of(
+                    &self.materials,
+                    &self.emissive_textures,
+                    &self.normal_maps,
+                ),
                 normal_maps: self.normal_maps.clone(),
                 blend: self.blend.clone(),
                 see_through: see_through::any_see_through(&self.materials, &self.blend),

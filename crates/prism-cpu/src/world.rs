@@ -188,6 +188,10 @@ pub struct World {
     pub see_through: bool,
     /// The emissive triangles and shapes as point emitters, for the Whitted integrator.
     pub point_emitters: Vec<PointEmitter>,
+    /// Per material, whether nothing reads the surface coordinates of its hits (no image
+    /// texture, no normal map: [`World::uv_unread_of`]), so that [`World::surface`] leaves
+    /// them zero; materials past its end (all, when it is empty) get them computed.
+    pub uv_unread: Vec<bool>,
 }
 
 impl World {
@@ -217,25 +221,43 @@ impl World {
         )
     }
 
-    /// Whether material `material` reads an image texture (its albedo, its metallic-roughness
-    /// map, its emission), the only readers of a shape's surface coordinates (an unknown index
-    /// reads none).
-    #[inline]
-    fn textured(&self, material: u32) -> bool {
-        matches!(
-            self.materials.get(material as usize),
-            Some(
-                Material::Diffuse {
-                    albedo: Albedo::Texture { .. }
-                } | Material::PartialSpecular {
-                    albedo: Albedo::Texture { .. },
-                    ..
-                } | Material::PartialSpecular {
-                    metallic_roughness: Some(_),
-                    ..
-                }
-            )
-        ) || self.emissive_texture(material).is_some()
+    /// [`World::uv_unread`] of these materials, emissive textures and normal maps (each by
+    /// material index): true for a material that reads no image texture (its albedo, its
+    /// metallic-roughness map, its emission) and has no normal map, the only readers of a
+    /// hit's surface coordinates.
+    pub fn uv_unread_of(
+        materials: &[Material],
+        emissive_textures: &[Option<EmissiveTexture>],
+        normal_maps: &[Option<NormalMap>],
+    ) -> Vec<bool> {
+        materials
+            .iter()
+            .enumerate()
+            .map(|(m, material)| {
+                let textured = matches!(
+                    material,
+                    Material::Diffuse {
+                        albedo: Albedo::Texture { .. }
+                    } | Material::PartialSpecular {
+                        albedo: Albedo::Texture { .. },
+                        ..
+                    } | Material::PartialSpecular {
+                        metallic_roughness: Some(_),
+                        ..
+                    }
+                );
+                let emissive = emissive_textures.get(m).is_some_and(Option::is_some);
+                let normal_map = normal_maps.get(m).is_some_and(Option::is_some);
+                !(textured || emissive || normal_map)
+            })
+            .collect()
+    }
+
+    /// Whether the hits of material `material` need their surface coordinates (an unknown
+    /// index, or a world without [`World::uv_unread`], does).
+    #[inline(always)]
+    fn reads_uv(&self, material: u32) -> bool {
+        self.uv_unread.get(material as usize) != Some(&true)
     }
 
     /// The emissive texture of material `material`, if it has one.
@@ -319,9 +341,13 @@ impl World {
                     transformed_point_error(m, p),
                 ),
             };
-            let ns = ns.try_normalize().unwrap_or(ng);
+            let ns = normalize_or(ns, ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-            let uv = b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2];
+            let uv = if self.reads_uv(sh.material) {
+                b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
+            } else {
+                Vec2::ZERO
+            };
             let ns = match self.normal_maps.get(sh.material as usize) {
                 Some(Some(map)) => crate::normal_map::perturb(
                     map,
@@ -344,8 +370,7 @@ impl World {
         } else {
             let index = (hit.prim - self.accel.triangle_count()) as usize;
             let s = &self.shapes[index];
-            // Shapes take no normal map, so only a texture reads their uv.
-            let with_uv = self.textured(s.material);
+            let with_uv = self.reads_uv(s.material);
             let surf = if self.accel.moves() {
                 shape::surface_with(&self.accel.shape_at(index, ray.time), ray, hit.t, with_uv)
             } else {
@@ -360,6 +385,20 @@ impl World {
                 p_error: Vec3::ZERO,
             }
         }
+    }
+}
+
+/// `v.try_normalize().unwrap_or(fallback)` bit for bit (tested). glam's test of the
+/// reciprocal length `r`, `is_finite() && r > 0`, is `0 < r < ∞` (NaN fails both): the bit
+/// patterns `1..=0x7F7F_FFFF`, one unsigned comparison, where the float comparisons compiled
+/// to a dozen integer operations and a select of both vectors.
+#[inline(always)]
+fn normalize_or(v: Vec3, fallback: Vec3) -> Vec3 {
+    let r = 1.0 / v.length();
+    if r.to_bits().wrapping_sub(1) < 0x7F7F_FFFF {
+        v * r
+    } else {
+        fallback
     }
 }
 
@@ -458,6 +497,37 @@ mod tests {
         }
     }
 
+    /// A vector component: zero of either sign, tiny (squares underflow), huge (squares
+    /// overflow), non-finite, or ordinary.
+    fn component() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            Just(f32::INFINITY),
+            Just(f32::NEG_INFINITY),
+            Just(f32::NAN),
+            Just(f32::MIN_POSITIVE),
+            -1e-19f32..1e-19,
+            -1e-38f32..1e-38,
+            -3e19f32..3e19,
+            -1e38f32..1e38,
+            -2.0f32..2.0,
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4096))]
+        /// `normalize_or` is glam's `try_normalize().unwrap_or(..)` bit for bit.
+        #[test]
+        fn normalize_or_is_try_normalize(
+            x in component(), y in component(), z in component(),
+        ) {
+            let (v, fallback) = (Vec3::new(x, y, z), Vec3::new(0.25, -0.5, 1.0));
+            let want = v.try_normalize().unwrap_or(fallback).to_array().map(f32::to_bits);
+            prop_assert_eq!(normalize_or(v, fallback).to_array().map(f32::to_bits), want);
+        }
+    }
+
     /// Two spheres, the first under a textured material, the second under a constant one.
     #[test]
     fn shape_uv_is_computed_for_textured_materials_only() {
@@ -474,14 +544,16 @@ mod tests {
             uv_transform: UvTransform::IDENTITY,
             alpha: None,
         };
+        let materials = vec![
+            Material::Diffuse { albedo: textured },
+            Material::Diffuse {
+                albedo: Albedo::Constant(Rgb::new(0.5, 0.5, 0.5)),
+            },
+        ];
         let world = World {
             shapes: vec![sphere(0.0, 0), sphere(5.0, 1)],
-            materials: vec![
-                Material::Diffuse { albedo: textured },
-                Material::Diffuse {
-                    albedo: Albedo::Constant(Rgb::new(0.5, 0.5, 0.5)),
-                },
-            ],
+            uv_unread: World::uv_unread_of(&materials, &[], &[]),
+            materials,
             ..World::default()
         };
         for (index, x) in [(0u32, 0.3f32), (1, 5.3)] {
@@ -500,6 +572,103 @@ mod tests {
             let expect = if index == 0 { full.uv } else { Vec2::ZERO };
             assert_ne!(full.uv, Vec2::ZERO);
             assert_eq!(surf.uv, expect, "shape {index}");
+        }
+    }
+
+    /// Which materials read surface coordinates: image textures (albedo, metallic-roughness
+    /// map, emission) and normal maps do, nothing else; and a triangle's hit differs from the
+    /// full one (every coordinate computed) by its zero uv alone where they are unread.
+    #[test]
+    fn triangle_uv_is_computed_where_read_only() {
+        let texture = |texture| Albedo::Texture {
+            texture,
+            factor: Rgb::WHITE,
+            uv_transform: UvTransform::IDENTITY,
+            alpha: None,
+        };
+        let plain = Material::Diffuse {
+            albedo: Albedo::Constant(Rgb::splat(0.5)),
+        };
+        let materials = vec![
+            plain,
+            Material::Diffuse { albedo: texture(0) },
+            Material::PartialSpecular {
+                albedo: Albedo::Constant(Rgb::WHITE),
+                specularity: 0.5,
+                roughness: 0.0,
+                metallic_roughness: None,
+            },
+            plain,
+            plain,
+            Material::Mirror {
+                tint: Rgb::WHITE,
+                roughness: 0.0,
+            },
+        ];
+        let emissive = [
+            None,
+            None,
+            None,
+            Some(EmissiveTexture {
+                texture: 0,
+                uv_transform: UvTransform::IDENTITY,
+            }),
+        ];
+        let normal_maps = [
+            None,
+            None,
+            None,
+            None,
+            Some(NormalMap {
+                texture: 0,
+                scale: 1.0,
+                uv_transform: UvTransform::IDENTITY,
+            }),
+        ];
+        let unread = World::uv_unread_of(&materials, &emissive, &normal_maps);
+        assert_eq!(unread, [true, false, true, false, false, true]);
+        // One triangle with vertex normals and uvs, under a material that reads them or not.
+        let p = [
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, -2.0),
+        ];
+        let tri = CoreTri {
+            normals: [[0.0, 1.0, 0.0], [0.3, 1.0, 0.0], [0.0, 1.0, 0.2]],
+            uvs: [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            material: 0,
+            tangents: [[0.0; 4]; 3],
+        };
+        let mesh = Arc::new(crate::accel::MeshAccel::build(vec![p]).unwrap());
+        for (material, read) in [(0, false), (1, true)] {
+            let tri = CoreTri { material, ..tri };
+            let world = |uv_unread: Vec<bool>| World {
+                accel: SceneAccel::build(&[(Arc::clone(&mesh), Mat4::IDENTITY)], vec![]).unwrap(),
+                instances: vec![InstanceShading {
+                    mesh: 0,
+                    world_from_object: None,
+                    normal_from_object: Mat3::IDENTITY,
+                }],
+                mesh_shading: vec![Arc::new(vec![tri_shading(&tri, p)])],
+                materials: materials.clone(),
+                uv_unread,
+                ..World::default()
+            };
+            let (fast, full) = (world(unread.clone()), world(Vec::new()));
+            let ray = Ray::new(Vec3::new(0.5, 3.0, -0.25), Vec3::NEG_Y);
+            let hit = full
+                .accel
+                .closest_hit(&ray)
+                .expect("the ray hits the triangle");
+            let (a, b) = (fast.surface(&ray, &hit), full.surface(&ray, &hit));
+            let bits = |s: &SurfaceHit| [s.p, s.ng, s.ns, s.p_error].map(|v| v.to_array());
+            assert_eq!(bits(&a), bits(&b));
+            assert_ne!(b.uv, Vec2::ZERO);
+            assert_eq!(
+                a.uv,
+                if read { b.uv } else { Vec2::ZERO },
+                "material {material}"
+            );
         }
     }
 }
