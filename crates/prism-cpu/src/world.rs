@@ -32,6 +32,10 @@ pub struct TriShading {
     /// The unit geometric normal [`face_normal`] of the triangle's vertices, as a hit on an
     /// instance placed without a transform uses it: the same bits as computed per hit.
     pub unit_normal: Vec3,
+    /// The unnormalised geometric normal `(v1 − v0) × (v2 − v0)` in object space, which a hit
+    /// on a placed or moving instance takes through the normal matrix: the same bits as
+    /// computed per hit, without the vertices kept live for the rare case.
+    pub cross: Vec3,
 }
 
 /// The surface at a hit, computed once for the winning primitive (shading phase).
@@ -311,9 +315,12 @@ impl World {
             // Barycentric interpolation is more accurate than origin + t·dir
             // (Wächter & Binder, RTG ch. 6, section 6.2.2).
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            // The geometric normal before normalising (object space).
-            let cross = || (v1 - v0).cross(v2 - v0);
             let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
+            let uv = if self.reads_uv(sh.material) {
+                b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
+            } else {
+                Vec2::ZERO
+            };
             let (p, ng, ns, p_error) = match (
                 self.accel
                     .moves()
@@ -327,7 +334,7 @@ impl World {
                     let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
                     (
                         m.transform_point3(p),
-                        (normal_from_object * cross()).normalize_or_zero(),
+                        (normal_from_object * sh.cross).normalize_or_zero(),
                         normal_from_object * ns,
                         transformed_point_error(&m, p),
                     )
@@ -336,18 +343,13 @@ impl World {
                 (None, None) => (p, sh.unit_normal, ns, Vec3::ZERO),
                 (None, Some(m)) => (
                     m.transform_point3(p),
-                    (inst.normal_from_object * cross()).normalize_or_zero(),
+                    (inst.normal_from_object * sh.cross).normalize_or_zero(),
                     inst.normal_from_object * ns,
                     transformed_point_error(m, p),
                 ),
             };
             let ns = normalize_or(ns, ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-            let uv = if self.reads_uv(sh.material) {
-                b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
-            } else {
-                Vec2::ZERO
-            };
             let ns = match self.normal_maps.get(sh.material as usize) {
                 Some(Some(map)) => crate::normal_map::perturb(
                     map,
@@ -413,8 +415,10 @@ pub fn face_normal([v0, v1, v2]: [Vec3; 3]) -> Vec3 {
 /// zero normals stay zero and fall back to the geometric normal when shading).
 pub fn tri_shading(tri: &CoreTri, p: [Vec3; 3]) -> TriShading {
     let uvs = tri.uvs.map(Vec2::from);
+    let [v0, v1, v2] = p;
     TriShading {
         unit_normal: face_normal(p),
+        cross: (v1 - v0).cross(v2 - v0),
         normals: tri.normals.map(|n| Vec3::from(n).normalize_or_zero()),
         uvs,
         material: tri.material,
