@@ -71,6 +71,8 @@ pub struct CpuCore {
     motion: Vec<Motion>,
     world: Option<World>,
     pools: Vec<(usize, rayon::ThreadPool)>,
+    /// The render workers' buffers, kept from pass to pass.
+    workers: render::WorkerBuffers,
     stats: CoreStats,
     /// Whether the Whitted integrator is traced breadth first where the world allows
     /// ([`CpuCore::set_wavefront`]).
@@ -102,6 +104,7 @@ impl CpuCore {
             motion: Vec::new(),
             world: None,
             pools: Vec::new(),
+            workers: render::WorkerBuffers::default(),
             stats: CoreStats::default(),
             wavefront: true,
         }
@@ -549,7 +552,15 @@ impl RenderCore for CpuCore {
             .expect("made by pool()")
             .1;
         let traced = pool.install(|| {
-            render::render_pass(world, &view, settings, self.wavefront, frame, progress)
+            render::render_pass(
+                world,
+                &view,
+                settings,
+                self.wavefront,
+                frame,
+                progress,
+                &mut self.workers,
+            )
         });
         self.stats = CoreStats {
             rays: traced.rays,

@@ -11,6 +11,7 @@ use crate::world::World;
 use prism_core::{FrameBuffer, RenderProgress, RenderSettings, View};
 use prism_math::{Ray, Rgb, Vec2, Vec3};
 use rayon::prelude::*;
+use std::sync::{Mutex, MutexGuard};
 
 /// Rows per band, the unit of parallel work (and of progress). Two rows of an 800-pixel
 /// image make 256 bands per frame: fine enough that both threads stay busy to the end, large
@@ -35,8 +36,10 @@ pub fn render_pass(
     wavefront: bool,
     frame: &mut FrameBuffer,
     progress: &dyn RenderProgress,
+    workers: &mut WorkerBuffers,
 ) -> TraceStats {
     let (width, height) = (frame.width(), frame.height());
+    let workers = workers.for_threads(rayon::current_num_threads());
     let camera = Camera::new(view, width, height).with_motion(world.camera_motion.clone());
     let first_sample = frame.samples_per_pixel() as u64;
     progress.begin(height.div_ceil(BAND_ROWS) as u64);
@@ -55,7 +58,13 @@ pub fn render_pass(
     let total = frame_sums
         .par_chunks_mut(band_pixels)
         .enumerate()
-        .map_init(WaveBuffers::default, |buffers, (band, sums)| {
+        // Every band its own piece of work: otherwise rayon hands out runs of bands that,
+        // once begun, cannot be stolen, and on two threads one ran out of work ~3 ms before
+        // the other finished (a tenth of a viewer frame).
+        .with_max_len(1)
+        .map(|(band, sums)| {
+            let mut buffers = workers.of_current_thread();
+            let buffers = &mut *buffers;
             let mut stats = TraceStats::default();
             let y0 = band as u32 * BAND_ROWS;
             for (row, line) in sums.chunks_mut(width as usize).enumerate() {
@@ -113,6 +122,38 @@ const RAY_BATCH: usize = 16;
 /// Pixels per batch of the breadth-first Whitted trace ([`Wavefront`]): a batch's camera rays
 /// are traced level by level together, so that each level's queries take many rays at once.
 pub const WAVE_BATCH: usize = 256;
+
+/// The buffers of a render's workers, one set per thread of the pool, kept from pass to pass
+/// (by the render core): the breadth-first trace's buffers grow to what a batch needs once,
+/// instead of once per piece of work that rayon splits off (`map_init`: 14 times a frame on
+/// two threads), each growth a run of allocations and page faults. What a buffer holds
+/// between batches is never read, so the image does not depend on which set a band gets.
+#[derive(Default)]
+pub struct WorkerBuffers {
+    slots: Vec<Mutex<WaveBuffers>>,
+}
+
+impl WorkerBuffers {
+    /// At least `threads` sets (grown, never shrunk: a core keeps pools of several sizes).
+    fn for_threads(&mut self, threads: usize) -> &Self {
+        let threads = threads.max(1);
+        if self.slots.len() < threads {
+            self.slots.resize_with(threads, Mutex::default);
+        }
+        self
+    }
+
+    /// The set of the current rayon thread (the first outside a pool). Locked per band:
+    /// nothing in a band waits on other rayon work, so a thread never asks for its set while
+    /// it holds it, and no two threads share an index, so the lock is never contended.
+    fn of_current_thread(&self) -> MutexGuard<'_, WaveBuffers> {
+        let index = rayon::current_thread_index().unwrap_or(0) % self.slots.len();
+        // A panic in another band poisons nothing we read: the buffers are scratch.
+        self.slots[index]
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
 
 /// What a worker keeps from batch to batch of the breadth-first trace: its buffers, the
 /// batch's camera rays, their values and the pixels' sums of samples.

@@ -297,6 +297,18 @@ fn image_is_identical_for_any_thread_count() {
     assert_eq!(one, three);
 }
 
+/// The workers' buffers a core keeps from pass to pass (filled by earlier passes of other
+/// sizes, sample counts and thread counts) change nothing: a later pass equals a fresh core's.
+#[test]
+fn kept_worker_buffers_change_nothing() {
+    let mut kept = glass_and_mirror_core();
+    render(&mut kept, 301, 7, 3, 2);
+    render(&mut kept, 13, 29, 1, 3);
+    let again = render(&mut kept, 67, 41, 2, 2);
+    let fresh = render(&mut glass_and_mirror_core(), 67, 41, 2, 2);
+    assert_eq!(again, fresh);
+}
+
 /// A pass into a cleared frame buffer (its sums left stale, overwritten by the pass) gives the
 /// same sums bit for bit as one into a new buffer, for each way a pass writes its pixels.
 #[test]
