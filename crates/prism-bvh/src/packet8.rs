@@ -883,7 +883,7 @@ mod tests {
     use super::*;
     use crate::raybox::RayBox;
     use crate::{RayQuery, TriangleBvh8};
-    use proptest::prelude::{ProptestConfig, prop_assert_eq, proptest};
+    use proptest::prelude::{ProptestConfig, prop_assert, prop_assert_eq, proptest};
 
     proptest! {
         #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
@@ -893,7 +893,9 @@ mod tests {
         /// axis or nearly so: the per-ray leaf test (`rays_entering`) is the one-ray box test
         /// (`RayBox::hit_box`) for every traced ray, lane and node of the tree, and the packet
         /// queries answer as the one-ray queries (same `t`, triangle, barycentrics; same
-        /// occlusion), including for the axis-parallel rays, which no packet traces.
+        /// occlusion), including for the axis-parallel rays, which no packet traces — except
+        /// where the triangle test itself reports a hit within rounding of the ray's origin
+        /// (`hit_at_its_origin`), which the box tests may reach or not (soaked at 20 000 cases).
         #[test]
         fn box_planes_far_from_zero(seed in proptest::prelude::any::<u64>(), scale in 0i32..7, dirs in 0usize..4) {
             if !std::arch::is_x86_feature_detected!("avx2") {
@@ -966,11 +968,35 @@ mod tests {
             let mut hits = [None; PACKET];
             bvh.closest_hit_packet(&rays, &mut hits);
             let occluded = bvh.any_hit_packet(&rays);
+            // A ray that starts within rounding of a triangle's plane and leaves it may be
+            // given a hit at a tiny `t` by the watertight test (its `t` is not exact: seed
+            // 9715570602886460660 gave t = 6.4e-9 for a ray one ulp above a face, moving
+            // away), and whether a query reaches that triangle depends on its box test (the
+            // FMA form is conservative by a few ulps, the packets' and the subtract form are
+            // not). Only there may the answers differ.
             for (i, (ray, got)) in rays.iter().zip(hits).enumerate() {
-                prop_assert_eq!(got, bvh.closest_hit(ray), "ray {}", i);
-                prop_assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {}", i);
+                let (one, blocked) = (bvh.closest_hit(ray), bvh.any_hit(ray));
+                if got != one || (occluded >> i & 1 == 1) != blocked {
+                    prop_assert!(
+                        hit_at_its_origin(&tris, ray),
+                        "ray {}: packet {:?} / {}, one ray {:?} / {}",
+                        i, got, occluded >> i & 1 == 1, one, blocked
+                    );
+                }
             }
         }
+    }
+
+    /// Whether the triangle test reports a hit of `ray` closer to its origin than sixteen ulps
+    /// of the origin's largest coordinate: a hit within the rounding of the origin itself.
+    fn hit_at_its_origin(tris: &[[Vec3; 3]], ray: &Ray) -> bool {
+        let prepared = crate::triangle::WatertightRay::new(ray);
+        let m = ray.origin.abs().max_element();
+        let ulp = f32::from_bits(m.to_bits() + 1) - m;
+        tris.iter().any(|t| {
+            crate::triangle::intersect_triangle(&prepared, ray.t_max, t[0], t[1], t[2])
+                .is_some_and(|h| h.t * ray.dir.length() <= 16.0 * ulp)
+        })
     }
 
     /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
