@@ -251,7 +251,10 @@ impl CpuCore {
                 blend: self.blend.clone(),
                 see_through: see_through::any_see_through(&self.materials, &self.blend),
                 point_emitters,
+                plain_triangles: Vec::new(),
             });
+            let world = self.world.as_mut().expect("assembled above");
+            world.plain_triangles = world.plain_triangles_of();
         }
         Ok(self.world.as_ref().expect("assembled above"))
     }

@@ -38,6 +38,31 @@ pub struct TriShading {
     pub cross: Vec3,
 }
 
+/// A triangle whose hits need nothing but its world-space vertices and normals: of a still
+/// instance placed without a transform, under a material that reads no surface coordinates
+/// and has no normal map ([`World::plain_triangles`]). Its hit's surface is computed from
+/// this one record, with the same operations on the same values as the general case
+/// (whose vertices and normals are the object-space ones, here the world-space ones), so
+/// with the same bits; built once with the world, so that a hit skips the lookups of
+/// instance, mesh and shading records and the per-material and per-instance tests.
+#[derive(Clone, Copy, Debug)]
+pub struct PlainTri {
+    /// The vertices (object space = world space).
+    pub vertices: [Vec3; 3],
+    /// Unit shading normals at the vertices ([`TriShading::normals`]).
+    pub normals: [Vec3; 3],
+    /// [`TriShading::unit_normal`].
+    pub unit_normal: Vec3,
+    /// Material index; [`PlainTri::NOT_PLAIN`] for a triangle that is not plain.
+    pub material: u32,
+}
+
+impl PlainTri {
+    /// The material index that marks a triangle as not plain: its hits take the general
+    /// case.
+    pub const NOT_PLAIN: u32 = u32::MAX;
+}
+
 /// The surface at a hit, computed once for the winning primitive (shading phase).
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceHit {
@@ -196,6 +221,10 @@ pub struct World {
     /// texture, no normal map: [`World::uv_unread_of`]), so that [`World::surface`] leaves
     /// them zero; materials past its end (all, when it is empty) get them computed.
     pub uv_unread: Vec<bool>,
+    /// Per triangle primitive up to the last plain one ([`World::plain_triangles_of`]), its
+    /// [`PlainTri`] (marked [`PlainTri::NOT_PLAIN`] where it is not one); empty when none
+    /// is, or where it was not built (then every hit takes the general case).
+    pub plain_triangles: Vec<PlainTri>,
 }
 
 impl World {
@@ -257,6 +286,50 @@ impl World {
             .collect()
     }
 
+    /// [`World::plain_triangles`] of this world (of its acceleration structure, instances,
+    /// meshes' shading data, normal maps and [`World::uv_unread`]): 88 bytes per triangle
+    /// primitive up to the last plain one.
+    pub fn plain_triangles_of(&self) -> Vec<PlainTri> {
+        let not_plain = PlainTri {
+            vertices: [Vec3::ZERO; 3],
+            normals: [Vec3::ZERO; 3],
+            unit_normal: Vec3::ZERO,
+            material: PlainTri::NOT_PLAIN,
+        };
+        let mut table: Vec<PlainTri> = (0..self.accel.triangle_count())
+            .map(|prim| {
+                let (instance, local) = self.accel.locate_triangle(prim);
+                let inst = &self.instances[instance];
+                let still = !self.accel.moves() || self.accel.instance_motion(instance).is_none();
+                let sh = &self.mesh_shading[inst.mesh as usize][local as usize];
+                let normal_map = self
+                    .normal_maps
+                    .get(sh.material as usize)
+                    .is_some_and(Option::is_some);
+                if !still
+                    || inst.world_from_object.is_some()
+                    || normal_map
+                    || self.reads_uv(sh.material)
+                {
+                    return not_plain;
+                }
+                PlainTri {
+                    vertices: self.accel.instance_mesh(instance).triangles[local as usize],
+                    normals: sh.normals,
+                    unit_normal: sh.unit_normal,
+                    material: sh.material,
+                }
+            })
+            .collect();
+        let plain = table
+            .iter()
+            .rposition(|t| t.material != PlainTri::NOT_PLAIN)
+            .map_or(0, |last| last + 1);
+        table.truncate(plain);
+        table.shrink_to_fit();
+        table
+    }
+
     /// Whether the hits of material `material` need their surface coordinates (an unknown
     /// index, or a world without [`World::uv_unread`], does).
     #[inline(always)]
@@ -306,86 +379,125 @@ impl World {
     /// and read back by the shading code at once.
     #[inline(always)]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
-        if hit.prim < self.accel.triangle_count() {
-            let (instance, local) = self.accel.locate_triangle(hit.prim);
-            let [v0, v1, v2] = self.accel.instance_mesh(instance).triangles[local as usize];
-            let inst = &self.instances[instance];
-            let sh = &self.mesh_shading[inst.mesh as usize][local as usize];
+        match self.exact_surface(ray, hit) {
+            Some(surf) => surf,
+            None => self.triangle_surface(ray, hit),
+        }
+    }
+
+    /// [`World::surface`] where its point is known exact (`p_error` zero, so
+    /// [`SurfaceHit::p_exact`]): the hits of plain triangles ([`World::plain_triangles`]) and
+    /// of shapes; `None` for the other triangles' ([`World::triangle_surface`]). A caller that
+    /// shades the two apart lets the compiler drop the tests of `p_error` from the first.
+    #[inline(always)]
+    pub fn exact_surface(&self, ray: &Ray, hit: &Hit) -> Option<SurfaceHit> {
+        if let Some(t) = self.plain_triangles.get(hit.prim as usize)
+            && t.material != PlainTri::NOT_PLAIN
+        {
+            // The general case's operations, in its order, on the same values.
+            let [v0, v1, v2] = t.vertices;
+            let [n0, n1, n2] = t.normals;
             let b0 = 1.0 - hit.b1 - hit.b2;
-            // Barycentric interpolation is more accurate than origin + t·dir
-            // (Wächter & Binder, RTG ch. 6, section 6.2.2).
             let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
-            let uv = if self.reads_uv(sh.material) {
-                b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
-            } else {
-                Vec2::ZERO
-            };
-            let (p, ng, ns, p_error) = match (
-                self.accel
-                    .moves()
-                    .then(|| self.accel.instance_motion(instance))
-                    .flatten(),
-                &inst.world_from_object,
-            ) {
-                // A moving instance is where its keys put it at the ray's instant.
-                (Some(motion), _) => {
-                    let m = motion.at(ray.time).matrix();
-                    let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
-                    (
-                        m.transform_point3(p),
-                        (normal_from_object * sh.cross).normalize_or_zero(),
-                        normal_from_object * ns,
-                        transformed_point_error(&m, p),
-                    )
-                }
-                // World space: the normal computed once per triangle (`face_normal`).
-                (None, None) => (p, sh.unit_normal, ns, Vec3::ZERO),
-                (None, Some(m)) => (
-                    m.transform_point3(p),
-                    (inst.normal_from_object * sh.cross).normalize_or_zero(),
-                    inst.normal_from_object * ns,
-                    transformed_point_error(m, p),
-                ),
-            };
+            let ns = b0 * n0 + hit.b1 * n1 + hit.b2 * n2;
+            let ng = t.unit_normal;
             let ns = normalize_or(ns, ng);
             let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
-            let ns = match self.normal_maps.get(sh.material as usize) {
-                Some(Some(map)) => crate::normal_map::perturb(
-                    map,
-                    &self.textures,
-                    ns,
-                    ng,
-                    inst.tangent_to_world(sh.tangent_at(b0, hit.b1, hit.b2)),
-                    uv,
-                ),
-                _ => ns,
-            };
-            SurfaceHit {
+            return Some(SurfaceHit {
                 p,
                 ng,
                 ns,
-                uv,
-                material: sh.material,
-                p_error,
-            }
-        } else {
-            let index = (hit.prim - self.accel.triangle_count()) as usize;
-            let s = &self.shapes[index];
-            let with_uv = self.reads_uv(s.material);
-            let surf = if self.accel.moves() {
-                shape::surface_with(&self.accel.shape_at(index, ray.time), ray, hit.t, with_uv)
-            } else {
-                shape::surface_with(&s.geometry, ray, hit.t, with_uv)
-            };
-            SurfaceHit {
-                p: surf.p,
-                ng: surf.n,
-                ns: surf.n,
-                uv: surf.uv,
-                material: s.material,
+                uv: Vec2::ZERO,
+                material: t.material,
                 p_error: Vec3::ZERO,
+            });
+        }
+        if hit.prim < self.accel.triangle_count() {
+            return None;
+        }
+        let index = (hit.prim - self.accel.triangle_count()) as usize;
+        let s = &self.shapes[index];
+        let with_uv = self.reads_uv(s.material);
+        let surf = if self.accel.moves() {
+            shape::surface_with(&self.accel.shape_at(index, ray.time), ray, hit.t, with_uv)
+        } else {
+            shape::surface_with(&s.geometry, ray, hit.t, with_uv)
+        };
+        Some(SurfaceHit {
+            p: surf.p,
+            ng: surf.n,
+            ns: surf.n,
+            uv: surf.uv,
+            material: s.material,
+            p_error: Vec3::ZERO,
+        })
+    }
+
+    /// [`World::surface`] of a triangle's hit (`hit.prim` below the triangle count), through
+    /// its instance and mesh records: every case, plain triangles included.
+    #[inline(always)]
+    pub fn triangle_surface(&self, ray: &Ray, hit: &Hit) -> SurfaceHit {
+        let (instance, local) = self.accel.locate_triangle(hit.prim);
+        let [v0, v1, v2] = self.accel.instance_mesh(instance).triangles[local as usize];
+        let inst = &self.instances[instance];
+        let sh = &self.mesh_shading[inst.mesh as usize][local as usize];
+        let b0 = 1.0 - hit.b1 - hit.b2;
+        // Barycentric interpolation is more accurate than origin + t·dir
+        // (Wächter & Binder, RTG ch. 6, section 6.2.2).
+        let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
+        let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
+        let uv = if self.reads_uv(sh.material) {
+            b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
+        } else {
+            Vec2::ZERO
+        };
+        let (p, ng, ns, p_error) = match (
+            self.accel
+                .moves()
+                .then(|| self.accel.instance_motion(instance))
+                .flatten(),
+            &inst.world_from_object,
+        ) {
+            // A moving instance is where its keys put it at the ray's instant.
+            (Some(motion), _) => {
+                let m = motion.at(ray.time).matrix();
+                let normal_from_object = Mat3::from_mat4(m).inverse().transpose();
+                (
+                    m.transform_point3(p),
+                    (normal_from_object * sh.cross).normalize_or_zero(),
+                    normal_from_object * ns,
+                    transformed_point_error(&m, p),
+                )
             }
+            // World space: the normal computed once per triangle (`face_normal`).
+            (None, None) => (p, sh.unit_normal, ns, Vec3::ZERO),
+            (None, Some(m)) => (
+                m.transform_point3(p),
+                (inst.normal_from_object * sh.cross).normalize_or_zero(),
+                inst.normal_from_object * ns,
+                transformed_point_error(m, p),
+            ),
+        };
+        let ns = normalize_or(ns, ng);
+        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        let ns = match self.normal_maps.get(sh.material as usize) {
+            Some(Some(map)) => crate::normal_map::perturb(
+                map,
+                &self.textures,
+                ns,
+                ng,
+                inst.tangent_to_world(sh.tangent_at(b0, hit.b1, hit.b2)),
+                uv,
+            ),
+            _ => ns,
+        };
+        SurfaceHit {
+            p,
+            ng,
+            ns,
+            uv,
+            material: sh.material,
+            p_error,
         }
     }
 }
@@ -674,5 +786,138 @@ mod tests {
                 "material {material}"
             );
         }
+    }
+    /// A plain triangle's hit (from [`World::plain_triangles`]) is the general case's bit for
+    /// bit; only still, untransformed triangles under materials that read no uv and have no
+    /// normal map are plain.
+    #[test]
+    fn plain_triangles_shade_as_the_general_case() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let textured = Albedo::Texture {
+            texture: 0,
+            factor: Rgb::WHITE,
+            uv_transform: UvTransform::IDENTITY,
+            alpha: None,
+        };
+        let plain = Material::Diffuse {
+            albedo: Albedo::Constant(Rgb::splat(0.5)),
+        };
+        let materials = vec![plain, Material::Diffuse { albedo: textured }, plain];
+        let normal_maps = [
+            None,
+            None,
+            Some(NormalMap {
+                texture: 0,
+                scale: 1.0,
+                uv_transform: UvTransform::IDENTITY,
+            }),
+        ];
+        // Triangles side by side along x, with vertex normals bent, zero (the fallback) or
+        // turned against the face (the flip), under the three materials in turn.
+        let mut positions = Vec::new();
+        let mut tris = Vec::new();
+        for i in 0..12 {
+            let x = 3.0 * i as f32 - 10.0;
+            let p = [
+                Vec3::new(x, 0.1 * next(), 0.5),
+                Vec3::new(x + 2.0, 0.3 * next(), 0.2),
+                Vec3::new(x + 0.5 * next(), 0.2, -2.0),
+            ];
+            let bent = |_| [next() - 0.5, 1.0, next() - 0.5];
+            let normals = match i % 4 {
+                0 => std::array::from_fn(bent),
+                1 => [[0.0; 3]; 3],
+                2 => [[0.0, -1.0, 0.0], [0.1, -1.0, 0.0], [0.0, -1.0, 0.3]],
+                _ => [[0.0, 1.0, 0.0]; 3],
+            };
+            positions.push(p);
+            tris.push(CoreTri {
+                normals,
+                uvs: [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+                material: (i % 3) as u32,
+                tangents: [[0.0; 4]; 3],
+            });
+        }
+        let shading: Vec<TriShading> = tris
+            .iter()
+            .zip(&positions)
+            .map(|(t, &p)| tri_shading(t, p))
+            .collect();
+        let mesh = Arc::new(crate::accel::MeshAccel::build(positions).unwrap());
+        let moved = Mat4::from_translation(Vec3::new(0.25, 5.0, -0.5));
+        let placed = [
+            (Arc::clone(&mesh), Mat4::IDENTITY),
+            (Arc::clone(&mesh), moved),
+        ];
+        let mut world = World {
+            accel: SceneAccel::build(&placed, vec![]).unwrap(),
+            instances: vec![
+                InstanceShading {
+                    mesh: 0,
+                    world_from_object: None,
+                    normal_from_object: Mat3::IDENTITY,
+                },
+                InstanceShading {
+                    mesh: 0,
+                    world_from_object: Some(moved),
+                    normal_from_object: Mat3::IDENTITY,
+                },
+            ],
+            mesh_shading: vec![Arc::new(shading)],
+            uv_unread: World::uv_unread_of(&materials, &[], &normal_maps),
+            normal_maps: normal_maps.to_vec(),
+            materials,
+            ..World::default()
+        };
+        let table = world.plain_triangles_of();
+        // Only the first instance's triangles under material 0 (every third) are plain: the
+        // table ends with the last of them.
+        assert_eq!(table.len(), 10);
+        for (prim, t) in table.iter().enumerate() {
+            let expect = if prim % 3 == 0 {
+                0
+            } else {
+                PlainTri::NOT_PLAIN
+            };
+            assert_eq!(t.material, expect, "triangle {prim}");
+        }
+        let full = world.clone();
+        world.plain_triangles = table;
+        let (mut hits, mut plain_hits) = (0, 0);
+        for i in 0..4000 {
+            let (x, z) = (40.0 * next() - 20.0, 3.0 * next() - 2.5);
+            // From above both instances, between them, and from below.
+            let (y, down) = [(9.0, -1.0), (2.5, -1.0), (-3.0, 1.0)][i % 3];
+            let origin = Vec3::new(x, y, z);
+            let dir = Vec3::new(next() - 0.5, down, next() - 0.5);
+            let ray = Ray::new(origin, dir.normalize());
+            let Some(hit) = full.accel.closest_hit(&ray) else {
+                continue;
+            };
+            hits += 1;
+            if hit.prim < world.accel.triangle_count() && world.exact_surface(&ray, &hit).is_some()
+            {
+                plain_hits += 1;
+            }
+            let (a, b) = (world.surface(&ray, &hit), full.surface(&ray, &hit));
+            let bits = |s: &SurfaceHit| {
+                (
+                    [s.p, s.ng, s.ns, s.p_error].map(|v| v.to_array().map(f32::to_bits)),
+                    s.uv.to_array().map(f32::to_bits),
+                    s.material,
+                )
+            };
+            assert_eq!(bits(&a), bits(&b), "{ray:?} {hit:?}");
+        }
+        assert!(
+            hits > 500 && plain_hits > 100,
+            "{hits} hits, {plain_hits} plain"
+        );
     }
 }

@@ -568,14 +568,48 @@ impl Wavefront {
         stats: &mut TraceStats,
     ) {
         let world = whitted.world;
-        let medium = traced.medium;
-        let transmittance = medium.map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
+        let transmittance = traced
+            .medium
+            .map_or(Rgb::WHITE, |sigma| beer_transmittance(sigma, hit.t));
+        node.transmittance = transmittance;
         let weight = traced.weight * transmittance;
-        let surf = world.surface(ray, hit);
+        // The material's shading compiled twice: for the points known exact (plain triangles
+        // and shapes), where the tests of `p_error` fold away, and for the other triangles'.
+        match world.exact_surface(ray, hit) {
+            Some(surf) => self.shade_surface(
+                whitted, ray, &surf, traced, weight, depth, index, node, stats,
+            ),
+            None => {
+                let surf = world.triangle_surface(ray, hit);
+                self.shade_surface(
+                    whitted, ray, &surf, traced, weight, depth, index, node, stats,
+                )
+            }
+        }
+    }
+
+    /// The rest of [`Wavefront::shade`] at the surface `surf` of the hit, `weight` the ray's
+    /// path weight after its medium's transmittance (already in `node`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn shade_surface(
+        &mut self,
+        whitted: &Whitted,
+        ray: &Ray,
+        surf: &SurfaceHit,
+        traced: &Traced,
+        weight: Rgb,
+        depth: u32,
+        index: u32,
+        node: &mut Node,
+        stats: &mut TraceStats,
+    ) {
+        let world = whitted.world;
+        let medium = traced.medium;
+        let surf = *surf;
         if !world.emission.is_empty() {
             self.emitted[index as usize] = world.emitted(&surf);
         }
-        node.transmittance = transmittance;
         match world.materials[surf.material as usize] {
             Material::Diffuse { albedo } => {
                 let rho = world.albedo(&albedo, &surf);
