@@ -57,8 +57,22 @@ pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
 
 /// Beer–Lambert attenuation over `distance` through a medium of absorption coefficient
 /// `sigma_a` (per channel): `I(d) = I(0)·exp(−σa·d)` (the lecture, slide 26).
+/// A clear medium (every coefficient ±0, a glass without absorption) is told by one test of
+/// the coefficients' bits, white at once: the same bits as the per-channel test, which takes
+/// three float comparisons of two branches each (tested).
 #[inline]
 pub fn beer_transmittance(sigma_a: Rgb, distance: f32) -> Rgb {
+    let bits = sigma_a.r.to_bits() | sigma_a.g.to_bits() | sigma_a.b.to_bits();
+    if bits & 0x7FFF_FFFF == 0 {
+        return Rgb::WHITE;
+    }
+    beer_per_channel(sigma_a, distance)
+}
+
+/// [`beer_transmittance`] channel by channel: 1 where the coefficient is zero (so that an
+/// infinite distance gives 1, not NaN), else `exp(−σa·d)`.
+#[inline]
+fn beer_per_channel(sigma_a: Rgb, distance: f32) -> Rgb {
     sigma_a.map(|s| if s == 0.0 { 1.0 } else { (-s * distance).exp() })
 }
 
@@ -181,6 +195,35 @@ mod tests {
             }
             let fr = fresnel_dielectric(-d.dot(n), eta);
             prop_assert!((0.0..=1.0).contains(&fr));
+        }
+    }
+
+    /// A coefficient: zero of either sign, tiny, ordinary, huge, infinite or NaN.
+    fn coefficient() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(0.0f32),
+            Just(-0.0f32),
+            Just(f32::INFINITY),
+            Just(f32::NAN),
+            Just(f32::MIN_POSITIVE),
+            0.0f32..1e-30,
+            0.0f32..5.0,
+            -1.0f32..1.0,
+            1e30f32..3e38,
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2048))]
+        /// The clear-medium test gives the per-channel transmittance bit for bit.
+        #[test]
+        fn clear_media_test_is_the_per_channel_one(
+            r in coefficient(), g in coefficient(), b in coefficient(),
+            d in prop_oneof![Just(0.0f32), Just(f32::INFINITY), 0.0f32..100.0],
+        ) {
+            let sigma = Rgb::new(r, g, b);
+            let bits = |c: Rgb| c.to_array().map(f32::to_bits);
+            prop_assert_eq!(bits(beer_transmittance(sigma, d)), bits(beer_per_channel(sigma, d)));
         }
     }
 }
