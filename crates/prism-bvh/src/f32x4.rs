@@ -193,9 +193,16 @@ impl Mask4 {
     pub fn and_not(self, b: Self) -> Self {
         sse!(Self(F32x4(_mm_andnot_ps(b.0.0, self.0.0))))
     }
-    /// Per lane, `a` where the mask holds, else `b`.
+    /// Per lane, `a` where the mask holds, else `b`: one `blendvps` where the build has
+    /// SSE4.1 (a mask lane is all ones or all zeros, so its sign bit, which `blendvps`
+    /// reads, picks as the whole lane does), else `(m & a) | (!m & b)`.
     #[inline(always)]
     pub fn select(self, a: F32x4, b: F32x4) -> F32x4 {
+        #[cfg(target_feature = "sse4.1")]
+        // SAFETY: SSE4.1 is enabled for the whole build (the `cfg`), and `blendvps` touches no
+        // memory.
+        return unsafe { F32x4(_mm_blendv_ps(b.0, a.0, self.0.0)) };
+        #[cfg(not(target_feature = "sse4.1"))]
         sse!(
             let m = self.0.0;
             F32x4(_mm_or_ps(_mm_and_ps(m, a.0), _mm_andnot_ps(m, b.0)))
@@ -470,6 +477,28 @@ mod tests {
 
     /// Lane-wise results equal the scalar operations bit for bit, NaN and signed zeros
     /// included where the operation is defined for them.
+    /// `select` takes whole lanes, payloads and signs included, for every mask (the
+    /// `blendvps` form where the build has SSE4.1, else and/and-not/or).
+    #[test]
+    fn select_takes_whole_lanes_for_every_mask() {
+        let a = [f32::NAN, -0.0, 1.0, f32::NEG_INFINITY];
+        let b = [2.0, 0.0, -f32::NAN, 3.0e-39];
+        for bits in 0..16u32 {
+            let picked = Mask4::from_bitmask(bits).select(F32x4::new(a), F32x4::new(b));
+            let want: [u32; 4] =
+                std::array::from_fn(|i| if bits >> i & 1 != 0 { a[i] } else { b[i] }.to_bits());
+            assert_eq!(picked.to_array().map(f32::to_bits), want, "mask {bits:04b}");
+        }
+        // Masks made by comparisons, as the kernels make them.
+        let x = F32x4::new([1.0, f32::NAN, -3.0, 0.0]);
+        let m = x.gt(F32x4::splat(0.0)).or(x.eq(F32x4::splat(-0.0)));
+        let picked = m.select(F32x4::new(a), F32x4::new(b)).to_array();
+        assert_eq!(
+            picked.map(f32::to_bits),
+            [a[0], b[1], b[2], a[3]].map(f32::to_bits)
+        );
+    }
+
     #[test]
     fn lanes_compute_what_scalars_compute() {
         let xs = [1.5f32, -0.0, 3.0e-39, -7.25];
