@@ -607,7 +607,10 @@ mod tests {
                     ..RenderSettings::default()
                 };
                 for sample in [0u64, 1, 9] {
-                    for (x0, y, n) in [(0, 0, 1), (0, 5, 8), (3, 22, 19), (29, 11, 8), (30, 7, 7)] {
+                    // Columns past 2²⁴ and 2³¹ too (beyond the image: plain numbers).
+                    let far = [((1 << 24) - 12, 2, 19), (3_000_000_000, 1, 19)];
+                    let near = [(0, 0, 1), (0, 5, 8), (3, 22, 19), (29, 11, 8), (30, 7, 7)];
+                    for (x0, y, n) in near.into_iter().chain(far) {
                         let batch = Batch {
                             x0,
                             y,

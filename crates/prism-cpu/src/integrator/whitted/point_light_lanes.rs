@@ -68,35 +68,51 @@ impl PointLight4 {
     }
 }
 
-/// For each of the four `points`, what `sample_light(Light::Point { position, intensity }, p)`
-/// and then [`shadow_ray`] give, bit for bit: `to = L − p`, `d² = to·to` (none at `d² = 0`),
-/// `d = √d²`, `wi = to/d`, `E = I/d²`; `cos = ns·wi`, skipped when `cos ≤ 0` or `ng·wi ≤ 0`;
-/// the segment from the origin to `p + d·wi` (an unbounded ray along `wi` where `d` is not
-/// finite); `E · cos`. `lit` finds a point in a `T`. Pad a short group with copies of a point
-/// and ignore its lanes.
-#[inline(always)]
-pub(super) fn point_light4<T>(
-    position: Vec3,
-    intensity: Rgb,
-    points: &[T; 4],
-    lit: impl Fn(&T) -> &LitPoint,
-) -> PointLight4 {
-    // Each point's twelve coordinates as three rows of four (p, origin, ng, ns in C
-    // layout), the four points' rows transposed into lanes.
-    let rows = |r: usize| {
-        let row = |pt: &LitPoint| match r {
-            0 => [pt.p.x, pt.p.y, pt.p.z, pt.origin.x],
-            1 => [pt.origin.y, pt.origin.z, pt.ng.x, pt.ng.y],
-            _ => [pt.ng.z, pt.ns.x, pt.ns.y, pt.ns.z],
+/// Four diffuse points in lanes, as [`point_light4`] reads them: made once per group of
+/// points and level, read by every point light (whole vectors, no gather per light).
+#[derive(Clone, Copy)]
+pub(super) struct LitPoints4 {
+    p: Vec3x4,
+    origin: Vec3x4,
+    ng: Vec3x4,
+    ns: Vec3x4,
+}
+
+impl LitPoints4 {
+    /// The four `points`' lanes; `lit` finds a point in a `T`. Pad a short group with copies
+    /// of a point and ignore its lanes.
+    #[inline(always)]
+    pub fn load<T>(points: &[T; 4], lit: impl Fn(&T) -> &LitPoint) -> Self {
+        // Each point's twelve coordinates as three rows of four (p, origin, ng, ns in C
+        // layout), the four points' rows transposed into lanes.
+        let rows = |r: usize| {
+            let row = |pt: &LitPoint| match r {
+                0 => [pt.p.x, pt.p.y, pt.p.z, pt.origin.x],
+                1 => [pt.origin.y, pt.origin.z, pt.ng.x, pt.ng.y],
+                _ => [pt.ng.z, pt.ns.x, pt.ns.y, pt.ns.z],
+            };
+            F32x4::transpose(std::array::from_fn(|k| F32x4::new(row(lit(&points[k])))))
         };
-        F32x4::transpose(std::array::from_fn(|k| F32x4::new(row(lit(&points[k])))))
-    };
-    let ([px, py, pz, ox], [oy, oz, ngx, ngy], [ngz, nsx, nsy, nsz]) = (rows(0), rows(1), rows(2));
-    let p = Vec3x4 {
-        x: px,
-        y: py,
-        z: pz,
-    };
+        let ([px, py, pz, ox], [oy, oz, ngx, ngy], [ngz, nsx, nsy, nsz]) =
+            (rows(0), rows(1), rows(2));
+        let v = |x, y, z| Vec3x4 { x, y, z };
+        Self {
+            p: v(px, py, pz),
+            origin: v(ox, oy, oz),
+            ng: v(ngx, ngy, ngz),
+            ns: v(nsx, nsy, nsz),
+        }
+    }
+}
+
+/// For each of the four points `points`, what `sample_light(Light::Point { position,
+/// intensity }, p)` and then [`shadow_ray`] give, bit for bit: `to = L − p`, `d² = to·to`
+/// (none at `d² = 0`), `d = √d²`, `wi = to/d`, `E = I/d²`; `cos = ns·wi`, skipped when
+/// `cos ≤ 0` or `ng·wi ≤ 0`; the segment from the origin to `p + d·wi` (an unbounded ray
+/// along `wi` where `d` is not finite); `E · cos`.
+#[inline(always)]
+pub(super) fn point_light4(position: Vec3, intensity: Rgb, points: &LitPoints4) -> PointLight4 {
+    let p = points.p;
     let to = Vec3x4 {
         x: F32x4::splat(position.x) - p.x,
         y: F32x4::splat(position.y) - p.y,
@@ -105,27 +121,13 @@ pub(super) fn point_light4<T>(
     let d2 = to.dot(to);
     let distance = d2.sqrt();
     let wi = to.div(distance);
-    let cos = Vec3x4 {
-        x: nsx,
-        y: nsy,
-        z: nsz,
-    }
-    .dot(wi);
-    let cos_g = Vec3x4 {
-        x: ngx,
-        y: ngy,
-        z: ngz,
-    }
-    .dot(wi);
+    let cos = points.ns.dot(wi);
+    let cos_g = points.ng.dot(wi);
     let zero = F32x4::splat(0.0);
     // `d2 == 0`, `cos <= 0`, `ng·wi <= 0` (each false on NaN, as the scalar tests).
     let unlit = d2.eq(zero).or(zero.ge(cos)).or(zero.ge(cos_g));
     let lit_lanes = !unlit.bitmask() & 0xF;
-    let origin = Vec3x4 {
-        x: ox,
-        y: oy,
-        z: oz,
-    };
+    let origin = points.origin;
     // `p + d·wi − origin`, then its length and direction.
     let seg = Vec3x4 {
         x: p.x + distance * wi.x - origin.x,
@@ -181,7 +183,7 @@ mod tests {
         let mut lit_count = 0;
         for group in points.chunks(4) {
             let padded: [LitPoint; 4] = std::array::from_fn(|i| group[i.min(group.len() - 1)]);
-            let lanes = point_light4(position, intensity, &padded, |pt| pt);
+            let lanes = point_light4(position, intensity, &LitPoints4::load(&padded, |pt| pt));
             for (i, pt) in group.iter().enumerate() {
                 let want = scalar(position, intensity, pt);
                 assert_eq!(lanes.lit & (1 << i) != 0, want.is_some(), "{pt:?}");

@@ -38,7 +38,7 @@
 #[cfg(target_arch = "x86_64")]
 use super::dielectric_lanes::split4_avx2;
 use super::dielectric_lanes::{DielectricHit, DielectricHits4, Splits4, below_min_weight, split4};
-use super::point_light_lanes::{LitPoint, point_light4, shadow_ray};
+use super::point_light_lanes::{LitPoint, LitPoints4, point_light4, shadow_ray};
 use super::vec3x4::Vec3x4;
 use super::{Medium, Whitted, spawn};
 use crate::accel::Hit;
@@ -49,7 +49,7 @@ use crate::optics::{beer_transmittance, fresnel_dielectric, reflect, refract};
 use crate::see_through::ShadowRule;
 use crate::world::{SurfaceHit, World};
 use prism_bvh::{F32x4, Mask4};
-use prism_core::{Light, Material, RayKind};
+use prism_core::{Environment, Light, Material, RayKind};
 use prism_math::{Ray, Rgb, Vec3};
 use std::f32::consts::FRAC_1_PI;
 use std::mem::MaybeUninit;
@@ -61,8 +61,11 @@ const NONE: u32 = u32::MAX;
 /// the reflected child, `L(t)` of the transmitted one), each as the recursive trace does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Recipe {
-    /// `a` as it is: a miss's environment radiance, or the recursive trace's answer.
+    /// `a` as it is: the recursive trace's answer.
     Value,
+    /// Already in [`Wavefront`]'s `radiance`: a miss's environment radiance, written there
+    /// when the level is traced (no copy through the node).
+    Written,
     /// Diffuse: `direct`.
     Diffuse,
     /// Mirror: `a · L(r)` (`a` the tint).
@@ -75,7 +78,7 @@ enum Recipe {
     Dielectric { reflect: bool, refract: bool },
 }
 
-/// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] ends with
+/// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] and [`Recipe::Written`] ends with
 /// `e + l` when the world emits (`e` the surface's emission, kept in [`Wavefront`]'s
 /// `emitted`) and then `transmittance · l` ([`Whitted::trace`]).
 ///
@@ -241,7 +244,8 @@ impl Children<'_, '_, '_> {
         let [r_origin, r_dir, t_origin, t_dir] = &lanes.vectors;
         let v = |c: &[[f32; 4]; 3], k: usize| Vec3::new(c[0][k], c[1][k], c[2][k]);
         let rgb = |c: &[[f32; 4]; 3], k: usize| Rgb::new(c[0][k], c[1][k], c[2][k]);
-        for (k, pending) in pending.iter().enumerate() {
+        // `k < 4` known to the compiler: no bounds check on the lanes per child.
+        for (k, pending) in (0..4).zip(pending) {
             let node = &mut nodes[pending.node as usize];
             let bit = 1 << k;
             if reflect & bit != 0 {
@@ -287,6 +291,15 @@ struct ShadowGroup {
 }
 
 impl ShadowGroup {
+    /// A group that casts no ray (what the buffer is first filled with).
+    fn unlit() -> Self {
+        ShadowGroup {
+            irradiance_cos: [F32x4::splat(0.0); 3],
+            first: 0,
+            lit: 0,
+        }
+    }
+
     /// The group's `E · cosθ` where its shadow rays are unblocked (`blocked` the level's
     /// answers, readable for four places from `first`), 0 elsewhere.
     #[inline(always)]
@@ -294,11 +307,13 @@ impl ShadowGroup {
         let mut at = self.first as usize;
         let mut open = 0;
         if self.lit == 0xF {
-            // The common case, four rays in a row: their answers at once.
-            let b = &blocked[at..at + 4];
-            for (k, &b) in b.iter().enumerate() {
-                open |= u32::from(!b) << k;
-            }
+            // The common case, four rays in a row: their answers at once, as the four bytes
+            // (0 or 1) of a `u32` whose bits 0, 8, 16 and 24 the product moves to bits 24 to
+            // 27 (every other partial product lands on a bit of its own below 24, so nothing
+            // carries into them, or at 32 and above, past the `u32`).
+            let b = <&[bool; 4]>::try_from(&blocked[at..at + 4]).expect("four answers");
+            let bytes = u32::from_le_bytes(b.map(u8::from));
+            open = !(bytes.wrapping_mul(0x0102_0408) >> 24) & 0xF;
         } else {
             for k in 0..4 {
                 // Branch-free: a lane that casts no ray reads its neighbour's answer and
@@ -349,11 +364,18 @@ impl Level {
     fn append_in_place<R>(&mut self, write: impl FnOnce(&mut Tail<'_>) -> R) -> R {
         let start = self.rays.len();
         debug_assert_eq!(start, self.traced.len());
+        let (rays, traced) = (
+            self.rays.spare_capacity_mut(),
+            self.traced.spare_capacity_mut(),
+        );
+        // Both spare slices cut to the same length, so that one bounds check per ray covers
+        // both writes.
+        let room = rays.len().min(traced.len());
         let mut tail = Tail {
             start,
             written: 0,
-            rays: self.rays.spare_capacity_mut(),
-            traced: self.traced.spare_capacity_mut(),
+            rays: &mut rays[..room],
+            traced: &mut traced[..room],
         };
         let result = write(&mut tail);
         let end = start + tail.written;
@@ -410,6 +432,8 @@ pub struct Wavefront {
     /// (each light's groups in point order), then point emitter by point emitter.
     shadow_rays: Vec<Ray>,
     shadow_groups: Vec<ShadowGroup>,
+    /// The level's diffuse points in lanes, four to a group, for the point lights.
+    lit_lanes: Vec<LitPoints4>,
     /// The shadow rays' answers (four spare places for [`ShadowGroup::unblocked`]'s reads).
     blocked: Vec<bool>,
     /// What the camera rays carry ([`Traced`]), the same for all; grown, never refilled.
@@ -529,15 +553,25 @@ impl Wavefront {
             // Black for the misses; each hit writes its own.
             self.emitted.resize(start + n, Rgb::BLACK);
         }
+        // A constant environment's radiance read once, not per miss.
+        let sky = match world.environment {
+            Environment::Constant(l) => Some(l),
+            Environment::Map { .. } => None,
+        };
         let rays = rays.iter().zip(traced).zip(hits_n.iter());
+        // Misses write their radiance where the combine leaves it.
+        if self.radiance.len() < start + n {
+            self.radiance.resize(start + n, Rgb::BLACK);
+        }
         for (i, (((ray, traced), hit), node)) in rays.zip(&mut nodes[start..]).enumerate() {
-            node.recipe = Recipe::Value;
-            node.children = [NONE, NONE];
             match hit {
                 None => {
-                    node.a = world.escaped(ray.dir);
+                    node.recipe = Recipe::Written;
+                    self.radiance[start + i] = sky.unwrap_or_else(|| world.escaped(ray.dir));
                 }
                 Some(hit) => {
+                    node.recipe = Recipe::Value;
+                    node.children = [NONE, NONE];
                     let index = (start + i) as u32;
                     self.shade(whitted, ray, hit, traced, depth, index, node, stats);
                 }
@@ -837,33 +871,46 @@ impl Wavefront {
         if count == 0 {
             return;
         }
-        self.shadow_groups.clear();
         // At most one shadow ray per point and light or point emitter, and room for a group's
         // four lane writes past the last.
         let sources = world.lights.len() + world.point_emitters.len();
+        let groups = count.div_ceil(4);
         let room = count * sources + 4;
         if self.shadow_rays.len() < room {
             self.shadow_rays.resize(room, Ray::new(Vec3::ZERO, Vec3::Z));
         }
-        self.shadow_groups.reserve(count.div_ceil(4) * sources);
+        // Source `s`'s groups at `s · groups ..`, each written below before it is read (not
+        // refilled).
+        if self.shadow_groups.len() < groups * sources {
+            self.shadow_groups
+                .resize_with(groups * sources, ShadowGroup::unlit);
+        }
+        if world
+            .lights
+            .iter()
+            .any(|l| matches!(l, Light::Point { .. }))
+        {
+            self.load_lit_lanes();
+        }
         let mut n = 0;
-        for light in &world.lights {
+        for (source, light) in world.lights.iter().enumerate() {
             if let Light::Point {
                 position,
                 intensity,
             } = *light
             {
-                n = self.point_light_groups(position, intensity, n, stats);
+                n = self.point_light_groups(position, intensity, source * groups, n, stats);
                 continue;
             }
-            n = self.scalar_groups(n, stats, |pt| {
+            n = self.scalar_groups(source * groups, n, stats, |pt| {
                 let ls = sample_light(light, pt.lit.p)?;
                 let (shadow, irradiance_cos) = shadow_ray(&pt.lit, &ls)?;
                 Some((Some(shadow), irradiance_cos))
             });
         }
-        for emitter in &world.point_emitters {
-            n = self.scalar_groups(n, stats, |pt| {
+        for (e, emitter) in world.point_emitters.iter().enumerate() {
+            let source = world.lights.len() + e;
+            n = self.scalar_groups(source * groups, n, stats, |pt| {
                 let pt_lit = &pt.lit;
                 let ls = emitter.sample(pt_lit.p)?;
                 let cos = pt_lit.ns.dot(ls.wi);
@@ -888,30 +935,32 @@ impl Wavefront {
         world
             .accel
             .any_hits(&self.shadow_rays[..n], &mut self.blocked[..n]);
-        let groups = count.div_ceil(4);
         let lights = world.lights.len();
         let zero = F32x4::splat(0.0);
+        // Slices held apart from `self`, so that no write through one reloads the others.
+        let shadow_groups = &self.shadow_groups[..groups * sources];
+        let (blocked, nodes) = (&self.blocked[..], &mut self.nodes[..]);
         for (g, points) in self.points.chunks(4).enumerate() {
             // `E = Σ_lights E·cosθ` in light order, from black, then `+ Σ_emitters` (its own
             // sum from black), as the recursion adds them; an unblocked lane adds 0, which
             // leaves a sum that starts at +0 unchanged.
-            let at = |source: usize| &self.shadow_groups[source * groups + g];
+            let at = |source: usize| &shadow_groups[source * groups + g];
             let mut e = [zero; 3];
             for source in 0..lights {
-                let add = at(source).unblocked(&self.blocked);
+                let add = at(source).unblocked(blocked);
                 e = std::array::from_fn(|c| e[c] + add[c]);
             }
             if sources > lights {
                 let mut emitted = [zero; 3];
                 for source in lights..sources {
-                    let add = at(source).unblocked(&self.blocked);
+                    let add = at(source).unblocked(blocked);
                     emitted = std::array::from_fn(|c| emitted[c] + add[c]);
                 }
                 e = std::array::from_fn(|c| e[c] + emitted[c]);
             }
             let [r, gr, b] = e.map(F32x4::to_array);
             for (k, pt) in points.iter().enumerate() {
-                let direct = &mut self.nodes[pt.node as usize].direct;
+                let direct = &mut nodes[pt.node as usize].direct;
                 // `ρ/π · E`, as `direct_diffuse` computes it.
                 let rho = *direct;
                 *direct = rho * FRAC_1_PI * Rgb::new(r[k], gr[k], b[k]);
@@ -919,17 +968,9 @@ impl Wavefront {
         }
     }
 
-    /// The shadow groups of a point light at `position` of intensity `intensity`
-    /// ([`point_light4`], four points at a time, the last group padded with its last
-    /// point), their rays written from place `n` on; the place after the last.
-    #[inline(always)]
-    fn point_light_groups(
-        &mut self,
-        position: Vec3,
-        intensity: Rgb,
-        mut n: usize,
-        stats: &mut TraceStats,
-    ) -> usize {
+    /// The level's points in lanes for [`point_light4`], four to a group (the last padded
+    /// with its last point), into `self.lit_lanes`.
+    fn load_lit_lanes(&mut self) {
         let count = self.points.len();
         let tail = count % 4;
         let padded: Option<[DiffusePoint; 4]> = (tail > 0)
@@ -938,42 +979,69 @@ impl Wavefront {
             .points
             .chunks_exact(4)
             .map(|g| <&[DiffusePoint; 4]>::try_from(g).unwrap());
-        for (g, group) in groups.chain(padded.as_ref()).enumerate() {
-            let lanes = point_light4(position, intensity, group, |pt| &pt.lit);
+        self.lit_lanes.clear();
+        // Extended from an iterator of known length: one reservation, no check per group.
+        self.lit_lanes.extend(
+            groups
+                .chain(padded.as_ref())
+                .map(|group| LitPoints4::load(group, |pt: &DiffusePoint| &pt.lit)),
+        );
+    }
+
+    /// The shadow groups of a point light at `position` of intensity `intensity`
+    /// ([`point_light4`] on the lanes of `self.lit_lanes`, four points at a time), written
+    /// from group place `base` on, their rays from place `n` on; the place after the last.
+    #[inline(always)]
+    fn point_light_groups(
+        &mut self,
+        position: Vec3,
+        intensity: Rgb,
+        base: usize,
+        mut n: usize,
+        stats: &mut TraceStats,
+    ) -> usize {
+        let count = self.points.len();
+        let tail = count % 4;
+        let mut cast = 0;
+        for (g, points) in self.points.chunks(4).enumerate() {
+            let lanes = point_light4(position, intensity, &self.lit_lanes[g]);
             let mut lit = lanes.lit;
             if 4 * g + 4 > count {
                 lit &= !(u32::MAX << tail);
             }
-            stats.rays.shadow += u64::from(lit.count_ones());
-            self.shadow_groups.push(ShadowGroup {
+            cast += u64::from(lit.count_ones());
+            self.shadow_groups[base + g] = ShadowGroup {
                 irradiance_cos: lanes.irradiance_cos,
                 first: n as u32,
                 lit,
-            });
-            // Every lane written, each lit one after the last (a dark lane's ray is
-            // overwritten by the next or lies past the level's rays).
+            };
+            // Every lane of the group written, each lit one after the last (a dark lane's
+            // ray is overwritten by the next or lies past the level's rays).
             let out = &mut self.shadow_rays[n..n + 4];
             let mut at = 0;
-            for (k, pt) in group.iter().enumerate() {
+            for (k, pt) in points.iter().enumerate() {
                 out[at] = lanes.ray(k, pt.lit.origin, pt.time);
                 at += ((lit >> k) & 1) as usize;
             }
             n += at;
         }
+        stats.rays.shadow += cast;
         n
     }
 
-    /// The shadow groups of a light or point emitter computed point by point: `cast(point)`
-    /// is `None` where the source casts no shadow ray, else the ray (`None` for one counted
-    /// but not traced, which adds nothing) and its `E · cosθ` when unblocked. Its rays are
-    /// written from place `n` on; the place after the last.
+    /// The shadow groups of a light or point emitter computed point by point, written from
+    /// group place `base` on: `cast(point)` is `None` where the source casts no shadow ray,
+    /// else the ray (`None` for one counted but not traced, which adds nothing) and its
+    /// `E · cosθ` when unblocked. Its rays are written from place `n` on; the place after
+    /// the last.
     fn scalar_groups(
         &mut self,
+        base: usize,
         mut n: usize,
         stats: &mut TraceStats,
         cast: impl Fn(&DiffusePoint) -> Option<(Option<Ray>, Rgb)>,
     ) -> usize {
-        for points in self.points.chunks(4) {
+        for (g, points) in self.points.chunks(4).enumerate() {
             let (first, mut lit) = (n, 0);
             let mut irradiance_cos = [[0.0; 4]; 3];
             for (k, pt) in points.iter().enumerate() {
@@ -993,11 +1061,11 @@ impl Wavefront {
                     irradiance_cos[2][k],
                 ] = [e.r, e.g, e.b];
             }
-            self.shadow_groups.push(ShadowGroup {
+            self.shadow_groups[base + g] = ShadowGroup {
                 irradiance_cos: irradiance_cos.map(F32x4::new),
                 first: first as u32,
                 lit,
-            });
+            };
         }
         n
     }
@@ -1017,7 +1085,7 @@ impl Wavefront {
     /// [`Wavefront::combine`], `EMITS` whether the world has emission.
     fn combine_levels<const EMITS: bool>(&mut self) {
         // Not refilled: each entry is written before it is read (a node's children belong to
-        // the level after it, combined first).
+        // the level after it, combined first; a miss's is written when it is traced).
         if self.radiance.len() < self.node_count {
             self.radiance.resize(self.node_count, Rgb::BLACK);
         }
@@ -1038,6 +1106,7 @@ impl Wavefront {
                 .enumerate()
             {
                 let l = match node.recipe {
+                    Recipe::Written => continue,
                     Recipe::Value => {
                         *out = node.a;
                         continue;
@@ -1337,6 +1406,41 @@ mod tests {
             for batch in [1, 5, 6, 256] {
                 let stats = assert_same(&whitted, &rays, batch);
                 assert!(stats.rays.shadow > 0);
+            }
+        }
+    }
+
+    /// A shadow group's unblocked lanes, for every lit mask and every pattern of answers
+    /// around its place: the four-at-once reading of a full group and the lane by lane one
+    /// of the others against the plain walk over its rays.
+    #[test]
+    fn shadow_groups_read_their_own_answers() {
+        let lanes: [F32x4; 3] =
+            std::array::from_fn(|c| F32x4::new(std::array::from_fn(|k| (1 + 4 * c + k) as f32)));
+        for lit in 0..16u32 {
+            for answers in 0..256u32 {
+                let blocked: Vec<bool> = (0..8).map(|i| answers >> i & 1 != 0).collect();
+                for first in [0u32, 1, 3] {
+                    let group = ShadowGroup {
+                        irradiance_cos: lanes,
+                        first,
+                        lit,
+                    };
+                    let got = group.unblocked(&blocked).map(|c| c.to_array());
+                    let mut at = first as usize;
+                    for k in 0..4 {
+                        let open = if lit >> k & 1 != 0 {
+                            at += 1;
+                            !blocked[at - 1]
+                        } else {
+                            false
+                        };
+                        for (got, lane) in got.iter().zip(&lanes) {
+                            let want = if open { lane.to_array()[k] } else { 0.0 };
+                            assert_eq!(got[k].to_bits(), want.to_bits(), "{lit:04b} {answers:08b}");
+                        }
+                    }
+                }
             }
         }
     }
