@@ -228,6 +228,18 @@ impl Mask4 {
             Self(F32x4(_mm_castsi128_ps(_mm_cmpeq_epi32(set, lane_bits))))
         )
     }
+    /// The mask that holds in lane `i` where `b[i]` is true: the four bytes loaded as one
+    /// word, widened to lanes and compared with 0.
+    #[inline(always)]
+    pub fn from_bools(b: &[bool; 4]) -> Self {
+        let word = i32::from_le_bytes(b.map(u8::from));
+        sse!(
+            let bytes = _mm_cvtsi32_si128(word);
+            let zero = _mm_setzero_si128();
+            let lanes = _mm_unpacklo_epi16(_mm_unpacklo_epi8(bytes, zero), zero);
+            Self(F32x4(_mm_castsi128_ps(_mm_cmpgt_epi32(lanes, zero))))
+        )
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -407,6 +419,11 @@ impl Mask4 {
             if bits >> i & 1 != 0 { u32::MAX } else { 0 }
         }))
     }
+    /// The mask that holds in lane `i` where `b[i]` is true.
+    #[inline(always)]
+    pub fn from_bools(b: &[bool; 4]) -> Self {
+        Self::from_bits(b.map(|b| if b { u32::MAX } else { 0 }))
+    }
     /// Bit `i` set where the mask holds in lane `i`.
     #[inline(always)]
     pub fn bitmask(self) -> u32 {
@@ -536,6 +553,13 @@ mod tests {
         assert_eq!(a.gt(b).bitmask(), 0b0101);
         for bits in 0..16 {
             assert_eq!(Mask4::from_bitmask(bits).bitmask(), bits);
+            let bools = std::array::from_fn(|i| bits >> i & 1 != 0);
+            let from_bools = Mask4::from_bools(&bools);
+            assert_eq!(from_bools.bitmask(), bits);
+            // Whole lanes, as `select` needs them.
+            let ones = from_bools.select(F32x4::splat(f32::from_bits(u32::MAX)), F32x4::splat(0.0));
+            let want = bools.map(|b| if b { u32::MAX } else { 0 });
+            assert_eq!(ones.to_array().map(f32::to_bits), want);
         }
         assert_eq!(F32x4::new([5.0, 5.0, 5.0, 4.0]).min_lane(), (4.0, 3));
         let nan = F32x4::new([f32::NAN, 2.0, -1.0, f32::NAN]);

@@ -305,26 +305,22 @@ impl ShadowGroup {
     #[inline(always)]
     fn unblocked(&self, blocked: &[bool]) -> [F32x4; 3] {
         let mut at = self.first as usize;
-        let mut open = 0;
+        let zero = F32x4::splat(0.0);
         if self.lit == 0xF {
-            // The common case, four rays in a row: their answers at once, as the four bytes
-            // (0 or 1) of a `u32` whose bits 0, 8, 16 and 24 the product moves to bits 24 to
-            // 27 (every other partial product lands on a bit of its own below 24, so nothing
-            // carries into them, or at 32 and above, past the `u32`).
+            // The common case, four rays in a row: their answers at once, as a lane mask.
             let b = <&[bool; 4]>::try_from(&blocked[at..at + 4]).expect("four answers");
-            let bytes = u32::from_le_bytes(b.map(u8::from));
-            open = !(bytes.wrapping_mul(0x0102_0408) >> 24) & 0xF;
-        } else {
-            for k in 0..4 {
-                // Branch-free: a lane that casts no ray reads its neighbour's answer and
-                // drops it.
-                let casts = (self.lit >> k) & 1;
-                open |= (casts & u32::from(!blocked[at])) << k;
-                at += casts as usize;
-            }
+            let blocked = Mask4::from_bools(b);
+            return self.irradiance_cos.map(|c| blocked.select(zero, c));
+        }
+        let mut open = 0;
+        for k in 0..4 {
+            // Branch-free: a lane that casts no ray reads its neighbour's answer and drops
+            // it.
+            let casts = (self.lit >> k) & 1;
+            open |= (casts & u32::from(!blocked[at])) << k;
+            at += casts as usize;
         }
         let open = Mask4::from_bitmask(open);
-        let zero = F32x4::splat(0.0);
         self.irradiance_cos.map(|c| open.select(c, zero))
     }
 }
@@ -815,10 +811,14 @@ impl Wavefront {
                     by_depth: depth >= whitted.max_depth,
                     min_weight: whitted.min_weight,
                 };
+                // Counted apart and merged once, so that the counts stay in registers
+                // rather than being stored through `stats` after every group.
+                let mut counts = TraceStats::default();
                 for (block, pending) in splits.groups() {
                     let lanes = split(&block.hits);
-                    children.split4(&lanes, block, pending, nodes, stats);
+                    children.split4(&lanes, block, pending, nodes, &mut counts);
                 }
+                *stats = stats.merge(&counts);
             })
         });
     }
