@@ -78,9 +78,9 @@ enum Recipe {
     Dielectric { reflect: bool, refract: bool },
 }
 
-/// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] and [`Recipe::Written`] ends with
-/// `e + l` when the world emits (`e` the surface's emission, kept in [`Wavefront`]'s
-/// `emitted`) and then `transmittance · l` ([`Whitted::trace`]).
+/// One traced ray's part of the radiance. Every recipe but [`Recipe::Value`] and
+/// [`Recipe::Written`] ends with `e + l` when the world emits (`e` the surface's emission,
+/// kept in [`Wavefront`]'s `emitted`) and then `transmittance · l` ([`Whitted::trace`]).
 ///
 /// Nodes are reused from batch to batch without a refill: before a ray is shaded its node
 /// is reset to [`Recipe::Value`] without children, and whoever then sets the recipe (or
