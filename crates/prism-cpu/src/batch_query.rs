@@ -91,14 +91,12 @@ impl SceneAccel {
         let mut hit_quads = hits.chunks_exact_mut(LANES);
         for (quad, out) in (&mut ray_quads).zip(&mut hit_quads) {
             let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
-            let found = self.closest4(flat, quad, 0b1111);
-            out.copy_from_slice(&found);
+            self.closest4(flat, quad, 0b1111, out);
         }
         let (rest, out) = (ray_quads.remainder(), hit_quads.into_remainder());
         if !rest.is_empty() {
             let (quad, active) = padded(rest);
-            let found = self.closest4(flat, &quad, active);
-            out.copy_from_slice(&found[..rest.len()]);
+            self.closest4(flat, &quad, active, out);
         }
     }
 
@@ -125,10 +123,10 @@ impl SceneAccel {
         }
     }
 
-    /// The closest hits of four rays through the flat top level (lanes outside `active` are
-    /// padding: computed, never read).
+    /// The closest hits of four rays through the flat top level, written to `out` (one per
+    /// ray; lanes outside `active` are padding: computed, never written).
     #[inline(always)]
-    fn closest4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32) -> [Option<Hit>; LANES] {
+    fn closest4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32, out: &mut [Option<Hit>]) {
         let r = RayLanes::new(rays);
         let zero = F32x4::splat(0.0);
         let first_shape = self.triangle_count();
@@ -173,21 +171,7 @@ impl SceneAccel {
             let prim = F32x4::splat(f32::from_bits(first_shape.wrapping_add(s)));
             best.take(t.gt(zero).and(t.lt(best.t)), t, prim, zero, zero);
         }
-        let found = best.t.lt(r.t_max).bitmask();
-        let (t, prim, b1, b2) = (
-            best.t.to_array(),
-            best.prim.to_array(),
-            best.b1.to_array(),
-            best.b2.to_array(),
-        );
-        std::array::from_fn(|i| {
-            (found >> i & 1 != 0).then(|| Hit {
-                t: t[i],
-                prim: prim[i].to_bits(),
-                b1: b1[i],
-                b2: b2[i],
-            })
-        })
+        best.write(best.t.lt(r.t_max).bitmask(), out);
     }
 
     /// `best` with the lanes of `lanes` given the one-ray test of `item` on their rays
@@ -230,7 +214,7 @@ impl SceneAccel {
         }
         if flat.has_others() {
             let mut watertight = None;
-            for (item, entered) in flat.entered_lanes(&r, r.t_max) {
+            for (item, entered) in flat.entered_lanes_thin_first(&r) {
                 let lanes = entered & active & !blocked;
                 if lanes == 0 {
                     continue;
@@ -312,6 +296,33 @@ impl Best4 {
     #[inline(always)]
     fn lanes(self) -> [[f32; LANES]; 4] {
         [self.t, self.prim, self.b1, self.b2].map(F32x4::to_array)
+    }
+
+    /// Writes lane `i` to `out[i]` for every `i < out.len()` (at most four): `Some` of the
+    /// hit where bit `i` of `found` is set, else `None`. Four misses (rays into the sky) are
+    /// four tags; otherwise the lanes transposed into one row per hit, `[t, prim, b1, b2]`
+    /// (moves only), each written whole, then the misses.
+    #[inline(always)]
+    fn write(self, found: u32, out: &mut [Option<Hit>]) {
+        if found == 0 {
+            out.fill(None);
+            return;
+        }
+        let rows = F32x4::transpose([self.t, self.prim, self.b1, self.b2]);
+        for (o, row) in out.iter_mut().zip(rows) {
+            let [t, prim, b1, b2] = row.to_array();
+            *o = Some(Hit {
+                t,
+                prim: prim.to_bits(),
+                b1,
+                b2,
+            });
+        }
+        let mut missed = !found & ((1 << out.len()) - 1);
+        while missed != 0 {
+            out[missed.trailing_zeros() as usize] = None;
+            missed &= missed - 1;
+        }
     }
 
     /// The inverse of [`Best4::lanes`].

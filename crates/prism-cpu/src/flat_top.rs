@@ -181,6 +181,9 @@ struct Boxed {
     /// The same bounds as scalars, for the slab test of four rays at once
     /// ([`RayLanes::entered`]).
     bounds: Aabb,
+    /// The axis of the box's smallest extent (the floor quad's: its normal), whose slab the
+    /// occlusion test of four rays takes first ([`RayLanes::entered_thin_first`]).
+    thin: usize,
 }
 
 /// The flat top level: spheres in lane groups, the other items behind their boxes.
@@ -264,6 +267,7 @@ impl FlatTop {
                 max: F32x4::new([b.max.x, b.max.y, b.max.z, f32::NAN]),
                 item,
                 bounds: b,
+                thin: thinnest_axis(&b),
             })
             .collect();
         let broadcast = spheres_in_order
@@ -367,6 +371,12 @@ impl FlatTop {
     }
 }
 
+/// The axis along which `b` is thinnest (the first of equal ones).
+fn thinnest_axis(b: &Aabb) -> usize {
+    let e = (b.max - b.min).to_array();
+    (1..3).fold(0, |k, i| if e[i] < e[k] { i } else { k })
+}
+
 /// Four rays, one per SIMD lane: what the batched queries ([`crate::batch_query`]) test the
 /// flat top level's items with. Each lane computes what the one-ray queries compute for its
 /// ray, operation for operation.
@@ -385,21 +395,34 @@ impl RayLanes {
     /// Lane `i` holds `rays[i]`.
     #[inline(always)]
     pub(crate) fn new(rays: &[Ray; LANES]) -> Self {
-        let lane =
-            |f: fn(&Ray) -> f32| F32x4::new([f(&rays[0]), f(&rays[1]), f(&rays[2]), f(&rays[3])]);
-        let (dx, dy, dz) = (lane(|r| r.dir.x), lane(|r| r.dir.y), lane(|r| r.dir.z));
+        // Each ray as two rows of four consecutive fields (one load each where `Ray`'s
+        // fields lie in order), transposed into lanes: moves only, the values unchanged.
+        let front = |r: &Ray| F32x4::new([r.origin.x, r.origin.y, r.origin.z, r.dir.x]);
+        let back = |r: &Ray| F32x4::new([r.dir.y, r.dir.z, r.t_max, r.time]);
+        let [ox, oy, oz, dx] = F32x4::transpose([
+            front(&rays[0]),
+            front(&rays[1]),
+            front(&rays[2]),
+            front(&rays[3]),
+        ]);
+        let [dy, dz, t_max, _] = F32x4::transpose([
+            back(&rays[0]),
+            back(&rays[1]),
+            back(&rays[2]),
+            back(&rays[3]),
+        ]);
         let one = F32x4::splat(1.0);
         Self {
             ray: LaneRay {
-                ox: lane(|r| r.origin.x),
-                oy: lane(|r| r.origin.y),
-                oz: lane(|r| r.origin.z),
+                ox,
+                oy,
+                oz,
                 dx,
                 dy,
                 dz,
                 a: dx * dx + dy * dy + dz * dz,
             },
-            t_max: lane(|r| r.t_max),
+            t_max,
             inv: [one / dx, one / dy, one / dz],
             neg: [dx.sign_mask(), dy.sign_mask(), dz.sign_mask()],
         }
@@ -425,6 +448,44 @@ impl RayLanes {
             t1 = far.less_or(t1);
         }
         (t1 * F32x4::splat(ROBUST_FAR)).ge(t0)
+    }
+
+    /// The bits of the lanes whose ray enters `b` before the lane's `t_max`, as
+    /// [`RayLanes::entered`], with the slab of axis `K` first and the others only when some
+    /// lane is still inside after it. The same bits: the mask does not depend on the order
+    /// in which the axes are folded in (see there), and folding in more axes only raises
+    /// `t0` and lowers `t1` (and `t1·(1+16ε)` rounds monotonically), so a lane outside after
+    /// axis `K` alone stays outside.
+    #[inline(always)]
+    fn entered_from<const K: usize>(&self, b: &Aabb, t_max: F32x4) -> u32 {
+        let r = &self.ray;
+        let (min, max) = (b.min.to_array(), b.max.to_array());
+        let o = [r.ox, r.oy, r.oz];
+        let far_scale = F32x4::splat(ROBUST_FAR);
+        let slab = |k: usize, t0: F32x4, t1: F32x4| {
+            let lo = (F32x4::splat(min[k]) - o[k]) * self.inv[k];
+            let hi = (F32x4::splat(max[k]) - o[k]) * self.inv[k];
+            let (near, far) = (self.neg[k].select(hi, lo), self.neg[k].select(lo, hi));
+            (near.greater_or(t0), far.less_or(t1))
+        };
+        let (t0, t1) = slab(K, F32x4::splat(0.0), t_max);
+        if !(t1 * far_scale).ge(t0).any() {
+            return 0;
+        }
+        let (t0, t1) = slab((K + 1) % 3, t0, t1);
+        let (t0, t1) = slab((K + 2) % 3, t0, t1);
+        (t1 * far_scale).ge(t0).bitmask()
+    }
+
+    /// [`RayLanes::entered_from`] with the box's thinnest axis first (the floor's normal:
+    /// most shadow rays leave the floor's plane and are outside after that slab alone).
+    #[inline(always)]
+    fn entered_thin_first(&self, b: &Boxed, t_max: F32x4) -> u32 {
+        match b.thin {
+            0 => self.entered_from::<0>(&b.bounds, t_max),
+            1 => self.entered_from::<1>(&b.bounds, t_max),
+            _ => self.entered_from::<2>(&b.bounds, t_max),
+        }
     }
 }
 
@@ -487,6 +548,19 @@ impl FlatTop {
         self.others
             .iter()
             .map(move |b| (b.item, r.entered(&b.bounds, t_max).bitmask()))
+    }
+
+    /// [`FlatTop::entered_lanes`] against the rays' own `t_max`, each box's thinnest slab
+    /// first (the same bits, [`RayLanes::entered_from`]): for the occlusion queries, whose
+    /// rays mostly leave the floor's plane.
+    #[inline(always)]
+    pub(crate) fn entered_lanes_thin_first(
+        &self,
+        r: &RayLanes,
+    ) -> impl Iterator<Item = (FlatItem, u32)> {
+        self.others
+            .iter()
+            .map(move |b| (b.item, r.entered_thin_first(b, r.t_max)))
     }
 
     /// Whether there are items other than spheres.
@@ -558,11 +632,56 @@ mod tests {
                 max: F32x4::new([max.x, max.y, max.z, f32::NAN]),
                 item: FlatItem::Shape(0),
                 bounds: Aabb::new(min, max),
+                thin: 0,
             };
             prop_assert_eq!(
                 SlabRay::new(&ray).hits(&b, t_max),
                 scalar_hits(&ray, min.to_array(), max.to_array(), t_max)
             );
+        }
+
+        /// The four-ray slab test from any axis first answers as the one in axis order and
+        /// as the one-ray test, lane by lane (flat boxes and rays in their planes included).
+        #[test]
+        fn slab_lanes_from_any_axis_are_the_slab_lanes(
+            rays in prop::collection::vec(
+                (vec3(), vec3(), prop_oneof![Just(f32::INFINITY), 0.0f32..10.0]),
+                4,
+            ),
+            lo in vec3(),
+            size in (
+                prop_oneof![Just(0.0f32), 0.0f32..2.0],
+                prop_oneof![Just(0.0f32), 0.0f32..2.0],
+                prop_oneof![Just(0.0f32), 0.0f32..2.0],
+            ),
+        ) {
+            let rays: [Ray; LANES] =
+                std::array::from_fn(|i| Ray::segment(rays[i].0, rays[i].1, rays[i].2));
+            let b = Aabb::new(lo, lo + Vec3::new(size.0, size.1, size.2));
+            let boxed = Boxed {
+                min: F32x4::new([b.min.x, b.min.y, b.min.z, f32::NAN]),
+                max: F32x4::new([b.max.x, b.max.y, b.max.z, f32::NAN]),
+                item: FlatItem::Shape(0),
+                bounds: b,
+                thin: thinnest_axis(&b),
+            };
+            let r = RayLanes::new(&rays);
+            let want = r.entered(&b, r.t_max).bitmask();
+            prop_assert_eq!(r.entered_from::<0>(&b, r.t_max), want);
+            prop_assert_eq!(r.entered_from::<1>(&b, r.t_max), want);
+            prop_assert_eq!(r.entered_from::<2>(&b, r.t_max), want);
+            prop_assert_eq!(r.entered_thin_first(&boxed, r.t_max), want);
+            for (i, ray) in rays.iter().enumerate() {
+                let one = SlabRay::new(ray).hits(&boxed, ray.t_max);
+                prop_assert_eq!(want >> i & 1 != 0, one, "lane {}", i);
+                // The lanes as loaded hold the rays' own values.
+                let lane = |v: F32x4| v.to_array()[i].to_bits();
+                prop_assert_eq!(
+                    [r.ray.ox, r.ray.oy, r.ray.oz, r.ray.dx, r.ray.dy, r.ray.dz, r.t_max].map(lane),
+                    [ray.origin.x, ray.origin.y, ray.origin.z, ray.dir.x, ray.dir.y, ray.dir.z, ray.t_max]
+                        .map(f32::to_bits)
+                );
+            }
         }
     }
 }
