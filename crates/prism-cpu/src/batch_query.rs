@@ -364,6 +364,13 @@ pub(crate) struct DirectGroup {
     /// Lanes that hold distinct triangles (the rest repeat the last one, which hits at the
     /// same `t` as the original and so never wins nor blocks anything more).
     real: usize,
+    /// Whether the group is two triangles, a quad split along its diagonal, `(a, b, c)` and
+    /// `(a, c, d)` (bit for bit the same `a` and `c`): then the closest-hit test shares two
+    /// sheared vertices and an edge function between them ([`WatertightLanes::quad`]). (Not
+    /// the occlusion test: few shadow rays enter the floor's box, and there the shared path
+    /// made the compiler spill the rays' lanes of every group: +2.3 M instructions on the
+    /// default frame's shadow rays.)
+    quad: bool,
 }
 
 impl DirectGroup {
@@ -375,10 +382,14 @@ impl DirectGroup {
                 v: std::array::from_fn(|row| g.v[3 * (row / 3) + k[row % 3]]),
             }
         };
+        let real = (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4);
+        let row = |vertex: usize, i: usize, tri: usize| g.v[3 * vertex + i][tri].to_bits();
         Self {
             axes: std::array::from_fn(permuted),
             prims: *prims,
-            real: (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4),
+            real,
+            quad: real == 2
+                && (0..3).all(|i| row(0, i, 1) == row(0, i, 0) && row(1, i, 1) == row(2, i, 0)),
         }
     }
 }
@@ -393,6 +404,26 @@ struct WatertightLanes {
     sy: F32x4,
     sz: F32x4,
     axes: Axes,
+}
+
+/// The 2-D edge functions of a sheared triangle `(a, b, c)` (paper, eq. 5), the scaled
+/// barycentrics: `u` of edge `b → c`, `v` of `c → a`, `w` of `a → b`.
+#[derive(Clone, Copy)]
+struct Edges {
+    u: F32x4,
+    v: F32x4,
+    w: F32x4,
+}
+
+impl Edges {
+    #[inline(always)]
+    fn new(a: &[F32x4; 3], b: &[F32x4; 3], c: &[F32x4; 3]) -> Self {
+        Self {
+            u: c[0] * b[1] - c[1] * b[0],
+            v: a[0] * c[1] - a[1] * c[0],
+            w: b[0] * a[1] - b[1] * a[0],
+        }
+    }
 }
 
 /// One triangle against four rays: the lanes it is hit in (below each lane's `t_max`), the
@@ -503,20 +534,30 @@ impl WatertightLanes {
         t_max: F32x4,
         lanes: u32,
     ) -> Option<TriLanes> {
+        let a = self.sheared::<MIXED>(g, tri, 0);
+        let b = self.sheared::<MIXED>(g, tri, 1);
+        let c = self.sheared::<MIXED>(g, tri, 2);
+        let e = Edges::new(&a, &b, &c);
+        let szz = [self.sz * a[2], self.sz * b[2], self.sz * c[2]];
+        self.finish(&e, szz, t_max, lanes)
+    }
+
+    /// Vertex `vertex` of triangle `tri` of `g` sheared and scaled into the ray's space
+    /// (paper, eq. 4): `(x − sx·z, y − sy·z, z)` of the vertex minus the origin, in the
+    /// permuted axes.
+    #[inline(always)]
+    fn sheared<const MIXED: bool>(&self, g: &Tri4, tri: usize, vertex: usize) -> [F32x4; 3] {
+        let [x, y, z] = self.vertex::<MIXED>(g, tri, vertex);
+        let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
+        [x - self.sx * z, y - self.sy * z, z]
+    }
+
+    /// The rest of [`WatertightLanes::triangle`] from the triangle's edge functions `e` and
+    /// its sheared vertices' `sz·z` (`szz`).
+    #[inline(always)]
+    fn finish(&self, e: &Edges, szz: [F32x4; 3], t_max: F32x4, lanes: u32) -> Option<TriLanes> {
         let zero = F32x4::splat(0.0);
-        // Shear and scale the vertices (paper, eq. 4).
-        let sheared = |vertex: usize| {
-            let [x, y, z] = self.vertex::<MIXED>(g, tri, vertex);
-            let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
-            (x - self.sx * z, y - self.sy * z, z)
-        };
-        let (ax, ay, az) = sheared(0);
-        let (bx, by, bz) = sheared(1);
-        let (cx, cy, cz) = sheared(2);
-        // Scaled barycentrics: the 2-D edge functions (eq. 5).
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
+        let Edges { u, v, w } = *e;
         let zero_bits = u.eq(zero).or(v.eq(zero)).or(w.eq(zero)).bitmask() & lanes;
         let (su, sv, sw) = (u.sign_mask(), v.sign_mask(), w.sign_mask());
         let outside = su.or(sv).or(sw).and_not(su.and(sv).and(sw));
@@ -524,7 +565,7 @@ impl WatertightLanes {
             return None;
         }
         let det = u + v + w;
-        let t_scaled = u * (self.sz * az) + v * (self.sz * bz) + w * (self.sz * cz);
+        let t_scaled = u * szz[0] + v * szz[1] + w * szz[2];
         let inv_det = F32x4::splat(1.0) / det;
         let t = t_scaled * inv_det;
         let hit = t.gt(zero).and(t.lt(t_max)).and_not(outside);
@@ -536,6 +577,33 @@ impl WatertightLanes {
             w,
             inv_det,
         })
+    }
+
+    /// Triangles 0 and 1 of `g`, a quad `(a, b, c)`, `(a, c, d)` ([`DirectGroup::quad`]),
+    /// against the four rays: what [`WatertightLanes::triangle`] computes for each before
+    /// [`WatertightLanes::finish`] (its edge functions and `sz·z`), from four sheared
+    /// vertices instead of six and five edge functions instead of six. The second
+    /// triangle's `w` is edge `c → a`, the negation of the first's `v` (edge `a → c`):
+    /// `bx·ay − by·ax` there is `fl(q − p)` for the first's `fl(p − q)`, with the same
+    /// products `p = ax·cy`, `q = ay·cx`, and round-to-nearest is symmetric, so `fl(q − p)
+    /// = −fl(p − q)` whenever `p ≠ q`; where `p = q` both are `+0`, a zero edge function in
+    /// both triangles, whose lanes the one-ray test answers and whose other values nothing
+    /// reads. The shared vertices' `sz·z` are shared too.
+    #[inline(always)]
+    fn quad<const MIXED: bool>(&self, g: &Tri4) -> [(Edges, [F32x4; 3]); 2] {
+        let a = self.sheared::<MIXED>(g, 0, 0);
+        let b = self.sheared::<MIXED>(g, 0, 1);
+        let c = self.sheared::<MIXED>(g, 0, 2);
+        let d = self.sheared::<MIXED>(g, 1, 2);
+        let first = Edges::new(&a, &b, &c);
+        let second = Edges {
+            u: d[0] * c[1] - d[1] * c[0],
+            v: a[0] * d[1] - a[1] * d[0],
+            w: -first.v,
+        };
+        let (sa, sb) = (self.sz * a[2], self.sz * b[2]);
+        let (sc, sd) = (self.sz * c[2], self.sz * d[2]);
+        [(first, [sa, sb, sc]), (second, [sa, sc, sd])]
     }
 
     /// The triangles of a one-group mesh (`first`: the instance's first primitive id)
@@ -567,6 +635,28 @@ impl WatertightLanes {
     ) -> u32 {
         let mut redo = 0;
         let mut within = Mask4::from_bitmask(lanes);
+        let mut take = |h: TriLanes, tri: usize, redo: &mut u32, best: &mut Best4| {
+            if h.zero != 0 {
+                *redo |= h.zero;
+                within = Mask4::from_bitmask(lanes & !*redo);
+            }
+            let take = h.hit.and(within);
+            if take.any() {
+                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(d.prims[tri])));
+                best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
+            }
+        };
+        if d.quad {
+            // The two triangles in order, as the loop below takes them.
+            let [(e0, s0), (e1, s1)] = self.quad::<MIXED>(g);
+            if let Some(h) = self.finish(&e0, s0, best.t, lanes) {
+                take(h, 0, &mut redo, best);
+            }
+            if let Some(h) = self.finish(&e1, s1, best.t, lanes & !redo) {
+                take(h, 1, &mut redo, best);
+            }
+            return redo;
+        }
         for tri in 0..4 {
             if tri == d.real {
                 break;
@@ -574,15 +664,7 @@ impl WatertightLanes {
             let Some(h) = self.triangle::<MIXED>(g, tri, best.t, lanes & !redo) else {
                 continue;
             };
-            if h.zero != 0 {
-                redo |= h.zero;
-                within = Mask4::from_bitmask(lanes & !redo);
-            }
-            let take = h.hit.and(within);
-            if take.any() {
-                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(d.prims[tri])));
-                best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
-            }
+            take(h, tri, &mut redo, best);
         }
         redo
     }
@@ -899,6 +981,21 @@ mod tests {
             let rays: Vec<Ray> = aims.iter().filter_map(|(a, t)| ray(a, &spheres, *t)).collect();
             check(&accel, &rays)?;
         }
+    }
+
+    /// The floor quad's two triangles are taken as one quad (its shared vertices and edge
+    /// computed once), and loose triangles are not: the property tests above then cover
+    /// both paths.
+    #[test]
+    fn the_floor_quad_shares_its_diagonal() {
+        let floor = MeshAccel::build(quad(6.0, 0.0)).unwrap();
+        assert!(floor.direct_group().unwrap().quad);
+        let loose = MeshAccel::build(vec![
+            [Vec3::ZERO, Vec3::X, Vec3::Y],
+            [Vec3::Z, Vec3::X, Vec3::ONE],
+        ])
+        .unwrap();
+        assert!(!loose.direct_group().unwrap().quad);
     }
 
     /// Rays on the lanes' boundary cases: down onto the floor's shared diagonal (a zero edge
