@@ -588,7 +588,8 @@ impl WatertightLanes {
     /// products `p = ax·cy`, `q = ay·cx`, and round-to-nearest is symmetric, so `fl(q − p)
     /// = −fl(p − q)` whenever `p ≠ q`; where `p = q` both are `+0`, a zero edge function in
     /// both triangles, whose lanes the one-ray test answers and whose other values nothing
-    /// reads. The shared vertices' `sz·z` are shared too.
+    /// reads; where they are NaN (the NaN's sign may differ) `det` and `t` are NaN, no hit
+    /// either way. The shared vertices' `sz·z` are shared too.
     #[inline(always)]
     fn quad<const MIXED: bool>(&self, g: &Tri4) -> [(Edges, [F32x4; 3]); 2] {
         let a = self.sheared::<MIXED>(g, 0, 0);
