@@ -91,14 +91,12 @@ impl SceneAccel {
         let mut hit_quads = hits.chunks_exact_mut(LANES);
         for (quad, out) in (&mut ray_quads).zip(&mut hit_quads) {
             let quad: &[Ray; LANES] = quad.try_into().expect("chunks of four");
-            let found = self.closest4(flat, quad, 0b1111);
-            out.copy_from_slice(&found);
+            self.closest4(flat, quad, 0b1111, out);
         }
         let (rest, out) = (ray_quads.remainder(), hit_quads.into_remainder());
         if !rest.is_empty() {
             let (quad, active) = padded(rest);
-            let found = self.closest4(flat, &quad, active);
-            out.copy_from_slice(&found[..rest.len()]);
+            self.closest4(flat, &quad, active, out);
         }
     }
 
@@ -125,10 +123,10 @@ impl SceneAccel {
         }
     }
 
-    /// The closest hits of four rays through the flat top level (lanes outside `active` are
-    /// padding: computed, never read).
+    /// The closest hits of four rays through the flat top level, written to `out` (one per
+    /// ray; lanes outside `active` are padding: computed, never written).
     #[inline(always)]
-    fn closest4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32) -> [Option<Hit>; LANES] {
+    fn closest4(&self, flat: &FlatTop, rays: &[Ray; LANES], active: u32, out: &mut [Option<Hit>]) {
         let r = RayLanes::new(rays);
         let zero = F32x4::splat(0.0);
         let first_shape = self.triangle_count();
@@ -173,21 +171,7 @@ impl SceneAccel {
             let prim = F32x4::splat(f32::from_bits(first_shape.wrapping_add(s)));
             best.take(t.gt(zero).and(t.lt(best.t)), t, prim, zero, zero);
         }
-        let found = best.t.lt(r.t_max).bitmask();
-        let (t, prim, b1, b2) = (
-            best.t.to_array(),
-            best.prim.to_array(),
-            best.b1.to_array(),
-            best.b2.to_array(),
-        );
-        std::array::from_fn(|i| {
-            (found >> i & 1 != 0).then(|| Hit {
-                t: t[i],
-                prim: prim[i].to_bits(),
-                b1: b1[i],
-                b2: b2[i],
-            })
-        })
+        best.write(best.t.lt(r.t_max).bitmask(), out);
     }
 
     /// `best` with the lanes of `lanes` given the one-ray test of `item` on their rays
@@ -230,7 +214,7 @@ impl SceneAccel {
         }
         if flat.has_others() {
             let mut watertight = None;
-            for (item, entered) in flat.entered_lanes(&r, r.t_max) {
+            for (item, entered) in flat.entered_lanes_thin_first(&r) {
                 let lanes = entered & active & !blocked;
                 if lanes == 0 {
                     continue;
@@ -314,6 +298,33 @@ impl Best4 {
         [self.t, self.prim, self.b1, self.b2].map(F32x4::to_array)
     }
 
+    /// Writes lane `i` to `out[i]` for every `i < out.len()` (at most four): `Some` of the
+    /// hit where bit `i` of `found` is set, else `None`. Four misses (rays into the sky) are
+    /// four tags; otherwise the lanes transposed into one row per hit, `[t, prim, b1, b2]`
+    /// (moves only), each written whole, then the misses.
+    #[inline(always)]
+    fn write(self, found: u32, out: &mut [Option<Hit>]) {
+        if found == 0 {
+            out.fill(None);
+            return;
+        }
+        let rows = F32x4::transpose([self.t, self.prim, self.b1, self.b2]);
+        for (o, row) in out.iter_mut().zip(rows) {
+            let [t, prim, b1, b2] = row.to_array();
+            *o = Some(Hit {
+                t,
+                prim: prim.to_bits(),
+                b1,
+                b2,
+            });
+        }
+        let mut missed = !found & ((1 << out.len()) - 1);
+        while missed != 0 {
+            out[missed.trailing_zeros() as usize] = None;
+            missed &= missed - 1;
+        }
+    }
+
     /// The inverse of [`Best4::lanes`].
     #[inline(always)]
     fn from_lanes(l: [[f32; LANES]; 4]) -> Self {
@@ -353,6 +364,13 @@ pub(crate) struct DirectGroup {
     /// Lanes that hold distinct triangles (the rest repeat the last one, which hits at the
     /// same `t` as the original and so never wins nor blocks anything more).
     real: usize,
+    /// Whether the group is two triangles, a quad split along its diagonal, `(a, b, c)` and
+    /// `(a, c, d)` (bit for bit the same `a` and `c`): then the closest-hit test shares two
+    /// sheared vertices and an edge function between them ([`WatertightLanes::quad`]). (Not
+    /// the occlusion test: few shadow rays enter the floor's box, and there the shared path
+    /// made the compiler spill the rays' lanes of every group: +2.3 M instructions on the
+    /// default frame's shadow rays.)
+    quad: bool,
 }
 
 impl DirectGroup {
@@ -364,10 +382,14 @@ impl DirectGroup {
                 v: std::array::from_fn(|row| g.v[3 * (row / 3) + k[row % 3]]),
             }
         };
+        let real = (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4);
+        let row = |vertex: usize, i: usize, tri: usize| g.v[3 * vertex + i][tri].to_bits();
         Self {
             axes: std::array::from_fn(permuted),
             prims: *prims,
-            real: (1..4).find(|&l| prims[l] == prims[l - 1]).unwrap_or(4),
+            real,
+            quad: real == 2
+                && (0..3).all(|i| row(0, i, 1) == row(0, i, 0) && row(1, i, 1) == row(2, i, 0)),
         }
     }
 }
@@ -382,6 +404,26 @@ struct WatertightLanes {
     sy: F32x4,
     sz: F32x4,
     axes: Axes,
+}
+
+/// The 2-D edge functions of a sheared triangle `(a, b, c)` (paper, eq. 5), the scaled
+/// barycentrics: `u` of edge `b → c`, `v` of `c → a`, `w` of `a → b`.
+#[derive(Clone, Copy)]
+struct Edges {
+    u: F32x4,
+    v: F32x4,
+    w: F32x4,
+}
+
+impl Edges {
+    #[inline(always)]
+    fn new(a: &[F32x4; 3], b: &[F32x4; 3], c: &[F32x4; 3]) -> Self {
+        Self {
+            u: c[0] * b[1] - c[1] * b[0],
+            v: a[0] * c[1] - a[1] * c[0],
+            w: b[0] * a[1] - b[1] * a[0],
+        }
+    }
 }
 
 /// One triangle against four rays: the lanes it is hit in (below each lane's `t_max`), the
@@ -492,20 +534,30 @@ impl WatertightLanes {
         t_max: F32x4,
         lanes: u32,
     ) -> Option<TriLanes> {
+        let a = self.sheared::<MIXED>(g, tri, 0);
+        let b = self.sheared::<MIXED>(g, tri, 1);
+        let c = self.sheared::<MIXED>(g, tri, 2);
+        let e = Edges::new(&a, &b, &c);
+        let szz = [self.sz * a[2], self.sz * b[2], self.sz * c[2]];
+        self.finish(&e, szz, t_max, lanes)
+    }
+
+    /// Vertex `vertex` of triangle `tri` of `g` sheared and scaled into the ray's space
+    /// (paper, eq. 4): `(x − sx·z, y − sy·z, z)` of the vertex minus the origin, in the
+    /// permuted axes.
+    #[inline(always)]
+    fn sheared<const MIXED: bool>(&self, g: &Tri4, tri: usize, vertex: usize) -> [F32x4; 3] {
+        let [x, y, z] = self.vertex::<MIXED>(g, tri, vertex);
+        let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
+        [x - self.sx * z, y - self.sy * z, z]
+    }
+
+    /// The rest of [`WatertightLanes::triangle`] from the triangle's edge functions `e` and
+    /// its sheared vertices' `sz·z` (`szz`).
+    #[inline(always)]
+    fn finish(&self, e: &Edges, szz: [F32x4; 3], t_max: F32x4, lanes: u32) -> Option<TriLanes> {
         let zero = F32x4::splat(0.0);
-        // Shear and scale the vertices (paper, eq. 4).
-        let sheared = |vertex: usize| {
-            let [x, y, z] = self.vertex::<MIXED>(g, tri, vertex);
-            let (x, y, z) = (x - self.o[0], y - self.o[1], z - self.o[2]);
-            (x - self.sx * z, y - self.sy * z, z)
-        };
-        let (ax, ay, az) = sheared(0);
-        let (bx, by, bz) = sheared(1);
-        let (cx, cy, cz) = sheared(2);
-        // Scaled barycentrics: the 2-D edge functions (eq. 5).
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
+        let Edges { u, v, w } = *e;
         let zero_bits = u.eq(zero).or(v.eq(zero)).or(w.eq(zero)).bitmask() & lanes;
         let (su, sv, sw) = (u.sign_mask(), v.sign_mask(), w.sign_mask());
         let outside = su.or(sv).or(sw).and_not(su.and(sv).and(sw));
@@ -513,7 +565,7 @@ impl WatertightLanes {
             return None;
         }
         let det = u + v + w;
-        let t_scaled = u * (self.sz * az) + v * (self.sz * bz) + w * (self.sz * cz);
+        let t_scaled = u * szz[0] + v * szz[1] + w * szz[2];
         let inv_det = F32x4::splat(1.0) / det;
         let t = t_scaled * inv_det;
         let hit = t.gt(zero).and(t.lt(t_max)).and_not(outside);
@@ -525,6 +577,34 @@ impl WatertightLanes {
             w,
             inv_det,
         })
+    }
+
+    /// Triangles 0 and 1 of `g`, a quad `(a, b, c)`, `(a, c, d)` ([`DirectGroup::quad`]),
+    /// against the four rays: what [`WatertightLanes::triangle`] computes for each before
+    /// [`WatertightLanes::finish`] (its edge functions and `sz·z`), from four sheared
+    /// vertices instead of six and five edge functions instead of six. The second
+    /// triangle's `w` is edge `c → a`, the negation of the first's `v` (edge `a → c`):
+    /// `bx·ay − by·ax` there is `fl(q − p)` for the first's `fl(p − q)`, with the same
+    /// products `p = ax·cy`, `q = ay·cx`, and round-to-nearest is symmetric, so `fl(q − p)
+    /// = −fl(p − q)` whenever `p ≠ q`; where `p = q` both are `+0`, a zero edge function in
+    /// both triangles, whose lanes the one-ray test answers and whose other values nothing
+    /// reads; where they are NaN (the NaN's sign may differ) `det` and `t` are NaN, no hit
+    /// either way. The shared vertices' `sz·z` are shared too.
+    #[inline(always)]
+    fn quad<const MIXED: bool>(&self, g: &Tri4) -> [(Edges, [F32x4; 3]); 2] {
+        let a = self.sheared::<MIXED>(g, 0, 0);
+        let b = self.sheared::<MIXED>(g, 0, 1);
+        let c = self.sheared::<MIXED>(g, 0, 2);
+        let d = self.sheared::<MIXED>(g, 1, 2);
+        let first = Edges::new(&a, &b, &c);
+        let second = Edges {
+            u: d[0] * c[1] - d[1] * c[0],
+            v: a[0] * d[1] - a[1] * d[0],
+            w: -first.v,
+        };
+        let (sa, sb) = (self.sz * a[2], self.sz * b[2]);
+        let (sc, sd) = (self.sz * c[2], self.sz * d[2]);
+        [(first, [sa, sb, sc]), (second, [sa, sc, sd])]
     }
 
     /// The triangles of a one-group mesh (`first`: the instance's first primitive id)
@@ -556,6 +636,28 @@ impl WatertightLanes {
     ) -> u32 {
         let mut redo = 0;
         let mut within = Mask4::from_bitmask(lanes);
+        let mut take = |h: TriLanes, tri: usize, redo: &mut u32, best: &mut Best4| {
+            if h.zero != 0 {
+                *redo |= h.zero;
+                within = Mask4::from_bitmask(lanes & !*redo);
+            }
+            let take = h.hit.and(within);
+            if take.any() {
+                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(d.prims[tri])));
+                best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
+            }
+        };
+        if d.quad {
+            // The two triangles in order, as the loop below takes them.
+            let [(e0, s0), (e1, s1)] = self.quad::<MIXED>(g);
+            if let Some(h) = self.finish(&e0, s0, best.t, lanes) {
+                take(h, 0, &mut redo, best);
+            }
+            if let Some(h) = self.finish(&e1, s1, best.t, lanes & !redo) {
+                take(h, 1, &mut redo, best);
+            }
+            return redo;
+        }
         for tri in 0..4 {
             if tri == d.real {
                 break;
@@ -563,15 +665,7 @@ impl WatertightLanes {
             let Some(h) = self.triangle::<MIXED>(g, tri, best.t, lanes & !redo) else {
                 continue;
             };
-            if h.zero != 0 {
-                redo |= h.zero;
-                within = Mask4::from_bitmask(lanes & !redo);
-            }
-            let take = h.hit.and(within);
-            if take.any() {
-                let prim = F32x4::splat(f32::from_bits(first.wrapping_add(d.prims[tri])));
-                best.take(take, h.t, prim, h.v * h.inv_det, h.w * h.inv_det);
-            }
+            take(h, tri, &mut redo, best);
         }
         redo
     }
@@ -888,6 +982,21 @@ mod tests {
             let rays: Vec<Ray> = aims.iter().filter_map(|(a, t)| ray(a, &spheres, *t)).collect();
             check(&accel, &rays)?;
         }
+    }
+
+    /// The floor quad's two triangles are taken as one quad (its shared vertices and edge
+    /// computed once), and loose triangles are not: the property tests above then cover
+    /// both paths.
+    #[test]
+    fn the_floor_quad_shares_its_diagonal() {
+        let floor = MeshAccel::build(quad(6.0, 0.0)).unwrap();
+        assert!(floor.direct_group().unwrap().quad);
+        let loose = MeshAccel::build(vec![
+            [Vec3::ZERO, Vec3::X, Vec3::Y],
+            [Vec3::Z, Vec3::X, Vec3::ONE],
+        ])
+        .unwrap();
+        assert!(!loose.direct_group().unwrap().quad);
     }
 
     /// Rays on the lanes' boundary cases: down onto the floor's shared diagonal (a zero edge
