@@ -121,6 +121,24 @@ impl FrameBuffer {
         self.mean(self.sums[(y * self.width + x) as usize])
     }
 
+    /// Row `y`'s means into `out` as `r, g, b` of each pixel left to right (`3 × width`
+    /// values), the same values as [`FrameBuffer::pixel`]. For the viewer, which converts
+    /// every pixel of every frame for display: one pass over the row's sums, its divisions
+    /// vectorised (`vdivpd`, four at a time; the same IEEE division as one at a time).
+    pub fn row_means(&self, y: u32, out: &mut [f32]) {
+        let w = self.width as usize;
+        let sums = self.sums[y as usize * w..][..w].as_flattened();
+        let out = &mut out[..3 * w];
+        if self.samples_per_pixel == 0 {
+            out.fill(0.0);
+            return;
+        }
+        let n = self.samples_per_pixel as f64;
+        for (o, &s) in out.iter_mut().zip(sums) {
+            *o = (s / n) as f32;
+        }
+    }
+
     /// Every pixel's mean, row-major from the top row.
     pub fn to_rgb(&self) -> Vec<Rgb> {
         self.sums.iter().map(|&s| self.mean(s)).collect()
@@ -182,5 +200,60 @@ mod tests {
         assert!(overwrite);
         fb.end_pass(1);
         assert!(!fb.pass_sums_mut().1);
+    }
+
+    /// The plain mean of one channel.
+    fn divided(s: f64, n: u32) -> f32 {
+        (s / n as f64) as f32
+    }
+
+    /// SplitMix64, for reproducible cases without a dependency.
+    fn next(state: &mut u64) -> u64 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    #[test]
+    fn row_means_and_to_rgb_are_the_pixels() {
+        let mut fb = FrameBuffer::new(3, 2).unwrap();
+        let mut row = [f32::NAN; 10];
+        fb.row_means(1, &mut row);
+        assert_eq!(row[..9], [0.0; 9], "black before any sample");
+        let mut state = 3;
+        for _ in 0..3 {
+            for y in 0..2 {
+                for x in 0..3 {
+                    let mut v =
+                        || f32::from_bits(0x3C00_0000 + (next(&mut state) % 0x0400_0000) as u32);
+                    let sum = [v() as f64, v() as f64, v() as f64];
+                    fb.add_to_pixel(x, y, sum);
+                }
+            }
+            fb.end_pass(1);
+        }
+        // Odd values: the vectorised loop divides them as one division at a time does.
+        fb.sums[4] = [f64::MIN_POSITIVE, 1e300, f64::NAN];
+        fb.sums[2] = [-0.0, f64::INFINITY, 5e-324];
+        let all = fb.to_rgb();
+        row = [f32::NAN; 10];
+        for y in 0..2 {
+            fb.row_means(y, &mut row);
+            assert!(row[9].is_nan(), "only 3 × width values are written");
+            for x in 0..3 {
+                let i = 3 * x as usize;
+                let bits = |c: Rgb| [c.r, c.g, c.b].map(f32::to_bits);
+                let s = fb.sums[(y * 3 + x) as usize];
+                let want = Rgb::new(divided(s[0], 3), divided(s[1], 3), divided(s[2], 3));
+                assert_eq!(
+                    [row[i], row[i + 1], row[i + 2]].map(f32::to_bits),
+                    bits(want)
+                );
+                assert_eq!(bits(fb.pixel(x, y)), bits(want));
+                assert_eq!(bits(all[(y * 3 + x) as usize]), bits(want));
+            }
+        }
     }
 }

@@ -106,8 +106,9 @@ impl SrgbTable {
         }
     }
 
-    /// A pixel as softbuffer's `0x00RRGGBB`.
-    #[inline]
+    /// A pixel as softbuffer's `0x00RRGGBB` (always inlined into the display's loop over a
+    /// row, not called per pixel with the colour passed through memory).
+    #[inline(always)]
     pub fn pixel(&self, c: Rgb) -> u32 {
         (self.encode(c.r) as u32) << 16 | (self.encode(c.g) as u32) << 8 | self.encode(c.b) as u32
     }

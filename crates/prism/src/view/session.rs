@@ -506,13 +506,15 @@ impl Session {
         // straight from the frame buffer (no image-sized temporaries to allocate and fault
         // in); the same pixels either way.
         if crate::integrator_arg::displays_as_is(self.integrator()) {
-            out.par_chunks_mut(w as usize)
-                .enumerate()
-                .for_each(|(y, row)| {
-                    for (x, o) in row.iter_mut().enumerate() {
-                        *o = self.table.pixel(self.frame.pixel(x as u32, y as u32));
+            out.par_chunks_mut(w as usize).enumerate().for_each_init(
+                || vec![0.0f32; 3 * w as usize],
+                |means, (y, row)| {
+                    self.frame.row_means(y as u32, means);
+                    for (o, c) in row.iter_mut().zip(means.chunks_exact(3)) {
+                        *o = self.table.pixel(Rgb::new(c[0], c[1], c[2]));
                     }
-                });
+                },
+            );
         } else {
             let pixels = crate::integrator_arg::display(self.integrator(), self.frame.to_rgb());
             out.par_chunks_mut(w as usize)

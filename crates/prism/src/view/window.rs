@@ -30,7 +30,6 @@ struct App {
     window: Option<Rc<Window>>,
     surface: Option<softbuffer::Surface<Rc<Window>, Rc<Window>>>,
     surface_size: (u32, u32),
-    pixels: Vec<u32>,
     frame: u64,
     held: HashSet<char>,
     mods: ModifiersState,
@@ -59,7 +58,6 @@ pub fn run(session: Session, plan: ViewPlan) -> Result<Option<(RunSummary, (u32,
         window: None,
         surface: None,
         surface_size: (0, 0),
-        pixels: Vec::new(),
         frame: 0,
         held: HashSet::new(),
         mods: ModifiersState::empty(),
@@ -112,13 +110,12 @@ impl App {
                 .map_err(|e| anyhow!("cannot size the window's buffer: {e}"))?;
             self.surface_size = (w, h);
         }
-        self.pixels.resize((w * h) as usize, 0);
-        self.session.display(&mut self.pixels);
+        // Converted straight into softbuffer's buffer (shared memory with the X server when
+        // it has MIT-SHM): no image-sized copy.
         let mut buffer = surface
             .buffer_mut()
             .map_err(|e| anyhow!("cannot draw into the window: {e}"))?;
-        let n = buffer.len().min(self.pixels.len());
-        buffer[..n].copy_from_slice(&self.pixels[..n]);
+        self.session.display(&mut buffer);
         buffer
             .present()
             .map_err(|e| anyhow!("cannot show the frame: {e}"))?;
