@@ -8,29 +8,32 @@ use prism_render::output::to_srgb8;
 /// number of the 255 thresholds where the code value steps up that are `≤ x`.
 ///
 /// Found fast through buckets of the float's bit pattern (non-negative floats order as their
-/// bits): the top 14 bits of a non-negative `f32` (exponent and 6 mantissa bits, a bucket of
-/// 1/64 of an octave) index the code at the bucket's lowest value, and the thresholds inside
-/// the bucket (at most [`IN_BUCKET`] over the sRGB curve, checked when the table is built)
-/// are counted by that many comparisons without branches. The window converts every pixel
-/// every frame: with a binary search over the 255 thresholds that took 11–17 ms per 800×512
-/// frame on one core of the (shared) development machine, this takes 3.5–4 ms.
+/// bits): the top 15 bits of a positive `f32` (exponent and 7 mantissa bits, a bucket of
+/// 1/128 of an octave, at most 0.78 % wide) index the code at the bucket's lowest value, and
+/// one comparison with the next threshold finishes it: over the sRGB curve consecutive
+/// thresholds are at least 0.89 % apart in value (`2.4/(254·1.055 + 0.055·255)` near white,
+/// at any scale), so a bucket never holds two (checked when the table is built; a table
+/// where one does steps over them one by one). The window converts every pixel every frame:
+/// with a binary search over the 255 thresholds that took 11–17 ms per 800×512 frame on one
+/// core of the (shared) development machine, 3.5–4 ms with buckets of 1/64 octave and four
+/// comparisons.
 pub struct SrgbTable {
     thresholds: [f32; 255],
-    /// The thresholds followed by [`IN_BUCKET`] NaNs (never `≤ x`, not even for `x = +∞`).
-    padded: [f32; 255 + IN_BUCKET],
-    /// Per bucket `bits >> BUCKET_SHIFT`, the code of the bucket's lowest value.
-    bucket_code: Box<[u8]>,
-    /// Whether some bucket holds more than [`IN_BUCKET`] thresholds (an extreme exposure);
-    /// the lookup then steps over them one by one.
+    /// The thresholds followed by a NaN (never `≤ x`, not even for `x = +∞`).
+    padded: [f32; 256],
+    /// Per bucket `bits >> BUCKET_SHIFT` of a positive `f32` up to `+∞`, the code of the
+    /// bucket's lowest value.
+    bucket_code: Box<[u8; BUCKETS]>,
+    /// Whether some bucket holds more than one threshold; the lookup then steps over them
+    /// one by one.
     crowded: bool,
 }
 
 /// Bits of a non-negative `f32` below the bucket index.
-const BUCKET_SHIFT: u32 = 17;
+const BUCKET_SHIFT: u32 = 16;
 
-/// The most thresholds one bucket may hold for the branch-free count: over the sRGB curve
-/// the codes are at least 0.94 % apart in value (`2.4/255` near white), a bucket is 1.1 % wide.
-const IN_BUCKET: usize = 4;
+/// Buckets of the non-negative `f32` bit patterns (sign bit clear).
+const BUCKETS: usize = 1 << (31 - BUCKET_SHIFT);
 
 impl SrgbTable {
     /// The table for `scale` (= 2^exposure).
@@ -54,19 +57,23 @@ impl SrgbTable {
             }
             *t = f32::from_bits(lo);
         }
-        // Buckets up to that of +∞ (`0x7F80_0000`); NaN is handled before the lookup.
-        let buckets = (f32::INFINITY.to_bits() >> BUCKET_SHIFT) as usize + 1;
-        let bucket_code: Box<[u8]> = (0..buckets)
+        // Every bucket of a non-negative f32 (those above +∞'s, `0x7F80_0000`, hold NaNs,
+        // handled before the lookup).
+        let bucket_code: Box<[u8; BUCKETS]> = (0..BUCKETS)
             .map(|b| {
                 let lowest = f32::from_bits((b as u32) << BUCKET_SHIFT);
                 thresholds.partition_point(|&t| t <= lowest) as u8
             })
-            .collect();
-        let mut padded = [f32::NAN; 255 + IN_BUCKET];
+            .collect::<Box<[u8]>>()
+            .try_into()
+            .expect("BUCKETS codes");
+        let mut padded = [f32::NAN; 256];
         padded[..255].copy_from_slice(&thresholds);
-        let crowded = bucket_code
-            .windows(2)
-            .any(|w| (w[1] - w[0]) as usize > IN_BUCKET);
+        let finite = (f32::INFINITY.to_bits() >> BUCKET_SHIFT) as usize;
+        let crowded = bucket_code[..finite].iter().enumerate().any(|(b, &code)| {
+            let highest = f32::from_bits((((b as u32) + 1) << BUCKET_SHIFT) - 1);
+            thresholds.partition_point(|&t| t <= highest) > code as usize + 1
+        });
         Self {
             thresholds,
             padded,
@@ -82,18 +89,14 @@ impl SrgbTable {
         if x.is_nan() || x <= 0.0 {
             return 0;
         }
-        let mut code = self.bucket_code[(x.to_bits() >> BUCKET_SHIFT) as usize];
+        let mut code = self.bucket_code[(x.to_bits() >> BUCKET_SHIFT) as usize % BUCKETS];
         if self.crowded {
             while code < 255 && self.thresholds[code as usize] <= x {
                 code += 1;
             }
             return code;
         }
-        let next = &self.padded[code as usize..code as usize + IN_BUCKET];
-        for &t in next {
-            code += u8::from(t <= x);
-        }
-        code
+        code + u8::from(self.padded[code as usize] <= x)
     }
 
     /// The smallest linear value that [`SrgbTable::encode`] maps to `code` (so encoding it
@@ -386,7 +389,9 @@ mod tests {
             let mut stepping = SrgbTable::new(scale);
             stepping.crowded = true;
             for b in 0..table.bucket_code.len() as u32 {
-                for x in [b << BUCKET_SHIFT, (b << BUCKET_SHIFT).saturating_sub(1)] {
+                let lowest = b << BUCKET_SHIFT;
+                let highest = lowest | ((1 << BUCKET_SHIFT) - 1);
+                for x in [lowest, lowest.saturating_sub(1), lowest | 0x5A5B, highest] {
                     let x = f32::from_bits(x);
                     let want = table.thresholds.partition_point(|&t| t <= x) as u8;
                     assert_eq!(table.encode(x), want, "x = {x}, scale {scale}");
