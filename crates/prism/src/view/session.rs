@@ -712,6 +712,31 @@ mod tests {
     }
 
     #[test]
+    fn the_display_is_the_table_of_each_pixels_mean() {
+        let mut s = session();
+        s.overlay = false;
+        let (w, h) = s.size();
+        let mut shown = vec![0u32; (w * h) as usize];
+        for exposure in [0.0, 1.5] {
+            s.set_exposure(exposure);
+            // Three samples: means that are not the sums scaled by a power of two.
+            for _ in 0..3 {
+                s.render_frame().unwrap();
+            }
+            s.display(&mut shown);
+            let table = SrgbTable::new(2f32.powf(exposure));
+            for y in 0..h {
+                for x in 0..w {
+                    let want = table.pixel(s.frame.pixel(x, y));
+                    assert_eq!(shown[(y * w + x) as usize], want, "({x}, {y}), {exposure}");
+                }
+            }
+            assert!(shown.iter().any(|&p| p != 0), "the picture is not black");
+            s.restart();
+        }
+    }
+
+    #[test]
     fn aperture_keys_double_halve_and_close_to_a_pinhole() {
         let mut s = session();
         let step = s.aperture_step;
