@@ -506,13 +506,15 @@ impl Session {
         // straight from the frame buffer (no image-sized temporaries to allocate and fault
         // in); the same pixels either way.
         if crate::integrator_arg::displays_as_is(self.integrator()) {
-            out.par_chunks_mut(w as usize)
-                .enumerate()
-                .for_each(|(y, row)| {
-                    for (x, o) in row.iter_mut().enumerate() {
-                        *o = self.table.pixel(self.frame.pixel(x as u32, y as u32));
+            out.par_chunks_mut(w as usize).enumerate().for_each_init(
+                || vec![0.0f32; 3 * w as usize],
+                |means, (y, row)| {
+                    self.frame.row_means(y as u32, means);
+                    for (o, c) in row.iter_mut().zip(means.chunks_exact(3)) {
+                        *o = self.table.pixel(Rgb::new(c[0], c[1], c[2]));
                     }
-                });
+                },
+            );
         } else {
             let pixels = crate::integrator_arg::display(self.integrator(), self.frame.to_rgb());
             out.par_chunks_mut(w as usize)
@@ -707,6 +709,31 @@ mod tests {
     fn session() -> Session {
         let settings = RenderSettings::default();
         Session::new(prism_scene::builtin_default(), 32, 20, settings).unwrap()
+    }
+
+    #[test]
+    fn the_display_is_the_table_of_each_pixels_mean() {
+        let mut s = session();
+        s.overlay = false;
+        let (w, h) = s.size();
+        let mut shown = vec![0u32; (w * h) as usize];
+        for exposure in [0.0, 1.5] {
+            s.set_exposure(exposure);
+            // Three samples: means that are not the sums scaled by a power of two.
+            for _ in 0..3 {
+                s.render_frame().unwrap();
+            }
+            s.display(&mut shown);
+            let table = SrgbTable::new(2f32.powf(exposure));
+            for y in 0..h {
+                for x in 0..w {
+                    let want = table.pixel(s.frame.pixel(x, y));
+                    assert_eq!(shown[(y * w + x) as usize], want, "({x}, {y}), {exposure}");
+                }
+            }
+            assert!(shown.iter().any(|&p| p != 0), "the picture is not black");
+            s.restart();
+        }
     }
 
     #[test]
