@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
 //!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high] [--packet]
-//!     [--build-reps N]
+//!     [--build-reps N] [--tally]
 //! ```
 //! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
 //! one); `--build-reps N` reports the best of `N` builds in one process (as the Embree harness
@@ -15,6 +15,8 @@
 //! least 0.25 s each (`--reps 1`: one pass, for callgrind).
 //! `--packet` traces consecutive runs of 16 rays with the packet queries
 //! (`closest_hit_packet`, `any_hit_packet`), as `prism bench rays --packet 16` does.
+//! `--tally` (closest hit only) also prints the node tests and triangle-group tests per ray
+//! (`closest_hit_tallied`, the subtract form's visits), untimed.
 //! `--scalar` forces the portable kernel; `--high` builds with spatial splits (SBVH). The tracing runs in `trace_all` (never inlined), so
 //! `valgrind --tool=callgrind --toggle-collect='*trace_all*'` counts the traversal alone.
 //! Formats (little-endian `f32`, no header): `.tri` 9 per triangle; rays 8 per ray
@@ -23,7 +25,7 @@
 
 use std::time::Instant;
 
-use prism_bvh::{Kernel, PACKET, RayQuery, Triangle, TriangleBvh8};
+use prism_bvh::{Kernel, PACKET, RayQuery, Tally, Triangle, TriangleBvh8};
 use prism_math::{Ray, Vec3};
 
 /// Seconds this thread has run on a CPU (Linux `/proc/thread-self/schedstat`, nanoseconds), so
@@ -76,6 +78,22 @@ fn tree_digest(bvh: &TriangleBvh8) -> u64 {
     }
     bvh.group_prims().iter().flatten().for_each(|&p| eat(p));
     h
+}
+
+/// Node tests and triangle-group tests, summed over rays (each `prims` report is one group).
+#[derive(Default)]
+struct Tests {
+    nodes: u64,
+    groups: u64,
+}
+
+impl Tally for Tests {
+    fn node(&mut self) {
+        self.nodes += 1;
+    }
+    fn prims(&mut self, _n: u32) {
+        self.groups += 1;
+    }
 }
 
 /// Every ray once: (hits, sum of t).
@@ -178,6 +196,17 @@ fn main() {
     let mut bvh = built.expect("at least one build");
     if flag("--scalar") {
         bvh = bvh.with_kernel(Kernel::Scalar);
+    }
+    if flag("--tally") && !any {
+        let mut tests = Tests::default();
+        for ray in &rays {
+            bvh.closest_hit_tallied(ray, &mut tests);
+        }
+        println!(
+            "{{\"node_tests_per_ray\":{:.4},\"group_tests_per_ray\":{:.4}}}",
+            tests.nodes as f64 / rays.len() as f64,
+            tests.groups as f64 / rays.len() as f64
+        );
     }
     let mut best = f64::INFINITY;
     let mut result = (0, 0.0);
