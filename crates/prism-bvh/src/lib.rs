@@ -42,6 +42,7 @@ pub mod triangle_bvh;
 pub mod triangle_bvh8;
 pub mod validate;
 pub mod wide;
+mod wide_sah;
 
 pub use build::{BuildError, BuildParams, BuildQuality, MAX_PRIMITIVES};
 pub use bvh::{Bvh, BvhNode};

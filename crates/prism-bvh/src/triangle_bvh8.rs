@@ -17,7 +17,7 @@ use crate::tri4::{self, Tri4};
 use crate::triangle::{WatertightRay, intersect_triangle};
 use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bounds};
 use crate::validate::{Seen, ValidateError};
-use crate::wide::{Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
+use crate::wide::{Collapse, Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
 
 /// Whether the AVX2 kernels may use the FMA box test on this CPU.
 fn fma_detected() -> bool {
@@ -92,7 +92,7 @@ impl TriangleBvh8 {
         let mut groups = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let mut group_prims = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let prims = bvh2.prim_indices();
-        let nodes = collapse(bvh2, |n| {
+        let nodes = collapse(bvh2, Collapse::Sah, |n| {
             let first = groups.len() as u32;
             let range = &prims[n.left_or_first as usize..(n.left_or_first + n.count) as usize];
             for chunk in range.chunks(4) {

@@ -149,9 +149,19 @@ pub(crate) struct Nodes8 {
     pub stack_need: usize,
 }
 
-/// Collapses `bvh2` into 8-wide nodes. `leaf(node)` is called once per BVH2 leaf, in the order
-/// the leaves are placed, and returns that leaf's reference (from [`leaf_ref`]).
-pub(crate) fn collapse(bvh2: &Bvh, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nodes8 {
+/// How a BVH2 is collapsed into 8-wide nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Collapse {
+    /// Open the inner child of largest area while a lane is free (the module docs' rule).
+    Greedy,
+    /// The cut of least SAH node cost ([`crate::wide_sah`]).
+    Sah,
+}
+
+/// Collapses `bvh2` into 8-wide nodes by the rule `how`. `leaf(node)` is called once per BVH2
+/// leaf, in the order the leaves are placed, and returns that leaf's reference (from
+/// [`leaf_ref`]).
+pub(crate) fn collapse(bvh2: &Bvh, how: Collapse, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nodes8 {
     let n2 = bvh2.nodes();
     // Each wide node but the root stands for at least one inner BVH2 node of its own.
     let mut nodes = crate::hugepage::vec_with_capacity(n2.len() / 2 + 1);
@@ -163,32 +173,16 @@ pub(crate) fn collapse(bvh2: &Bvh, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nod
         }
         return finish(nodes);
     }
+    let cuts = (how == Collapse::Sah).then(|| crate::wide_sah::Cuts::new(n2));
+    let mut kids = Vec::with_capacity(8);
     let mut todo = vec![(0usize, 0usize)];
     while let Some((i2, i8)) = todo.pop() {
-        let l = n2[i2].left_or_first as usize;
-        let mut kids = [0usize; 8];
-        // The surface area of each inner kid (computed once per kid), `None` for leaves.
-        let area = |k: usize| (!n2[k].is_leaf()).then(|| n2[k].bounds().surface_area());
-        let mut areas = [None; 8];
-        kids[0] = l;
-        kids[1] = l + 1;
-        areas[0] = area(l);
-        areas[1] = area(l + 1);
-        let mut len = 2;
-        while len < 8 {
-            // The last of equally wide kids, as `max_by` picks.
-            let widest = (0..len)
-                .filter_map(|k| Some((k, areas[k]?)))
-                .max_by(|a, b| a.1.total_cmp(&b.1));
-            let Some((k, _)) = widest else { break };
-            let c = n2[kids[k]].left_or_first as usize;
-            kids[k] = c;
-            kids[len] = c + 1;
-            areas[k] = area(c);
-            areas[len] = area(c + 1);
-            len += 1;
+        kids.clear();
+        match &cuts {
+            Some(cuts) => cuts.lanes(n2, i2, &mut kids),
+            None => greedy_lanes(n2, i2, &mut kids),
         }
-        for (lane, &k) in kids[..len].iter().enumerate() {
+        for (lane, &k) in kids.iter().enumerate() {
             let r = if n2[k].is_leaf() {
                 leaf(&n2[k])
             } else {
@@ -201,6 +195,31 @@ pub(crate) fn collapse(bvh2: &Bvh, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nod
         }
     }
     finish(nodes)
+}
+
+/// Appends to `kids` the lanes of the wide node made of inner BVH2 node `i2` by the greedy
+/// rule: from its two children, the inner kid of largest area replaced by its two children
+/// until there are eight or only leaves.
+fn greedy_lanes(n2: &[BvhNode], i2: usize, kids: &mut Vec<usize>) {
+    let l = n2[i2].left_or_first as usize;
+    // The surface area of each inner kid (computed once per kid), `None` for leaves.
+    let area = |k: usize| (!n2[k].is_leaf()).then(|| n2[k].bounds().surface_area());
+    let mut areas = [None; 8];
+    kids.extend([l, l + 1]);
+    areas[0] = area(l);
+    areas[1] = area(l + 1);
+    while kids.len() < 8 {
+        // The last of equally wide kids, as `max_by` picks.
+        let widest = (0..kids.len())
+            .filter_map(|k| Some((k, areas[k]?)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((k, _)) = widest else { break };
+        let c = n2[kids[k]].left_or_first as usize;
+        kids[k] = c;
+        areas[k] = area(c);
+        areas[kids.len()] = area(c + 1);
+        kids.push(c + 1);
+    }
 }
 
 fn finish(nodes: Vec<Node8>) -> Nodes8 {
@@ -671,7 +690,7 @@ impl Bvh8 {
             ));
         }
         let mut prim_indices = Vec::with_capacity(bvh2.len());
-        let nodes = collapse(bvh2, |n| {
+        let nodes = collapse(bvh2, Collapse::Greedy, |n| {
             let first = prim_indices.len() as u32;
             let range = n.left_or_first as usize..(n.left_or_first + n.count) as usize;
             prim_indices.extend_from_slice(&bvh2.prim_indices()[range]);
