@@ -1,7 +1,8 @@
 //! [`TriangleBvh8`]: the fast triangle accelerator, 8-wide nodes over 4-wide triangle groups.
 //!
 //! Built as a BVH2 with the binned SAH whose leaf cost counts blocks of four triangles
-//! (`leaf_block = 4`), collapsed into [`Node8`]s ([`crate::wide`]); each BVH2 leaf becomes one
+//! (`leaf_block = 4`), collapsed into [`Node8`]s by the SAH-optimal cut ([`crate::wide_sah`]);
+//! each BVH2 leaf becomes one
 //! leaf lane whose triangles are packed into `⌈n/4⌉` consecutive [`Tri4`] groups. Hot data:
 //! the node array (224 bytes a node) and the group array (144 bytes per four triangles); the
 //! caller's triangle indices sit in a separate `[u32; 4]` per group, read only for the hit.
@@ -50,10 +51,12 @@ pub struct TriangleBvh8 {
 
 impl TriangleBvh8 {
     /// The default build: binned SAH over 16 bins, leaf cost in blocks of 4 triangles, leaves
-    /// of up to 16 triangles.
+    /// of up to 8 triangles (two groups; with the SAH collapse of `wide_sah.rs` this
+    /// tests fewer groups per ray than leaves of 16, for as many node tests: crate README,
+    /// "Issue 3, eighth round").
     pub fn params() -> BuildParams {
         BuildParams {
-            max_leaf_size: 16,
+            max_leaf_size: 8,
             leaf_block: 4,
             ..BuildParams::default()
         }
