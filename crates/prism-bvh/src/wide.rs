@@ -4,9 +4,10 @@
 //! Wide BVHs for single rays: Wald, Benthin & Boulos, "Getting Rid of Packets — Efficient SIMD
 //! Single-Ray Traversal using Multi-branching BVHs", IEEE Symposium on Interactive Ray Tracing
 //! 2008; Ernst & Greiner, "Multi Bounding Volume Hierarchies", same symposium, 2008. The
-//! collapse follows their greedy rule: starting from a BVH2 node's two children, the inner
-//! child with the largest surface area is repeatedly replaced by its own two children, until
-//! there are eight or only leaves remain.
+//! greedy collapse (`Collapse::Greedy`, [`Bvh8`]) follows their rule: starting from a BVH2
+//! node's two children, the inner child with the largest surface area is repeatedly replaced by
+//! its own two children, until there are eight or only leaves remain. [`crate::TriangleBvh8`]
+//! collapses by the SAH-optimal cut instead (`Collapse::Sah`, `wide_sah.rs`).
 //!
 //! ## Node layout ([`Node8`], 224 bytes, 32-byte aligned)
 //!
