@@ -1,7 +1,8 @@
 //! [`TriangleBvh8`]: the fast triangle accelerator, 8-wide nodes over 4-wide triangle groups.
 //!
 //! Built as a BVH2 with the binned SAH whose leaf cost counts blocks of four triangles
-//! (`leaf_block = 4`), collapsed into [`Node8`]s ([`crate::wide`]); each BVH2 leaf becomes one
+//! (`leaf_block = 4`), collapsed into [`Node8`]s by the SAH-optimal cut ([`crate::wide_sah`]);
+//! each BVH2 leaf becomes one
 //! leaf lane whose triangles are packed into `⌈n/4⌉` consecutive [`Tri4`] groups. Hot data:
 //! the node array (224 bytes a node) and the group array (144 bytes per four triangles); the
 //! caller's triangle indices sit in a separate `[u32; 4]` per group, read only for the hit.
@@ -17,7 +18,7 @@ use crate::tri4::{self, Tri4};
 use crate::triangle::{WatertightRay, intersect_triangle};
 use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bounds};
 use crate::validate::{Seen, ValidateError};
-use crate::wide::{Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
+use crate::wide::{Collapse, Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
 
 /// Whether the AVX2 kernels may use the FMA box test on this CPU.
 fn fma_detected() -> bool {
@@ -50,10 +51,12 @@ pub struct TriangleBvh8 {
 
 impl TriangleBvh8 {
     /// The default build: binned SAH over 16 bins, leaf cost in blocks of 4 triangles, leaves
-    /// of up to 16 triangles.
+    /// of up to 8 triangles (two groups; with the SAH collapse of `wide_sah.rs` this
+    /// tests fewer groups per ray than leaves of 16, for as many node tests: crate README,
+    /// "Issue 3, eighth round").
     pub fn params() -> BuildParams {
         BuildParams {
-            max_leaf_size: 16,
+            max_leaf_size: 8,
             leaf_block: 4,
             ..BuildParams::default()
         }
@@ -92,7 +95,7 @@ impl TriangleBvh8 {
         let mut groups = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let mut group_prims = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let prims = bvh2.prim_indices();
-        let nodes = collapse(bvh2, |n| {
+        let nodes = collapse(bvh2, Collapse::Sah, |n| {
             let first = groups.len() as u32;
             let range = &prims[n.left_or_first as usize..(n.left_or_first + n.count) as usize];
             for chunk in range.chunks(4) {
