@@ -227,6 +227,13 @@ pub struct World {
     pub plain_triangles: Vec<PlainTri>,
 }
 
+/// The most triangles a world copies into [`World::plain_triangles`]: the copy is 88 bytes
+/// per triangle (more than the BVH's ~51), and it pays where shading is a large part of a
+/// frame (few triangles, many hits on each: the default scene's floor: `shade` 157.1 → 146.9 M instructions a frame),
+/// not in a mesh of millions, where traversal dominates and memory counts. 2²⁰ triangles
+/// bound the copy at 92 MB.
+pub const PLAIN_TABLE_MAX_TRIANGLES: usize = 1 << 20;
+
 impl World {
     /// The reflectance of `albedo` at the surface `surf` (textures sampled at its uv).
     #[inline(always)]
@@ -288,8 +295,18 @@ impl World {
 
     /// [`World::plain_triangles`] of this world (of its acceleration structure, instances,
     /// meshes' shading data, normal maps and [`World::uv_unread`]): 88 bytes per triangle
-    /// primitive up to the last plain one.
+    /// primitive up to the last plain one; none (the general case for every hit) in a world
+    /// of more than [`PLAIN_TABLE_MAX_TRIANGLES`] triangles.
     pub fn plain_triangles_of(&self) -> Vec<PlainTri> {
+        self.plain_triangles_within(PLAIN_TABLE_MAX_TRIANGLES)
+    }
+
+    /// [`World::plain_triangles_of`] with the bound `max_triangles` in place of
+    /// [`PLAIN_TABLE_MAX_TRIANGLES`].
+    pub fn plain_triangles_within(&self, max_triangles: usize) -> Vec<PlainTri> {
+        if self.accel.triangle_count() as usize > max_triangles {
+            return Vec::new();
+        }
         let not_plain = PlainTri {
             vertices: [Vec3::ZERO; 3],
             normals: [Vec3::ZERO; 3],
@@ -875,6 +892,11 @@ mod tests {
             materials,
             ..World::default()
         };
+        assert!(
+            world.plain_triangles_within(23).is_empty(),
+            "above the bound"
+        );
+        assert_eq!(world.plain_triangles_within(24).len(), 10, "at the bound");
         let table = world.plain_triangles_of();
         // Only the first instance's triangles under material 0 (every third) are plain: the
         // table ends with the last of them.
