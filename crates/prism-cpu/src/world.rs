@@ -411,15 +411,11 @@ impl World {
         if let Some(t) = self.plain_triangles.get(hit.prim as usize)
             && t.material != PlainTri::NOT_PLAIN
         {
-            // The general case's operations, in its order, on the same values.
-            let [v0, v1, v2] = t.vertices;
-            let [n0, n1, n2] = t.normals;
+            // The general case's functions on the same values: the same bits.
             let b0 = 1.0 - hit.b1 - hit.b2;
-            let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-            let ns = b0 * n0 + hit.b1 * n1 + hit.b2 * n2;
+            let p = interpolate(b0, hit, t.vertices);
             let ng = t.unit_normal;
-            let ns = normalize_or(ns, ng);
-            let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+            let ns = facing_shading_normal(interpolate(b0, hit, t.normals), ng);
             return Some(SurfaceHit {
                 p,
                 ng,
@@ -461,8 +457,8 @@ impl World {
         let b0 = 1.0 - hit.b1 - hit.b2;
         // Barycentric interpolation is more accurate than origin + t·dir
         // (Wächter & Binder, RTG ch. 6, section 6.2.2).
-        let p = b0 * v0 + hit.b1 * v1 + hit.b2 * v2;
-        let ns = b0 * sh.normals[0] + hit.b1 * sh.normals[1] + hit.b2 * sh.normals[2];
+        let p = interpolate(b0, hit, [v0, v1, v2]);
+        let ns = interpolate(b0, hit, sh.normals);
         let uv = if self.reads_uv(sh.material) {
             b0 * sh.uvs[0] + hit.b1 * sh.uvs[1] + hit.b2 * sh.uvs[2]
         } else {
@@ -495,8 +491,7 @@ impl World {
                 transformed_point_error(m, p),
             ),
         };
-        let ns = normalize_or(ns, ng);
-        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        let ns = facing_shading_normal(ns, ng);
         let ns = match self.normal_maps.get(sh.material as usize) {
             Some(Some(map)) => crate::normal_map::perturb(
                 map,
@@ -517,6 +512,22 @@ impl World {
             p_error,
         }
     }
+}
+
+/// `b0·a + b1·b + b2·c` of a triangle hit's barycentrics (`b0 = 1 − b1 − b2`) and the
+/// three vertex values, in that order: the one interpolation every triangle hit's point and
+/// shading normal go through, so that both paths of [`World::surface`] give the same bits.
+#[inline(always)]
+fn interpolate(b0: f32, hit: &Hit, [a, b, c]: [Vec3; 3]) -> Vec3 {
+    b0 * a + hit.b1 * b + hit.b2 * c
+}
+
+/// The interpolated shading normal `ns` normalised (`ng` where it has no direction) and
+/// turned to the side of the geometric normal `ng`.
+#[inline(always)]
+fn facing_shading_normal(ns: Vec3, ng: Vec3) -> Vec3 {
+    let ns = normalize_or(ns, ng);
+    if ns.dot(ng) < 0.0 { -ns } else { ns }
 }
 
 /// `v.try_normalize().unwrap_or(fallback)` bit for bit (tested). glam's test of the
