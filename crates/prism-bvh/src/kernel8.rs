@@ -59,6 +59,14 @@ const _: () = assert!(STACK.is_power_of_two());
 /// The closest triangle found: `(group, lane, t, b1, b2)`.
 pub(crate) type GroupHit = (u32, u32, f32, f32, f32);
 
+/// The eight lanes of a node test's keys, as an array to index.
+#[inline(always)]
+fn lanes(keys: __m256) -> [f32; 8] {
+    // SAFETY: `__m256` and `[f32; 8]` are both 32 bytes of plain data; every bit pattern is
+    // a valid `f32`.
+    unsafe { std::mem::transmute::<__m256, [f32; 8]>(keys) }
+}
+
 /// The traversal stack: `(distance bits << 32) | child reference` per entry.
 struct Stack {
     len: usize,
@@ -96,12 +104,11 @@ impl Stack {
     /// nearest, returned instead).
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn push_sorted(&mut self, node: &Node8, mask: u32, tn: &[f32; 8]) -> u32 {
+    fn push_sorted(&mut self, node: &Node8, mask: u32, tn: __m256) -> u32 {
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
-        // SAFETY: `tn` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
-        let d = _mm256_castps_si256(unsafe { _mm256_loadu_ps(tn.as_ptr()) });
+        let d = _mm256_castps_si256(tn);
         let keys = _mm256_or_si256(_mm256_and_si256(d, _mm256_set1_epi32(!7)), lanes);
         let keys = _mm256_blendv_epi8(_mm256_set1_epi32(-1), keys, hit);
         // The nearest lane from the smallest key (in-lane shuffles, not the sort: the next
@@ -171,10 +178,8 @@ impl Stack {
 struct BoxRay {
     o: [__m256; 3],
     inv: [__m256; 3],
-    /// Per axis, the bounds row of the near plane (`min` row, or `max` for a negative
-    /// direction) and of the far plane.
-    near: [usize; 3],
-    far: [usize; 3],
+    /// Where the near and far planes' rows are ([`Rows`]).
+    rows: Rows,
 }
 
 impl BoxRay {
@@ -186,7 +191,6 @@ impl BoxRay {
         // SAFETY: `inv` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
         // IEEE division, as `RayBox::new`'s scalar `1.0 / d` (zero components give ±∞).
         unsafe { _mm_storeu_ps(inv.as_mut_ptr(), _mm_div_ps(_mm_set1_ps(1.0), d)) };
-        let (near, far) = bound_rows(ray);
         Self {
             o: [
                 _mm256_set1_ps(ray.origin.x),
@@ -198,21 +202,43 @@ impl BoxRay {
                 _mm256_set1_ps(inv[1]),
                 _mm256_set1_ps(inv[2]),
             ],
-            near,
-            far,
+            rows: Rows::new(ray),
         }
     }
 }
 
-/// Per axis, the bounds row of the near plane (`min` row, or `max` for a direction whose sign
-/// bit is set, `−0` included) and of the far plane: the octant order of the slab test.
-#[inline(always)]
-fn bound_rows(ray: &Ray) -> ([usize; 3], [usize; 3]) {
-    let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d.is_sign_negative()));
-    (
-        [neg[0], 2 + neg[1], 4 + neg[2]],
-        [1 - neg[0], 3 - neg[1], 5 - neg[2]],
-    )
+/// Per axis, where a node's bounds row of the near plane (`min` row, or `max` for a direction
+/// whose sign bit is set, `−0` included) and of the far plane start, as offsets in floats into
+/// the node's bounds (`8 × row`): the octant order of the slab test. Kept as offsets, not
+/// row indices, so that the node test adds them to the node's address as they are (no shift
+/// per node). Only [`Rows::new`] makes them, so every offset is `8·r` for a row `r < 6`: the
+/// eight floats at it lie inside `Node8::bounds` (what [`Rows::row`] relies on).
+#[derive(Clone, Copy)]
+struct Rows {
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl Rows {
+    #[inline(always)]
+    fn new(ray: &Ray) -> Self {
+        let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d.is_sign_negative()));
+        Self {
+            near: [8 * neg[0], 8 * (2 + neg[1]), 8 * (4 + neg[2])],
+            far: [8 * (1 - neg[0]), 8 * (3 - neg[1]), 8 * (5 - neg[2])],
+        }
+    }
+
+    /// The eight floats of `node`'s bounds row at the offset `off` (one of `self`'s), loaded.
+    #[inline(always)]
+    fn row(node: &Node8, off: usize) -> __m256 {
+        debug_assert!(off.is_multiple_of(8) && off < 48);
+        // SAFETY: `off` is one of a `Rows`' offsets, `8·r` for a row `r < 6` (`Rows::new`), so
+        // the 32 bytes `loadu` reads, floats `off..off + 8` of the `[[f32; 8]; 6]`, are row
+        // `r`, inside `node.bounds` (and readable, since `node` is a reference). The caller is
+        // an AVX function (the node-test macros are expanded only there).
+        unsafe { _mm256_loadu_ps(node.bounds.as_ptr().cast::<f32>().add(off)) }
+    }
 }
 
 /// Whether this CPU has FMA3, for the FMA box test ([`FmaRay`]); every caller also checks
@@ -229,8 +255,8 @@ struct FmaRay {
     /// Per axis, `q_near ≥ origin·inv` and `q_far ≤ origin·inv` (exact products).
     q_near: [__m256; 3],
     q_far: [__m256; 3],
-    near: [usize; 3],
-    far: [usize; 3],
+    /// Where the near and far planes' rows are ([`Rows`]).
+    rows: Rows,
 }
 
 impl FmaRay {
@@ -277,47 +303,45 @@ impl FmaRay {
                 _mm256_set1_ps(a[i][2]),
             ]
         });
-        let (near, far) = bound_rows(ray);
         Some(Self {
             inv,
             q_near,
             q_far,
-            near,
-            far,
+            rows: Rows::new(ray),
         })
     }
 }
 
-/// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`) into the
-/// hit mask and the eight lanes' keys `$key(t0, t1)` of their entry and exit distances.
+/// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`, each given
+/// its bounds row, loaded) into the hit mask and the eight lanes' keys `$key(t0, t1)` of their
+/// entry and exit distances.
 macro_rules! fold_slabs {
     ($br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr, $key:expr) => {{
         let (node, t_max): (&Node8, f32) = ($node, $t_max);
-        let (near_rows, far_rows) = ($br.near, $br.far);
-        let b = &node.bounds;
+        let Rows {
+            near: near_rows,
+            far: far_rows,
+        } = $br.rows;
         let (near, far) = (&$near, &$far);
         // `max_ps`/`min_ps` return their second operand when one is NaN (a ray lying in a
         // slab's plane, subtract form only): the accumulator goes second, so NaN distances
         // are ignored, exactly as in `wide::traverse_scalar`.
         let t0 = _mm256_max_ps(
-            near(&b[near_rows[2]], 2),
+            near(Rows::row(node, near_rows[2]), 2),
             _mm256_max_ps(
-                near(&b[near_rows[1]], 1),
-                _mm256_max_ps(near(&b[near_rows[0]], 0), _mm256_setzero_ps()),
+                near(Rows::row(node, near_rows[1]), 1),
+                _mm256_max_ps(near(Rows::row(node, near_rows[0]), 0), _mm256_setzero_ps()),
             ),
         );
         let t1 = _mm256_min_ps(
-            far(&b[far_rows[2]], 2),
+            far(Rows::row(node, far_rows[2]), 2),
             _mm256_min_ps(
-                far(&b[far_rows[1]], 1),
-                _mm256_min_ps(far(&b[far_rows[0]], 0), _mm256_set1_ps(t_max)),
+                far(Rows::row(node, far_rows[1]), 1),
+                _mm256_min_ps(far(Rows::row(node, far_rows[0]), 0), _mm256_set1_ps(t_max)),
             ),
         );
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-        let mut tn = [0.0f32; 8];
-        // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
-        unsafe { _mm256_storeu_ps(tn.as_mut_ptr(), ($key)(t0, t1)) };
-        (_mm256_movemask_ps(hit) as u32, tn)
+        (_mm256_movemask_ps(hit) as u32, ($key)(t0, t1))
     }};
 }
 
@@ -352,11 +376,7 @@ macro_rules! node_test {
     };
     ($br:expr, $node:expr, $t_max:expr, $key:expr) => {{
         let br: &BoxRay = $br;
-        let slab = |row: &[f32; 8], k: usize| {
-            // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
-            let v = unsafe { _mm256_loadu_ps(row.as_ptr()) };
-            _mm256_mul_ps(_mm256_sub_ps(v, br.o[k]), br.inv[k])
-        };
+        let slab = |v: __m256, k: usize| _mm256_mul_ps(_mm256_sub_ps(v, br.o[k]), br.inv[k]);
         fold_slabs!(br, $node, $t_max, slab, slab, $key)
     }};
 }
@@ -369,13 +389,8 @@ macro_rules! node_test_fma {
     };
     ($br:expr, $node:expr, $t_max:expr, $key:expr) => {{
         let br: &FmaRay = $br;
-        let slab = |row: &[f32; 8], k: usize, q: &[__m256; 3]| {
-            // SAFETY: `row` is a readable `[f32; 8]`: exactly the 32 bytes `loadu` reads.
-            let v = unsafe { _mm256_loadu_ps(row.as_ptr()) };
-            _mm256_fmsub_ps(v, br.inv[k], q[k])
-        };
-        let near = |row: &[f32; 8], k: usize| slab(row, k, &br.q_near);
-        let far = |row: &[f32; 8], k: usize| slab(row, k, &br.q_far);
+        let near = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_near[k]);
+        let far = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_far[k]);
         fold_slabs!(br, $node, $t_max, near, far, $key)
     }};
 }
@@ -405,7 +420,7 @@ macro_rules! node_test_fma_any {
 /// Plain scalar code (no `#[target_feature]`), so that it can be forced inline. Four or more
 /// children of a closest-hit node go through the sorting network only in [`order_net`].
 #[inline(always)]
-fn order<const ANY: bool>(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+fn order<const ANY: bool>(node: &Node8, mask: u32, tn: __m256, stack: &mut Stack) -> u32 {
     order_lanes::<ANY, false>(node, mask, tn, stack)
 }
 
@@ -415,7 +430,7 @@ fn order<const ANY: bool>(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut St
 /// sort, whose predicted branches let a coherent ray start on its first child sooner
 /// (measured: the network at the root cost Sponza primary rays 1.5–3 %).
 #[inline(always)]
-fn order_net(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
+fn order_net(node: &Node8, mask: u32, tn: __m256, stack: &mut Stack) -> u32 {
     order_lanes::<false, true>(node, mask, tn, stack)
 }
 
@@ -425,7 +440,7 @@ fn order_net(node: &Node8, mask: u32, tn: &[f32; 8], stack: &mut Stack) -> u32 {
 fn order_lanes<const ANY: bool, const NETWORK: bool>(
     node: &Node8,
     mut mask: u32,
-    tn: &[f32; 8],
+    keys: __m256,
     stack: &mut Stack,
 ) -> u32 {
     let full_mask = mask;
@@ -433,6 +448,8 @@ fn order_lanes<const ANY: bool, const NETWORK: bool>(
     if mask & (mask - 1) == 0 {
         return node.children[first];
     }
+    // Only here, with two or more children hit, are the keys stored to be indexed.
+    let tn = &lanes(keys);
     if ANY {
         let far = farthest_lane(mask, tn);
         mask &= !(1 << far);
@@ -456,7 +473,7 @@ fn order_lanes<const ANY: bool, const NETWORK: bool>(
     }
     if !ANY && NETWORK && mask & (mask - 1) != 0 {
         // SAFETY: a `Stack` exists only on a CPU with AVX2 (`Stack::new`).
-        return unsafe { stack.push_sorted(node, full_mask, tn) };
+        return unsafe { stack.push_sorted(node, full_mask, keys) };
     }
     // Three or more: non-negative floats order like their bits; the low three bits carry the
     // lane (rounding the distance down keeps the pop-time cull conservative).
@@ -529,7 +546,7 @@ macro_rules! closest_loop {
         let mut best: Option<(u32, u32, f32)> = None;
         let r4 = &Ray4::new(&WatertightRay::new(ray));
         let mut stack = Stack::new();
-        let mut cur = order::<false>(&nodes[0], $mask, &$tn, &mut stack);
+        let mut cur = order::<false>(&nodes[0], $mask, $tn, &mut stack);
         let found = 'query: loop {
             while cur & LEAF_BIT == 0 {
                 let node = &nodes[cur as usize];
@@ -544,7 +561,7 @@ macro_rules! closest_loop {
                         None => break 'query best,
                     }
                 }
-                cur = order_net(node, mask, &tn, &mut stack);
+                cur = order_net(node, mask, tn, &mut stack);
             }
             // `black_box`: the triangle test reads the prepared ray from memory at each leaf
             // instead of keeping it in registers the box test needs across the whole loop
@@ -594,7 +611,7 @@ fn closest_from_root<T: GroupTally>(
     ray: &Ray,
     br: &BoxRay,
     mask: u32,
-    tn: [f32; 8],
+    tn: __m256,
     tally: &mut T,
 ) -> Option<GroupHit> {
     let br = &BoxRay { ..*br };
@@ -620,7 +637,7 @@ fn closest_from_root_fma(
     groups: &[Tri4],
     ray: &Ray,
     mask: u32,
-    tn: [f32; 8],
+    tn: __m256,
 ) -> Option<GroupHit> {
     let Some(br) = FmaRay::new(ray) else {
         return closest_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn, &mut ());
@@ -661,7 +678,7 @@ macro_rules! any_loop {
                         None => return false,
                     }
                 }
-                cur = order::<true>(node, mask, &tn, stack);
+                cur = order::<true>(node, mask, tn, stack);
             }
             let (first, count) = decode_leaf(cur);
             for gi in first..first + count {
@@ -705,13 +722,13 @@ fn any_from_root(
     ray: &Ray,
     br: &BoxRay,
     mask: u32,
-    tn: [f32; 8],
+    tn: __m256,
 ) -> bool {
     let br = &BoxRay { ..*br };
     let t_max = ray.t_max;
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
-    let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
+    let cur = order::<true>(&nodes[0], mask, tn, &mut stack);
     any_loop!(
         node_test_any,
         sse::any,
@@ -741,7 +758,7 @@ fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     }
     let r4 = &Ray4::new(&WatertightRay::new(ray));
     let mut stack = Stack::new();
-    let cur = order::<true>(&nodes[0], mask, &tn, &mut stack);
+    let cur = order::<true>(&nodes[0], mask, tn, &mut stack);
     any_loop!(
         node_test_fma_any,
         sse::any,
@@ -838,12 +855,21 @@ mod tests {
     /// A node test's answer: the hit mask and the eight entry distances.
     type Lanes8 = (u32, [f32; 8]);
 
+    /// The eight lanes as the node test's keys vector (the inverse of [`lanes`]).
+    fn lanes_in(tn: [f32; 8]) -> __m256 {
+        // SAFETY: both are 32 bytes of plain data, every bit pattern valid.
+        unsafe { std::mem::transmute::<[f32; 8], __m256>(tn) }
+    }
+
     /// The node test of `ray` in both forms (`None` for the FMA form where it does not apply).
     #[target_feature(enable = "avx2,fma")]
     fn both_forms(node: &Node8, ray: &Ray) -> (Lanes8, Option<Lanes8>) {
-        let sub = node_test!(&BoxRay::new(ray), node, ray.t_max);
-        let fma = FmaRay::new(ray).map(|br| node_test_fma!(&br, node, ray.t_max));
-        (sub, fma)
+        let (m, k) = node_test!(&BoxRay::new(ray), node, ray.t_max);
+        let fma = FmaRay::new(ray).map(|br| {
+            let (m, k) = node_test_fma!(&br, node, ray.t_max);
+            (m, lanes(k))
+        });
+        ((m, lanes(k)), fma)
     }
 
     /// The slab test in `f64`: entry and exit distance of the box `[lo, hi]` (clipped to
@@ -921,7 +947,7 @@ mod tests {
             assert_eq!(lane0(br.q_near[k]).to_bits(), qn.to_bits());
             assert_eq!(lane0(br.q_far[k]).to_bits(), qf.to_bits());
         }
-        assert_eq!((br.near, br.far), ([0, 3, 4], [1, 2, 5]));
+        assert_eq!((br.rows.near, br.rows.far), ([0, 24, 32], [8, 16, 40]));
         for d in [
             Vec3::new(0.0, 1.0, 1.0),
             Vec3::new(1.0, -0.0, 1.0),
@@ -1045,6 +1071,42 @@ mod tests {
         assert!(fma_rays > 15_000, "{fma_rays}");
     }
 
+    /// `Rows::new` gives, for every octant (a `−0` component counting as negative), the
+    /// offsets `8·row` of the near and far rows, and `Rows::row` loads exactly that row.
+    #[test]
+    fn rows_are_the_octant_rows_of_the_node() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut node = Node8::EMPTY;
+        for (r, row) in node.bounds.iter_mut().enumerate() {
+            *row = std::array::from_fn(|l| (10 * r + l) as f32);
+        }
+        /// The loaded row, back as an array.
+        #[target_feature(enable = "avx2")]
+        fn load(node: &Node8, off: usize) -> [f32; 8] {
+            lanes(Rows::row(node, off))
+        }
+        for octant in 0..16u32 {
+            let c = |k: u32| match (octant >> k & 1, octant >> 3) {
+                (1, 0) => -1.0,
+                (1, _) => -0.0,
+                _ => 0.5,
+            };
+            let ray = Ray::new(Vec3::ZERO, Vec3::new(c(0), c(1), c(2)));
+            let rows = Rows::new(&ray);
+            for k in 0..3 {
+                let neg = usize::from(ray.dir[k].is_sign_negative());
+                assert_eq!(rows.near[k], 8 * (2 * k + neg), "{octant} {k}");
+                assert_eq!(rows.far[k], 8 * (2 * k + 1 - neg), "{octant} {k}");
+                for off in [rows.near[k], rows.far[k]] {
+                    // SAFETY: AVX2 was detected above.
+                    assert_eq!(unsafe { load(&node, off) }, node.bounds[off / 8]);
+                }
+            }
+        }
+    }
+
     /// `Stack::push_sorted` pushes what the scalar insertion sort of `order` pushes (the
     /// keys `(distance bits & !7) | lane` sorted, far first) and returns the nearest lane's
     /// child, for every mask of four or more lanes, with distances that tie exactly or differ
@@ -1078,7 +1140,7 @@ mod tests {
                     s.push(7 + i as u32, 0.0);
                 }
                 // SAFETY: as above.
-                let next = unsafe { s.push_sorted(&node, mask, &tn) };
+                let next = unsafe { s.push_sorted(&node, mask, lanes_in(tn)) };
                 assert_eq!(
                     next,
                     node.children[(keys[0] & 7) as usize],
