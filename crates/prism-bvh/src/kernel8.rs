@@ -229,6 +229,17 @@ impl Rows {
         }
     }
 
+    /// [`Rows::new`] from the direction's sign bits (bit `k` for axis `k`, as `movmskps`
+    /// gives them; higher bits ignored).
+    #[inline(always)]
+    fn from_signs(signs: u32) -> Self {
+        let neg = [0, 1, 2].map(|k| 8 * (signs as usize >> k & 1));
+        Self {
+            near: [neg[0], 16 + neg[1], 32 + neg[2]],
+            far: [neg[0] ^ 8, (16 + neg[1]) ^ 8, (32 + neg[2]) ^ 8],
+        }
+    }
+
     /// The eight floats of `node`'s bounds row at the offset `off` (one of `self`'s), loaded.
     #[inline(always)]
     fn row(node: &Node8, off: usize) -> __m256 {
@@ -278,15 +289,15 @@ impl FmaRay {
             _mm_set1_ps(FMA_ABS),
         );
         let (q_near, q_far) = (_mm_add_ps(p, e), _mm_sub_ps(p, e));
+        // `|inv| ≥ MIN_POSITIVE` and `|inv|, |q_near|, |q_far| ≤ MAX`, where a NaN fails: the
+        // largest of the three magnitudes by `max_ps`, which returns its second operand when
+        // one is NaN, so a NaN `q_far` (from `p = +∞`) reaches the comparison; a NaN `q_near`
+        // (from `p = −∞`) comes with `q_far = −∞`, which fails it; a NaN `inv` fails the
+        // first comparison. The same rays are declined as by four separate comparisons.
+        let big = _mm_max_ps(abs(inv), _mm_max_ps(abs(q_near), abs(q_far)));
         let ok = _mm_and_ps(
-            _mm_and_ps(
-                _mm_cmp_ps::<_CMP_GE_OQ>(abs(inv), _mm_set1_ps(f32::MIN_POSITIVE)),
-                _mm_cmp_ps::<_CMP_LE_OQ>(abs(inv), _mm_set1_ps(f32::MAX)),
-            ),
-            _mm_and_ps(
-                _mm_cmp_ps::<_CMP_LE_OQ>(abs(q_near), _mm_set1_ps(f32::MAX)),
-                _mm_cmp_ps::<_CMP_LE_OQ>(abs(q_far), _mm_set1_ps(f32::MAX)),
-            ),
+            _mm_cmp_ps::<_CMP_GE_OQ>(abs(inv), _mm_set1_ps(f32::MIN_POSITIVE)),
+            _mm_cmp_ps::<_CMP_LE_OQ>(big, _mm_set1_ps(f32::MAX)),
         );
         if _mm_movemask_ps(ok) & 7 != 7 {
             return None;
@@ -307,7 +318,7 @@ impl FmaRay {
             inv,
             q_near,
             q_far,
-            rows: Rows::new(ray),
+            rows: Rows::from_signs(_mm_movemask_ps(d) as u32),
         })
     }
 }
@@ -963,6 +974,50 @@ mod tests {
         assert!(unsafe { FmaRay::new(&ray) }.is_none());
     }
 
+    /// `FmaRay::new` declines exactly the rays whose scalar terms (`raybox::fma_terms`) are
+    /// not all usable: a `1/d` that is not normal, or a `q` that is not finite. Random bit
+    /// patterns for the origin and direction (all exponents, NaN and ∞ included).
+    #[test]
+    fn fma_ray_declines_exactly_the_unusable_terms() {
+        if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
+            return;
+        }
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut bits = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s as u32
+        };
+        let (mut taken, mut declined) = (0, 0);
+        for case in 0..100_000 {
+            let mut v = || {
+                // Mostly ordinary magnitudes, so that both answers come up.
+                let b = bits();
+                if case % 4 == 0 {
+                    f32::from_bits(b)
+                } else {
+                    f32::from_bits((b & 0x807F_FFFF) | ((b >> 8 & 0x1F) + 110) << 23)
+                }
+            };
+            let (o, d) = (Vec3::new(v(), v(), v()), Vec3::new(v(), v(), v()));
+            let usable = (0..3).all(|k| {
+                let inv = 1.0 / d[k];
+                let (qn, qf) = fma_terms(o[k], inv);
+                inv.is_normal() && qn.is_finite() && qf.is_finite()
+            });
+            // SAFETY: AVX2 and FMA were detected above.
+            let got = unsafe { FmaRay::new(&Ray::new(o, d)) }.is_some();
+            assert_eq!(got, usable, "{o:?} {d:?}");
+            if got {
+                taken += 1;
+            } else {
+                declined += 1;
+            }
+        }
+        assert!(taken > 50_000 && declined > 5_000, "{taken} {declined}");
+    }
+
     /// Both forms of the node test never cull a box the exact ray passes through (the `f64`
     /// slab test), and their entry distances are at most the exact one widened by a few ulps
     /// (the pop-time cull relies on it). The boxes are aimed at the FMA form's error: origins
@@ -1095,6 +1150,11 @@ mod tests {
             };
             let ray = Ray::new(Vec3::ZERO, Vec3::new(c(0), c(1), c(2)));
             let rows = Rows::new(&ray);
+            let signs: u32 = (0..3)
+                .map(|k| u32::from(ray.dir[k].is_sign_negative()) << k)
+                .sum();
+            let from_signs = Rows::from_signs(signs | 0b1000);
+            assert_eq!((rows.near, rows.far), (from_signs.near, from_signs.far));
             for k in 0..3 {
                 let neg = usize::from(ray.dir[k].is_sign_negative());
                 assert_eq!(rows.near[k], 8 * (2 * k + neg), "{octant} {k}");
