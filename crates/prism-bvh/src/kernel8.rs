@@ -208,11 +208,13 @@ impl BoxRay {
 }
 
 /// Per axis, where a node's bounds row of the near plane (`min` row, or `max` for a direction
-/// whose sign bit is set, `−0` included) and of the far plane start, as offsets in floats into
-/// the node's bounds (`8 × row`): the octant order of the slab test. Kept as offsets, not
+/// whose sign bit is set, `−0` included) and of the far plane start, as byte offsets into the
+/// node's bounds (`32 × row`): the octant order of the slab test. Kept as byte offsets, not
 /// row indices, so that the node test adds them to the node's address as they are (no shift
-/// per node). Only [`Rows::new`] makes them, so every offset is `8·r` for a row `r < 6`: the
-/// eight floats at it lie inside `Node8::bounds` (what [`Rows::row`] relies on).
+/// per node, and a plain `base + index` address; offsets in floats, scaled by 4 in the
+/// address, measured 1 % slower on Sponza diffuse). Only [`Rows::new`] and
+/// [`Rows::from_signs`] make them, so every offset is `32·r` for a row `r < 6`: the 32 bytes
+/// at it lie inside `Node8::bounds` (what [`Rows::row`] relies on).
 #[derive(Clone, Copy)]
 struct Rows {
     near: [usize; 3],
@@ -224,8 +226,8 @@ impl Rows {
     fn new(ray: &Ray) -> Self {
         let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d.is_sign_negative()));
         Self {
-            near: [8 * neg[0], 8 * (2 + neg[1]), 8 * (4 + neg[2])],
-            far: [8 * (1 - neg[0]), 8 * (3 - neg[1]), 8 * (5 - neg[2])],
+            near: [32 * neg[0], 32 * (2 + neg[1]), 32 * (4 + neg[2])],
+            far: [32 * (1 - neg[0]), 32 * (3 - neg[1]), 32 * (5 - neg[2])],
         }
     }
 
@@ -233,22 +235,24 @@ impl Rows {
     /// gives them; higher bits ignored).
     #[inline(always)]
     fn from_signs(signs: u32) -> Self {
-        let neg = [0, 1, 2].map(|k| 8 * (signs as usize >> k & 1));
+        let neg = [0, 1, 2].map(|k| 32 * (signs as usize >> k & 1));
         Self {
-            near: [neg[0], 16 + neg[1], 32 + neg[2]],
-            far: [neg[0] ^ 8, (16 + neg[1]) ^ 8, (32 + neg[2]) ^ 8],
+            near: [neg[0], 64 + neg[1], 128 + neg[2]],
+            far: [neg[0] ^ 32, (64 + neg[1]) ^ 32, (128 + neg[2]) ^ 32],
         }
     }
 
-    /// The eight floats of `node`'s bounds row at the offset `off` (one of `self`'s), loaded.
+    /// The eight floats of `node`'s bounds row at the byte offset `off` (one of a `Rows`'),
+    /// loaded.
     #[inline(always)]
     fn row(node: &Node8, off: usize) -> __m256 {
-        debug_assert!(off.is_multiple_of(8) && off < 48);
-        // SAFETY: `off` is one of a `Rows`' offsets, `8·r` for a row `r < 6` (`Rows::new`), so
-        // the 32 bytes `loadu` reads, floats `off..off + 8` of the `[[f32; 8]; 6]`, are row
-        // `r`, inside `node.bounds` (and readable, since `node` is a reference). The caller is
-        // an AVX function (the node-test macros are expanded only there).
-        unsafe { _mm256_loadu_ps(node.bounds.as_ptr().cast::<f32>().add(off)) }
+        debug_assert!(off.is_multiple_of(32) && off < 192);
+        // SAFETY: `off` is one of a `Rows`' offsets, `32·r` for a row `r < 6` (`Rows::new`,
+        // `Rows::from_signs`), so the 32 bytes `loadu` reads, bytes `off..off + 32` of the
+        // `[[f32; 8]; 6]` (192 bytes), are row `r`, inside `node.bounds` (and readable, since
+        // `node` is a reference). The caller is an AVX function (the node-test macros are
+        // expanded only there).
+        unsafe { _mm256_loadu_ps(node.bounds.as_ptr().cast::<u8>().add(off).cast::<f32>()) }
     }
 }
 
@@ -958,7 +962,7 @@ mod tests {
             assert_eq!(lane0(br.q_near[k]).to_bits(), qn.to_bits());
             assert_eq!(lane0(br.q_far[k]).to_bits(), qf.to_bits());
         }
-        assert_eq!((br.rows.near, br.rows.far), ([0, 24, 32], [8, 16, 40]));
+        assert_eq!((br.rows.near, br.rows.far), ([0, 96, 128], [32, 64, 160]));
         for d in [
             Vec3::new(0.0, 1.0, 1.0),
             Vec3::new(1.0, -0.0, 1.0),
@@ -1157,11 +1161,11 @@ mod tests {
             assert_eq!((rows.near, rows.far), (from_signs.near, from_signs.far));
             for k in 0..3 {
                 let neg = usize::from(ray.dir[k].is_sign_negative());
-                assert_eq!(rows.near[k], 8 * (2 * k + neg), "{octant} {k}");
-                assert_eq!(rows.far[k], 8 * (2 * k + 1 - neg), "{octant} {k}");
+                assert_eq!(rows.near[k], 32 * (2 * k + neg), "{octant} {k}");
+                assert_eq!(rows.far[k], 32 * (2 * k + 1 - neg), "{octant} {k}");
                 for off in [rows.near[k], rows.far[k]] {
                     // SAFETY: AVX2 was detected above.
-                    assert_eq!(unsafe { load(&node, off) }, node.bounds[off / 8]);
+                    assert_eq!(unsafe { load(&node, off) }, node.bounds[off / 32]);
                 }
             }
         }
