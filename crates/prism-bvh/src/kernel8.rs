@@ -222,6 +222,7 @@ struct Rows {
 }
 
 impl Rows {
+    /// The rows of `ray`'s octant.
     #[inline(always)]
     fn new(ray: &Ray) -> Self {
         let neg = [ray.dir.x, ray.dir.y, ray.dir.z].map(|d| usize::from(d.is_sign_negative()));
