@@ -94,16 +94,49 @@ pub(crate) mod sse {
     use std::arch::x86_64::*;
 
     use super::{LaneHit, Tri4, any_scalar, closest_scalar};
-    use crate::triangle::WatertightRay;
+    use crate::triangle::{Axis, WatertightRay};
+
+    /// The byte offset of an axis's row within the three rows of one vertex of a [`Tri4`]
+    /// (16 bytes a row): the row of axis `k` of vertex `vi` starts at byte `48·vi + 16·k`.
+    /// An enum, so that every value is in range by its type and the group test adds it to the
+    /// group's address with no clamp, no shift and no bounds check.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    #[repr(u8)]
+    pub(crate) enum RowOffset {
+        /// Axis x.
+        X = 0,
+        /// Axis y.
+        Y = 16,
+        /// Axis z.
+        Z = 32,
+    }
+
+    impl RowOffset {
+        /// The row offset of `axis`.
+        #[inline]
+        pub fn of(axis: Axis) -> Self {
+            match axis {
+                Axis::X => Self::X,
+                Axis::Y => Self::Y,
+                Axis::Z => Self::Z,
+            }
+        }
+    }
 
     /// The ray of the watertight test broadcast to four lanes.
     #[derive(Clone, Copy)]
     pub(crate) struct Ray4 {
         pub ray: WatertightRay,
-        o: [__m128; 3],
+        /// The origin's permuted coordinates negated: `row + (−o)` is exactly `row − o`
+        /// (IEEE 754 defines `x − y` as `x + (−y)`), and the addition commutes, so the group
+        /// test reads each vertex row as a memory operand of the addition instead of loading
+        /// it first.
+        neg_o: [__m128; 3],
         sx: __m128,
         sy: __m128,
         sz: __m128,
+        /// The rows of the axes `kx`, `ky`, `kz`.
+        rows: [RowOffset; 3],
     }
 
     impl Ray4 {
@@ -111,28 +144,73 @@ pub(crate) mod sse {
         #[inline]
         #[target_feature(enable = "avx2")]
         pub fn new(ray: &WatertightRay) -> Self {
-            let o = ray.origin.to_array();
+            let neg_o = (-ray.origin).to_array();
             Self {
                 ray: *ray,
-                o: [
-                    _mm_set1_ps(o[ray.kx]),
-                    _mm_set1_ps(o[ray.ky]),
-                    _mm_set1_ps(o[ray.kz]),
+                neg_o: [
+                    _mm_set1_ps(neg_o[ray.kx as usize]),
+                    _mm_set1_ps(neg_o[ray.ky as usize]),
+                    _mm_set1_ps(neg_o[ray.kz as usize]),
                 ],
                 sx: _mm_set1_ps(ray.sx),
                 sy: _mm_set1_ps(ray.sy),
                 sz: _mm_set1_ps(ray.sz),
+                rows: [
+                    RowOffset::of(ray.kx),
+                    RowOffset::of(ray.ky),
+                    RowOffset::of(ray.kz),
+                ],
             }
         }
     }
 
+    /// Row `off` of vertex `VI` of `g` (see [`RowOffset`]).
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn load(row: &[f32; 4]) -> __m128 {
-        // SAFETY: `row` is a valid, readable `[f32; 4]`: exactly the 16 bytes `loadu` reads
-        // (it has no alignment requirement).
-        unsafe { _mm_loadu_ps(row.as_ptr()) }
+    fn row<const VI: usize>(g: &Tri4, off: RowOffset) -> __m128 {
+        const { assert!(VI < 3) };
+        // SAFETY: `VI ≤ 2` (checked at compile time) and `off ≤ 32` (its type), so the 16
+        // bytes read start at byte `48·VI + off ≤ 128` of `g`'s 144 bytes and end within
+        // them; `loadu` has no alignment requirement.
+        unsafe {
+            _mm_loadu_ps(
+                std::ptr::from_ref(g)
+                    .cast::<u8>()
+                    .add(48 * VI + off as usize)
+                    .cast::<f32>(),
+            )
+        }
     }
+
+    /// Vertex `VI` of `g` relative to the ray's origin and sheared (paper, eq. 4):
+    /// `(x − sx·z, y − sy·z, z)` in the ray's permuted axes, the operations of
+    /// [`crate::triangle::intersect_triangle`] in its order.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn sheared<const VI: usize>(g: &Tri4, r: &Ray4) -> (__m128, __m128, __m128) {
+        let [rx, ry, rz] = r.rows;
+        let x = _mm_add_ps(r.neg_o[0], row::<VI>(g, rx));
+        let y = _mm_add_ps(r.neg_o[1], row::<VI>(g, ry));
+        let z = _mm_add_ps(r.neg_o[2], row::<VI>(g, rz));
+        (
+            _mm_sub_ps(x, _mm_mul_ps(r.sx, z)),
+            _mm_sub_ps(y, _mm_mul_ps(r.sy, z)),
+            z,
+        )
+    }
+
+    /// A magnitude beyond which an `f32` edge function keeps its sign through the scalar
+    /// kernel's `f64` recomputation: `2^-98`. Proof: an edge function is `fl(fl(P) − fl(Q))`
+    /// with `P`, `Q` exact products of two `f32`s (the recomputation rounds the exact `P − Q`
+    /// to `f64`, then to `f32`). If `|P|, |Q| ≤ 2^-100`, it is at most `2^-99` in magnitude.
+    /// Otherwise, say `|P| > 2^-100`: if `|Q| ≤ |P|/2`, `|P − Q| > 2^-101`; if not, both
+    /// exceed `2^-101` and, each a product of two 24-bit significands (below `2^48`) and a
+    /// power of two, are integer multiples of powers of two of at least `2^-148`, so `P − Q`
+    /// is `0` or at least `2^-148` in magnitude. A nonzero `P − Q` of at least `2^-148`
+    /// stays nonzero, with its sign, through both roundings (`2^-148` is an `f32`, rounding is
+    /// monotonic); `P = Q` gives a zero `f32` edge function. And a nonzero `f32` edge
+    /// function has the sign of `P − Q` (monotonic rounding again).
+    pub(super) const SIGN_KEPT: f32 = 1.0 / (1u128 << 98) as f32;
 
     /// The lanes of `g` the ray hits in `(0, t_max)`: a 4-bit mask and the same as a lane
     /// mask (all ones where hit), with each lane's `t`,
@@ -143,52 +221,42 @@ pub(crate) mod sse {
     macro_rules! lanes {
         ($g:expr, $r:expr, $t_max:expr) => {{
             let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
-            // `min(2)` changes no axis (all are < 3) but proves the row indices below are < 9,
-            // so the nine row reads need no bounds checks.
-            let (kx, ky, kz) = (r.ray.kx.min(2), r.ray.ky.min(2), r.ray.kz.min(2));
-            let vert = |vi: usize| {
-                let x = _mm_sub_ps(load(&g.v[3 * vi + kx]), r.o[0]);
-                let y = _mm_sub_ps(load(&g.v[3 * vi + ky]), r.o[1]);
-                let z = _mm_sub_ps(load(&g.v[3 * vi + kz]), r.o[2]);
-                (
-                    _mm_sub_ps(x, _mm_mul_ps(r.sx, z)),
-                    _mm_sub_ps(y, _mm_mul_ps(r.sy, z)),
-                    z,
-                )
-            };
-            let (ax, ay, az) = vert(0);
-            let (bx, by, bz) = vert(1);
-            let (cx, cy, cz) = vert(2);
+            let (ax, ay, az) = sheared::<0>(g, r);
+            let (bx, by, bz) = sheared::<1>(g, r);
+            let (cx, cy, cz) = sheared::<2>(g, r);
             let u = _mm_sub_ps(_mm_mul_ps(cx, by), _mm_mul_ps(cy, bx));
             let v = _mm_sub_ps(_mm_mul_ps(ax, cy), _mm_mul_ps(ay, cx));
             let w = _mm_sub_ps(_mm_mul_ps(bx, ay), _mm_mul_ps(by, ax));
             let zero = _mm_setzero_ps();
-            let any_zero = _mm_or_ps(
+            // Rejected: a lane with one edge function below −SIGN_KEPT and one above it. The
+            // scalar kernel rejects it too: with no zero edge function it tests these signs
+            // as they are, and with one its `f64` recomputation keeps both signs
+            // ([`SIGN_KEPT`]). `min`/`max` return one of their operands, so two distinct
+            // non-NaN edge functions pass these compares; lanes with a NaN or with
+            // magnitudes below SIGN_KEPT stay in play and are decided exactly below. Six
+            // operations and two compares, against the sign bits' six and the three
+            // zero compares this path needed before.
+            let lo = _mm_min_ps(_mm_min_ps(u, v), w);
+            let hi = _mm_max_ps(_mm_max_ps(u, v), w);
+            let rejected = _mm_and_ps(
+                _mm_cmplt_ps(lo, _mm_set1_ps(-SIGN_KEPT)),
+                _mm_cmpgt_ps(hi, _mm_set1_ps(SIGN_KEPT)),
+            );
+            if _mm_movemask_ps(rejected) == 0xF {
+                Some((0, zero, zero, zero, zero, zero))
+            } else if _mm_movemask_ps(_mm_or_ps(
                 _mm_cmpeq_ps(u, zero),
                 _mm_or_ps(_mm_cmpeq_ps(v, zero), _mm_cmpeq_ps(w, zero)),
-            );
-            // Outside: the edge functions have mixed signs. In the sign bits, `u | v | w` says
-            // "some is negative" and `u & v & w` "all are", so `or & !and` is "mixed", which
-            // for lanes with no zero and no NaN edge function is exactly the scalar kernel's
-            // `(u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0)` (5 operations instead
-            // of 9 compares and 5 ors). Lanes with a zero stay in play below whatever their
-            // sign bits say; a NaN edge function (an overflow) may now count as outside where
-            // the compares said inside, but such a lane fails the `t` tests either way, so no
-            // answer changes. The arithmetic shift spreads the sign over the lane.
-            let or = _mm_or_ps(u, _mm_or_ps(v, w));
-            let and = _mm_and_ps(u, _mm_and_ps(v, w));
-            let outside = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(_mm_andnot_ps(
-                and, or,
-            ))));
-            // Lanes still in play: inside all edges, or with a zero edge function (which the
-            // scalar kernel would recompute in f64, so its f32 signs decide nothing).
-            let zero_lanes = _mm_movemask_ps(any_zero);
-            let live = (!_mm_movemask_ps(outside) | zero_lanes) & 0xF;
-            if live == 0 {
-                Some((0, zero, zero, zero, zero, zero))
-            } else if zero_lanes != 0 {
+            )) != 0
+            {
+                // A zero edge function, which the scalar kernel recomputes in f64.
                 None
             } else {
+                // No zero edge function: outside is exactly the scalar kernel's
+                // `(u < 0 || v < 0 || w < 0) && (u > 0 || v > 0 || w > 0)` for lanes with no
+                // NaN (a lane with a NaN edge function has a NaN `t` and fails the `t`
+                // tests either way, as in the scalar kernel).
+                let outside = _mm_and_ps(_mm_cmplt_ps(lo, zero), _mm_cmpgt_ps(hi, zero));
                 let det = _mm_add_ps(_mm_add_ps(u, v), w);
                 let az = _mm_mul_ps(r.sz, az);
                 let bz = _mm_mul_ps(r.sz, bz);
@@ -371,33 +439,149 @@ mod tests {
         assert!(lane == 1 && (t - 3.0).abs() < 1e-5, "{lane} {t}");
     }
 
+    /// The SIMD kernels against the scalar one, bit for bit, on `n` cases drawn from `seed`:
+    /// triangles of one to four lanes in a cube of half-size `scale`, rays from three times
+    /// as far, a third aimed at a vertex and a third at an edge's midpoint (edge functions
+    /// exactly zero: the scalar kernel's `f64` path), with and without a `t_max`. Returns how
+    /// many groups the scalar kernel hits.
+    #[cfg(target_arch = "x86_64")]
+    fn compare_simd_with_scalar(seed: u64, n: usize, scale: f32) -> usize {
+        let mut unit = crate::test_rng::unit_floats(seed);
+        let mut f = move || unit() * 2.0 - 1.0;
+        let fma = std::arch::is_x86_feature_detected!("fma");
+        let mut hits = 0;
+        for i in 0..n {
+            let mut v = || scale * Vec3::new(f(), f(), f());
+            let tris: Vec<Triangle> = (0..1 + i % 4).map(|_| [v(), v(), v()]).collect();
+            let g = Tri4::pack(&tris);
+            let o = 3.0 * v();
+            let tri = tris[i / 3 % tris.len()];
+            let target = match i % 3 {
+                0 => tri[i / 9 % 3],
+                1 => 0.5 * (tri[0] + tri[1]),
+                _ => 0.5 * v(),
+            };
+            let ray = Ray::new(o, (target - o).normalize());
+            let w = WatertightRay::new(&ray);
+            let t_max = if i % 2 == 0 {
+                f32::INFINITY
+            } else {
+                3.0 * scale
+            };
+            // SAFETY: AVX2 was detected by the caller; `closest_lane_fma` runs only where FMA
+            // is detected.
+            let (c, a, l, lf) = unsafe {
+                let r4 = sse::Ray4::new(&w);
+                (
+                    sse::closest(&g, &r4, t_max),
+                    sse::any(&g, &r4, t_max),
+                    sse::closest_lane(&g, &r4, t_max),
+                    fma.then(|| sse::closest_lane_fma(&g, &r4, t_max)),
+                )
+            };
+            let want = closest_scalar(&g, &w, t_max);
+            let bits =
+                |h: Option<LaneHit>| h.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits()));
+            assert_eq!(bits(c), bits(want), "case {i} at scale {scale}");
+            assert_eq!(a, want.is_some(), "case {i} at scale {scale}");
+            let lane = want.map(|h| (h.0 as u32, h.1.to_bits()));
+            assert_eq!(
+                l.map(|(l, t)| (l, t.to_bits())),
+                lane,
+                "case {i} at scale {scale}"
+            );
+            if let Some(lf) = lf {
+                assert_eq!(lf.map(|(l, t)| (l, t.to_bits())), lane);
+            }
+            hits += usize::from(want.is_some());
+        }
+        hits
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn simd_kernel_is_bit_identical_to_the_scalar_kernel() {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let mut unit = crate::test_rng::unit_floats(0x1234_5678u64);
-        let mut f = move || unit() * 2.0 - 1.0;
-        for i in 0..20_000 {
-            let mut v = || Vec3::new(f(), f(), f());
-            let tris: Vec<Triangle> = (0..1 + i % 4).map(|_| [v(), v(), v()]).collect();
-            let g = Tri4::pack(&tris);
-            let o = 3.0 * Vec3::new(f(), f(), f());
-            let ray = Ray::new(o, (Vec3::new(f(), f(), f()) * 0.5 - o).normalize());
-            let w = WatertightRay::new(&ray);
-            let t_max = if i % 2 == 0 { f32::INFINITY } else { 3.0 };
-            // SAFETY: AVX2 was detected above.
-            let (c, a) = unsafe {
-                let r4 = sse::Ray4::new(&w);
-                (sse::closest(&g, &r4, t_max), sse::any(&g, &r4, t_max))
-            };
-            let want = closest_scalar(&g, &w, t_max);
-            assert_eq!(
-                c.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits())),
-                want.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits()))
-            );
-            assert_eq!(a, want.is_some());
+        let hits = compare_simd_with_scalar(0x1234_5678u64, 20_000, 1.0);
+        assert!(hits > 5_000, "{hits} hits");
+    }
+
+    /// The same at scales where the edge functions cross [`sse::SIGN_KEPT`] (`2^-98`:
+    /// coordinates of about `1e-15`, whose edge functions are about `1e-30`; the lanes below
+    /// it are decided by the exact test), where the scaled distance nears overflow (`3e12`)
+    /// and where the edge functions overflow to `±∞` and NaN (coordinates of `1e19`–`1e20`).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn simd_kernel_is_bit_identical_at_tiny_and_huge_scales() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
         }
+        for (k, scale) in [1e-15f32, 2e-15, 4e-15, 1e-14, 1e-12, 1e12, 3e12, 1e19, 1e20]
+            .into_iter()
+            .enumerate()
+        {
+            let hits = compare_simd_with_scalar(0x9876_0000u64 + k as u64, 3_000, scale);
+            // Beyond ~6e12 every scaled distance overflows and nothing is hit, in either
+            // kernel; below, the scales have their share of hits.
+            assert!(scale > 1e13 || hits > 500, "{hits} hits at scale {scale}");
+        }
+    }
+
+    /// [`sse::SIGN_KEPT`]'s claim, on the edge function `cx·by − cy·bx` as the scalar kernel
+    /// computes it in `f32` and recomputes it in `f64`: beyond the bound both have the same
+    /// nonzero sign, on 200 000 near-cancelling products (factors one to three ulps apart, at
+    /// exponents where the products fall from `2^-60` to below `2^-150`); and the bound is
+    /// needed: an edge function of `2^-149` in `f32` (the products `(4t + 3)·2^-150` and
+    /// `(4t + 2)·2^-150`, the first a rounding tie) recomputes to `0`.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn edge_functions_beyond_sign_kept_keep_their_sign_in_f64() {
+        let edge = |cx: f32, by: f32, cy: f32, bx: f32| {
+            let f32_edge = cx * by - cy * bx;
+            let (cx, by, cy, bx) = (cx as f64, by as f64, cy as f64, bx as f64);
+            (f32_edge, (cx * by - cy * bx) as f32)
+        };
+        // t = 3·2^21: 4t + 2 = 2·12 582 913 and 4t + 3 = 3·8 388 609, factors below 2^24.
+        let p2 = |e: i32| 2f32.powi(e);
+        let (e, r) = edge(
+            3.0 * p2(-75),
+            8_388_609.0 * p2(-75),
+            2.0 * p2(-75),
+            12_582_913.0 * p2(-75),
+        );
+        assert_eq!((e.to_bits(), r.to_bits()), (p2(-149).to_bits(), 0));
+        assert!(e < sse::SIGN_KEPT);
+
+        let mut unit = crate::test_rng::unit_floats(0x0b0b_0b0bu64);
+        let mut near = |x: f32| {
+            let k = (unit() * 7.0) as i32 - 3;
+            f32::from_bits((x.to_bits() as i32 + k) as u32)
+        };
+        let mut unit = crate::test_rng::unit_floats(0x7777_1234u64);
+        let (mut beyond, mut within) = (0, 0);
+        for _ in 0..200_000 {
+            let ea = -30 - (unit() * 46.0) as i32;
+            let eb = -30 - (unit() * 46.0) as i32;
+            let sign = if unit() < 0.5 { -1.0 } else { 1.0 };
+            let cx = (1.0 + unit()) * p2(ea);
+            let by = sign * (1.0 + unit()) * p2(eb);
+            let (cy, bx) = (near(cx), near(by));
+            let (e, r) = edge(cx, by, cy, bx);
+            if e.abs() > sse::SIGN_KEPT {
+                beyond += 1;
+                assert!(
+                    r != 0.0 && (r < 0.0) == (e < 0.0),
+                    "{cx:e} {by:e} {cy:e} {bx:e}"
+                );
+            } else if e != 0.0 {
+                within += 1;
+            }
+        }
+        assert!(
+            beyond > 10_000 && within > 10_000,
+            "{beyond} beyond, {within} within"
+        );
     }
 }

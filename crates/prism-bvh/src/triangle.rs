@@ -6,16 +6,69 @@
 //! ray through a shared edge or vertex hits at least one of its triangles (the edge function
 //! is recomputed in `f64` when it rounds to exactly zero, as the paper recommends).
 
-use prism_math::{Ray, Vec3};
+use prism_math::{Ray, Vec3, Vec4};
+
+/// A coordinate axis, by its index (`x` 0, `y` 1, `z` 2): an enum, so that indexing a
+/// three-element array by it needs no bounds check.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub(crate) enum Axis {
+    /// The x axis.
+    X = 0,
+    /// The y axis.
+    Y = 1,
+    /// The z axis.
+    Z = 2,
+}
+
+impl Axis {
+    /// The axis of index `i` (`i < 3`).
+    const fn of(i: usize) -> Self {
+        match i {
+            0 => Self::X,
+            1 => Self::Y,
+            _ => Self::Z,
+        }
+    }
+}
+
+/// The axes `[kx, ky, kz]` of the watertight test for each case of a direction `d`: bit 0 of
+/// the case is `|dx| > |dy|`, bit 1 `|dx| > |dz|`, bit 2 `|dy| > |dz|`, bits 3–5 `dx < 0`,
+/// `dy < 0`, `dz < 0`. Each entry is what the paper's rule (section 3) gives for its
+/// comparisons: `kz` the axis of largest `|d|` (the first of the nested comparisons below that
+/// holds, `z` when none does, as for a NaN), `kx`, `ky` the next two cyclically, swapped when
+/// `d[kz] < 0` to keep the winding. A table, so that preparing a ray costs six comparisons
+/// and a load instead of a chain of dependent selects.
+const AXES: [[Axis; 3]; 64] = {
+    let mut table = [[Axis::X; 3]; 64];
+    let mut case = 0;
+    while case < 64 {
+        let (xy, xz, yz) = (case & 1 != 0, case & 2 != 0, case & 4 != 0);
+        let kz = if xy {
+            if xz { 0 } else { 2 }
+        } else if yz {
+            1
+        } else {
+            2
+        };
+        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        if case >> (3 + kz) & 1 != 0 {
+            (kx, ky) = (ky, kx);
+        }
+        table[case] = [Axis::of(kx), Axis::of(ky), Axis::of(kz)];
+        case += 1;
+    }
+    table
+};
 
 /// A ray prepared for [`intersect_triangle`]: the permutation and shear of the paper's
 /// section 3, computed once per ray.
 #[derive(Clone, Copy, Debug)]
 pub struct WatertightRay {
     pub(crate) origin: Vec3,
-    pub(crate) kx: usize,
-    pub(crate) ky: usize,
-    pub(crate) kz: usize,
+    pub(crate) kx: Axis,
+    pub(crate) ky: Axis,
+    pub(crate) kz: Axis,
     pub(crate) sx: f32,
     pub(crate) sy: f32,
     pub(crate) sz: f32,
@@ -25,31 +78,30 @@ impl WatertightRay {
     /// Prepares `ray` (its direction must be non-zero).
     #[inline]
     pub fn new(ray: &Ray) -> Self {
+        let d = ray.dir;
+        let a = d.abs();
+        // The six comparisons as two 4-lane compares and their sign masks (`movmskps` on
+        // x86-64); the fourth lanes compare 0 with 0, false both times (the `& 63` only
+        // spares the table's bounds check).
+        let greater = Vec4::new(a.x, a.x, a.y, 0.0).cmpgt(Vec4::new(a.y, a.z, a.z, 0.0));
+        let negative = d.extend(0.0).cmplt(Vec4::ZERO);
+        let case = (greater.bitmask() | negative.bitmask() << 3) as usize & 63;
+        let [kx, ky, kz] = AXES[case];
         // Arrays, not `Vec3`: indexing an array by a runtime axis is one load, `Vec3`'s
         // `Index` a branch per access.
-        let d = ray.dir.to_array();
-        let a = ray.dir.abs();
-        let kz = if a.x > a.y {
-            if a.x > a.z { 0 } else { 2 }
-        } else if a.y > a.z {
-            1
-        } else {
-            2
-        };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
-        // Keep the winding of the projected triangle: swap when the dominant axis is negative.
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let d = d.to_array();
+        // `d[kx] / d[kz]`, `d[ky] / d[kz]` and `1 / d[kz]` as the lanes of one division: each
+        // lane is the IEEE quotient of its own operands, the same bits as three scalar
+        // divisions.
+        let s = Vec4::new(d[kx as usize], d[ky as usize], 1.0, 1.0) / d[kz as usize];
         Self {
             origin: ray.origin,
             kx,
             ky,
             kz,
-            sx: d[kx] / d[kz],
-            sy: d[ky] / d[kz],
-            sz: 1.0 / d[kz],
+            sx: s.x,
+            sy: s.y,
+            sz: s.z,
         }
     }
 }
@@ -83,7 +135,7 @@ struct Edges {
 /// `f64` fallback of its section 5).
 #[inline(always)]
 fn edges(ray: &WatertightRay, v0: Vec3, v1: Vec3, v2: Vec3) -> Edges {
-    let (kx, ky, kz) = (ray.kx, ray.ky, ray.kz);
+    let (kx, ky, kz) = (ray.kx as usize, ray.ky as usize, ray.kz as usize);
     let a = (v0 - ray.origin).to_array();
     let b = (v1 - ray.origin).to_array();
     let c = (v2 - ray.origin).to_array();
@@ -243,6 +295,81 @@ mod tests {
             hits > 10_000 && zero_edges > 100,
             "{hits} hits, {zero_edges} on an edge"
         );
+    }
+
+    /// The paper's preparation as it was written before the table (nested comparisons, the
+    /// cyclic axes, the swap, three divisions): the reference for the table and the one
+    /// division.
+    fn reference(ray: &Ray) -> ([usize; 3], [f32; 3]) {
+        let d = ray.dir.to_array();
+        let a = ray.dir.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z { 0 } else { 2 }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        ([kx, ky, kz], [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]])
+    }
+
+    /// `WatertightRay::new` (table and one 4-lane division) prepares every direction as the
+    /// nested comparisons and three divisions did, bit for bit: every direction made of
+    /// `±0`, `±0.75`, `±1`, `±3`, `±∞` and NaN (ties, zero and negative-zero components, the
+    /// invalid ones too), and 20 000 random ones.
+    #[test]
+    fn ray_preparation_is_the_papers_rule_bit_for_bit() {
+        let values = [
+            0.0,
+            -0.0,
+            0.75,
+            -0.75,
+            1.0,
+            -1.0,
+            3.0,
+            -3.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        let mut dirs = Vec::new();
+        for &x in &values {
+            for &y in &values {
+                for &z in &values {
+                    dirs.push(Vec3::new(x, y, z));
+                }
+            }
+        }
+        let mut unit = crate::test_rng::unit_floats(0x5eed_0001u64);
+        let mut f = move || unit() * 2.0 - 1.0;
+        dirs.extend((0..20_000).map(|_| Vec3::new(f(), f(), f())));
+        // A NaN quotient's payload is the hardware's either way; compare NaN as NaN.
+        let bits = |s: f32| if s.is_nan() { u32::MAX } else { s.to_bits() };
+        for d in dirs {
+            // `Ray::new` would normalise; the preparation takes the direction as it is.
+            let ray = Ray {
+                dir: d,
+                ..Ray::new(Vec3::new(0.5, -2.0, 1.0), Vec3::Z)
+            };
+            let w = WatertightRay::new(&ray);
+            let (axes, s) = reference(&ray);
+            assert_eq!(
+                [w.kx as usize, w.ky as usize, w.kz as usize],
+                axes,
+                "axes of {d:?}"
+            );
+            assert_eq!(
+                [bits(w.sx), bits(w.sy), bits(w.sz)],
+                s.map(bits),
+                "shear of {d:?}"
+            );
+            assert_eq!(w.origin, ray.origin);
+        }
     }
 
     /// An octahedron (a closed mesh) with vertices perturbed off the axes.
