@@ -385,7 +385,7 @@ pub(crate) mod sse {
         ($g:expr, $r:expr, $t_max:expr) => {{
             let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
             let Some((mask, ok, t, ..)) = lanes!(g, r, t_max) else {
-                return closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1));
+                return closest_lane_scalar(g, r, t_max);
             };
             if mask == 0 {
                 return None;
@@ -397,6 +397,16 @@ pub(crate) mod sse {
             let lane = (_mm_movemask_ps(_mm_cmpeq_ps(t, m)) as u32 & mask).trailing_zeros();
             Some((lane, _mm_cvtss_f32(m)))
         }};
+    }
+
+    /// [`closest_lane`]'s answer from the scalar kernel, for the groups with an edge function
+    /// exactly zero. Not inlined, and given the whole `Ray4` (which it only reads): a call
+    /// that LLVM sees reads its arguments only, so that the traversal loop need not reload
+    /// the `Ray4`'s vectors after every group for fear the call changed them.
+    #[cold]
+    #[inline(never)]
+    fn closest_lane_scalar(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
+        closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1))
     }
 
     /// The lane of `g` with the smallest `t` in `(0, t_max)` (the lowest such lane on a tie, as
