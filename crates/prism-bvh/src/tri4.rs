@@ -231,18 +231,20 @@ pub(crate) mod sse {
             // Rejected: a lane with one edge function below −SIGN_KEPT and one above it. The
             // scalar kernel rejects it too: with no zero edge function it tests these signs
             // as they are, and with one its `f64` recomputation keeps both signs
-            // ([`SIGN_KEPT`]). `min`/`max` return one of their operands, so two distinct
-            // non-NaN edge functions pass these compares; lanes with a NaN or with
-            // magnitudes below SIGN_KEPT stay in play and are decided exactly below. Six
-            // operations and two compares, against the sign bits' six and the three
-            // zero compares this path needed before.
+            // ([`SIGN_KEPT`]). `min`/`max` return one of their operands, so the two compares
+            // hold for two distinct non-NaN edge functions; lanes with a NaN or with
+            // magnitudes below SIGN_KEPT stay live and are decided exactly below. `live` is
+            // the complement, `!(lo < −T) | !(hi > T)` (the unordered-true predicates), so
+            // that "no lane live" is one `vtestps` of it. Four `min`/`max`, two compares and
+            // an `or`, against the sign bits' six operations and the five of the zero test
+            // this path needed before.
             let lo = _mm_min_ps(_mm_min_ps(u, v), w);
             let hi = _mm_max_ps(_mm_max_ps(u, v), w);
-            let rejected = _mm_and_ps(
-                _mm_cmplt_ps(lo, _mm_set1_ps(-SIGN_KEPT)),
-                _mm_cmpgt_ps(hi, _mm_set1_ps(SIGN_KEPT)),
+            let live = _mm_or_ps(
+                _mm_cmpnlt_ps(lo, _mm_set1_ps(-SIGN_KEPT)),
+                _mm_cmpngt_ps(hi, _mm_set1_ps(SIGN_KEPT)),
             );
-            if _mm_movemask_ps(rejected) == 0xF {
+            if _mm_movemask_ps(live) == 0 {
                 Some((0, zero, zero, zero, zero, zero))
             } else if _mm_movemask_ps(_mm_or_ps(
                 _mm_cmpeq_ps(u, zero),
