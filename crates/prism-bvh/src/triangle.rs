@@ -6,6 +6,7 @@
 //! ray through a shared edge or vertex hits at least one of its triangles (the edge function
 //! is recomputed in `f64` when it rounds to exactly zero, as the paper recommends).
 
+use glam::Vec4Swizzles;
 use prism_math::{Ray, Vec3, Vec4};
 
 /// A coordinate axis, by its index (`x` 0, `y` 1, `z` 2): an enum, so that indexing a
@@ -79,12 +80,13 @@ impl WatertightRay {
     #[inline]
     pub fn new(ray: &Ray) -> Self {
         let d = ray.dir;
-        let a = d.abs();
         // The six comparisons as two 4-lane compares and their sign masks (`movmskps` on
         // x86-64); the fourth lanes compare 0 with 0, false both times (the `& 63` only
         // spares the table's bounds check).
-        let greater = Vec4::new(a.x, a.x, a.y, 0.0).cmpgt(Vec4::new(a.y, a.z, a.z, 0.0));
-        let negative = d.extend(0.0).cmplt(Vec4::ZERO);
+        let d4 = d.extend(0.0);
+        let a4 = d4.abs();
+        let greater = a4.xxyw().cmpgt(a4.yzzw());
+        let negative = d4.cmplt(Vec4::ZERO);
         let case = (greater.bitmask() | negative.bitmask() << 3) as usize & 63;
         let [kx, ky, kz] = AXES[case];
         // Arrays, not `Vec3`: indexing an array by a runtime axis is one load, `Vec3`'s
