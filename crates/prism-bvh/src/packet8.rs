@@ -54,7 +54,7 @@ use prism_math::{Ray, Vec3};
 
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
-use crate::tri4::sse::{self, Ray4, closest_lane};
+use crate::tri4::sse::{self, Ray4, closest_lane_packet};
 use crate::triangle::{WatertightRay, barycentrics};
 use crate::triangle_bvh8::PACKET;
 use crate::wide::{LEAF_BIT, Node8, decode_leaf};
@@ -709,7 +709,7 @@ pub(crate) fn closest(
         let mut improved = false;
         for (i, r4) in prepared.each(rays, active) {
             for gi in first..first + count {
-                if let Some((l, t)) = closest_lane(&groups[gi as usize], r4, t_max[i]) {
+                if let Some((l, t)) = closest_lane_packet(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
                     found[i] = Some((gi, l));
                     improved = true;

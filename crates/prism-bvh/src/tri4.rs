@@ -384,10 +384,10 @@ pub(crate) mod sse {
     /// function body, so that each traversal loop of [`crate::kernel8`] has a callee of its
     /// own, which LLVM inlines; a `#[target_feature]` function cannot be forced inline).
     macro_rules! closest_lane {
-        ($g:expr, $r:expr, $t_max:expr) => {{
+        ($g:expr, $r:expr, $t_max:expr, $scalar:path) => {{
             let (g, r, t_max): (&Tri4, &Ray4, f32) = ($g, $r, $t_max);
             let Some((mask, ok, t, ..)) = lanes!(g, r, t_max) else {
-                return closest_lane_scalar(g, r, t_max);
+                return $scalar(g, r, t_max);
             };
             if mask == 0 {
                 return None;
@@ -401,10 +401,26 @@ pub(crate) mod sse {
         }};
     }
 
+    /// [`closest_lane_scalar`] inlined (for [`closest_lane_packet`]).
+    #[inline(always)]
+    fn closest_lane_scalar_inline(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
+        closest_scalar(g, &r.ray, t_max).map(|h| (h.0 as u32, h.1))
+    }
+
+    /// [`closest_lane`] for the leaf loop of the closest-hit packets ([`crate::packet8`]),
+    /// with the scalar fallback inline: there the cold call cost 1–2.5 % (bunny primary
+    /// packets 30.0 → 29.3 Mrays/s, Sponza primary 7.77 → 7.66).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(crate) fn closest_lane_packet(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
+        closest_lane!(g, r, t_max, closest_lane_scalar_inline)
+    }
+
     /// [`closest_lane`]'s answer from the scalar kernel, for the groups with an edge function
-    /// exactly zero. Not inlined, and given the whole `Ray4` (which it only reads): a call
-    /// that LLVM sees reads its arguments only, so that the traversal loop need not reload
-    /// the `Ray4`'s vectors after every group for fear the call changed them.
+    /// exactly zero: a cold call of its own, given the whole `Ray4` (which it only reads).
+    /// Measured, not derived: with it, LLVM lays out `kernel8`'s one-ray loop with 1–2.5 %
+    /// fewer instructions and about 2 % more speed than with the fallback inline; the
+    /// packets' leaf loop is the other way round ([`closest_lane_packet`]).
     #[cold]
     #[inline(never)]
     fn closest_lane_scalar(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
@@ -416,7 +432,7 @@ pub(crate) mod sse {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(crate) fn closest_lane(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
-        closest_lane!(g, r, t_max)
+        closest_lane!(g, r, t_max, closest_lane_scalar)
     }
 
     /// [`closest_lane`] for the FMA-form traversal of [`crate::kernel8`]: the same operations
@@ -424,7 +440,7 @@ pub(crate) mod sse {
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     pub(crate) fn closest_lane_fma(g: &Tri4, r: &Ray4, t_max: f32) -> Option<(u32, f32)> {
-        closest_lane!(g, r, t_max)
+        closest_lane!(g, r, t_max, closest_lane_scalar)
     }
 }
 
@@ -482,12 +498,13 @@ mod tests {
             };
             // SAFETY: AVX2 was detected by the caller; `closest_lane_fma` runs only where FMA
             // is detected.
-            let (c, a, l, lf) = unsafe {
+            let (c, a, l, lp, lf) = unsafe {
                 let r4 = sse::Ray4::new(&w);
                 (
                     sse::closest(&g, &r4, t_max),
                     sse::any(&g, &r4, t_max),
                     sse::closest_lane(&g, &r4, t_max),
+                    sse::closest_lane_packet(&g, &r4, t_max),
                     fma.then(|| sse::closest_lane_fma(&g, &r4, t_max)),
                 )
             };
@@ -502,6 +519,7 @@ mod tests {
                 lane,
                 "case {i} at scale {scale}"
             );
+            assert_eq!(lp.map(|(l, t)| (l, t.to_bits())), lane);
             if let Some(lf) = lf {
                 assert_eq!(lf.map(|(l, t)| (l, t.to_bits())), lane);
             }
