@@ -51,12 +51,12 @@ pub struct TriangleBvh8 {
 
 impl TriangleBvh8 {
     /// The default build: binned SAH over 16 bins, leaf cost in blocks of 4 triangles, leaves
-    /// of up to 8 triangles (two groups; with the SAH collapse of `wide_sah.rs` this
-    /// tests fewer groups per ray than leaves of 16, for as many node tests: crate README,
-    /// "Issue 3, eighth round").
+    /// of up to 4 triangles (one group; with the SAH collapse of `wide_sah.rs` the extra
+    /// levels cost no node tests and each ray tests fewer groups: crate README, "Issue 3,
+    /// eighth round" and "ninth round (leaves)").
     pub fn params() -> BuildParams {
         BuildParams {
-            max_leaf_size: 8,
+            max_leaf_size: 4,
             leaf_block: 4,
             ..BuildParams::default()
         }

@@ -704,3 +704,79 @@ proptest! {
         }
     }
 }
+
+/// The exact distance of `ray` to the triangle (Möller–Trumbore in `f64`, whose error here is
+/// ~10⁻¹⁵ against the gaps of ~10⁻⁵ this is used to order), `None` when the exact ray misses.
+fn exact_t(ray: &Ray, [a, b, c]: Triangle) -> Option<f64> {
+    let f = |v: Vec3| [f64::from(v.x), f64::from(v.y), f64::from(v.z)];
+    let sub = |p: [f64; 3], q: [f64; 3]| [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+    let dot = |p: [f64; 3], q: [f64; 3]| p[0] * q[0] + p[1] * q[1] + p[2] * q[2];
+    let cross = |p: [f64; 3], q: [f64; 3]| {
+        [
+            p[1] * q[2] - p[2] * q[1],
+            p[2] * q[0] - p[0] * q[2],
+            p[0] * q[1] - p[1] * q[0],
+        ]
+    };
+    let (o, d) = (f(ray.origin), f(ray.dir));
+    let (e1, e2) = (sub(f(b), f(a)), sub(f(c), f(a)));
+    let p = cross(d, e2);
+    let det = dot(e1, p);
+    let s = sub(o, f(a));
+    let (u, q) = (dot(s, p) / det, cross(s, e1));
+    let v = dot(d, q) / det;
+    let t = dot(e2, q) / det;
+    (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0).then_some(t)
+}
+
+/// The precision hole of the crate README (fourth round) on the ray that found it: Sponza
+/// interior diffuse ray 175 521 meets a fold of two slivers sharing an edge 11.7 long. The
+/// watertight kernel's `t` for sliver 0 is 0.873 031 (exact 0.873 129; a grazing hit's `t` is
+/// a weighted mean of the vertices' depths along the dominant axis, so its error lies along
+/// the ray and can put the hit point outside the sliver's own box), below its `t` for sliver 1
+/// (0.873 081; exact 0.873 061). Brute force therefore reports sliver 0, while a BVH whose
+/// boxes part the two culls sliver 0's box, entered after sliver 1's hit, and reports sliver
+/// 1 — the triangle the exact ray meets first. The box test is conservative for the exact
+/// ray (`raybox.rs`); where it parts from brute force, it is on the exact geometry's side.
+#[test]
+fn a_grazing_sliver_outside_its_box_leaves_the_exact_nearest_hit() {
+    let v = Vec3::new;
+    let tris: Vec<Triangle> = vec![
+        [
+            v(0.00724, 5.863_311, -3.27851),
+            v(0.00724, 5.873_311, -3.27051),
+            v(11.67924, 5.873_311, -3.27051),
+        ],
+        [
+            v(11.66724, 5.880_811, -3.25851),
+            v(11.67924, 5.873_311, -3.27051),
+            v(0.00724, 5.873_311, -3.27051),
+        ],
+    ];
+    let ray = Ray::new(
+        v(10.676996, 6.351_535_3, -2.775_729),
+        v(-0.615_490_3, -0.547_743_5, -0.5667),
+    );
+    let exact = [
+        exact_t(&ray, tris[0]).unwrap(),
+        exact_t(&ray, tris[1]).unwrap(),
+    ];
+    assert!(exact[1] < exact[0], "{exact:?}");
+    let brute = prism_bvh::brute_force_closest(&tris, &ray).unwrap();
+    assert_eq!(
+        brute.prim, 0,
+        "the kernel's rounding orders the slivers the other way"
+    );
+    for p in params_variants() {
+        for bvh in both_kernels(&tris, &p) {
+            bvh.validate(&tris).unwrap();
+            let hit = bvh.closest_hit(&ray).unwrap();
+            let one_leaf = bvh.nodes().len() == 1 && bvh.groups().len() == 1;
+            // In one group both slivers are tested and the kernel's order decides, as in
+            // brute force; parted, the BVH reports the exact nearest.
+            let expected = if one_leaf { 0 } else { 1 };
+            assert_eq!(hit.prim, expected, "{:?} {p:?}", bvh.kernel());
+            assert!(bvh.any_hit(&ray));
+        }
+    }
+}
