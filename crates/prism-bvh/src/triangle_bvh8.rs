@@ -4,7 +4,7 @@
 //! (`leaf_block = 4`), collapsed into [`Node8`]s by the SAH-optimal cut ([`crate::wide_sah`]);
 //! each BVH2 leaf becomes one
 //! leaf lane whose triangles are packed into `⌈n/4⌉` consecutive [`Tri4`] groups. Hot data:
-//! the node array (224 bytes a node) and the group array (144 bytes per four triangles); the
+//! the node array (256 bytes a node) and the group array (144 bytes per four triangles); the
 //! caller's triangle indices sit in a separate `[u32; 4]` per group, read only for the hit.
 
 use prism_math::{Aabb, Ray, Vec3};

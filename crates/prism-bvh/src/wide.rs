@@ -9,12 +9,13 @@
 //! its own two children, until there are eight or only leaves remain. [`crate::TriangleBvh8`]
 //! collapses by the SAH-optimal cut instead (`Collapse::Sah`, `wide_sah.rs`).
 //!
-//! ## Node layout ([`Node8`], 224 bytes, 32-byte aligned)
+//! ## Node layout ([`Node8`], 256 bytes, 64-byte aligned)
 //!
 //! | bytes    | field                  | meaning                                             |
 //! |----------|------------------------|-----------------------------------------------------|
 //! | 0..192   | `bounds: [[f32; 8]; 6]`| rows `min.x, max.x, min.y, max.y, min.z, max.z`, one lane per child (row `r` at bytes `32r..32r+32`) |
 //! | 192..224 | `children: [u32; 8]`   | one reference per lane                              |
+//! | 224..256 | padding                | to the cache line: a node is exactly four lines     |
 //!
 //! A child reference is one of:
 //! - [`EMPTY_LANE`] (`0xFFFF_FFFF`): no child; the lane's box is `min = +∞, max = −∞`, which
@@ -57,9 +58,12 @@ pub fn decode_leaf(r: u32) -> (u32, u32) {
     (r & 0x0FFF_FFFF, ((r >> 28) & 7) + 1)
 }
 
-/// An 8-wide node; see the [module docs](self) for the layout.
+/// An 8-wide node; see the [module docs](self) for the layout. Aligned to the 64-byte cache
+/// line, so that a node is four whole lines (its bounds three, its children the fourth) and
+/// a node index becomes an address by a shift (`× 256`) rather than a multiplication
+/// (`× 224`): measured in the crate README, "Issue 3, ninth round (the node's size)".
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C, align(64))]
 pub struct Node8 {
     /// Rows `min.x, max.x, min.y, max.y, min.z, max.z`, lane `i` for child `i`.
     pub bounds: [[f32; 8]; 6],
@@ -67,7 +71,7 @@ pub struct Node8 {
     pub children: [u32; 8],
 }
 
-const _: () = assert!(size_of::<Node8>() == 224 && align_of::<Node8>() == 32);
+const _: () = assert!(size_of::<Node8>() == 256 && align_of::<Node8>() == 64);
 
 impl Node8 {
     /// A node with eight empty lanes.
@@ -867,7 +871,7 @@ mod tests {
 
     #[test]
     fn node8_layout_and_leaf_refs() {
-        assert_eq!(size_of::<Node8>(), 224);
+        assert_eq!(size_of::<Node8>(), 256);
         assert_eq!(std::mem::offset_of!(Node8, children), 192);
         for (first, count) in [(0, 1), (5, 8), ((1 << 28) - 1, 3)] {
             let r = leaf_ref(first, count);
