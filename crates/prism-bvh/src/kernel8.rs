@@ -560,7 +560,7 @@ macro_rules! closest_loop {
         let (br, tally) = ($br, $tally);
         let mut t_max = ray.t_max;
         let mut best: Option<(u32, u32, f32)> = None;
-        let r4 = &Ray4::new(&WatertightRay::new(ray));
+        let r4 = &Ray4::from_ray(ray);
         let mut stack = Stack::new();
         let mut cur = order::<false>(&nodes[0], $mask, $tn, &mut stack);
         let found = 'query: loop {

@@ -94,7 +94,9 @@ pub(crate) mod sse {
     use std::arch::x86_64::*;
 
     use super::{LaneHit, Tri4, any_scalar, closest_scalar};
-    use crate::triangle::{Axis, WatertightRay};
+    use prism_math::Ray;
+
+    use crate::triangle::{AXES, Axis, WatertightRay};
 
     /// The byte offset of an axis's row within the three rows of one vertex of a [`Tri4`]
     /// (16 bytes a row): the row of axis `k` of vertex `vi` starts at byte `48·vi + 16·k`.
@@ -160,6 +162,83 @@ pub(crate) mod sse {
                     RowOffset::of(ray.ky),
                     RowOffset::of(ray.kz),
                 ],
+            }
+        }
+    }
+
+    /// Per case of [`crate::triangle::AXES`], the lane indices `kx, ky, kz, 3` for
+    /// `vpermilps` (`_mm_permutevar_ps`): a vector `(a[kx], a[ky], a[kz], a[3])` in one
+    /// instruction, where [`WatertightRay::new`] indexes arrays in memory.
+    #[repr(align(16))]
+    struct Permutes([[i32; 4]; 64]);
+
+    /// The [`Permutes`] of [`crate::triangle::AXES`].
+    static PERMUTES: Permutes = {
+        let mut table = [[0; 4]; 64];
+        let mut case = 0;
+        while case < 64 {
+            let [kx, ky, kz] = AXES[case];
+            table[case] = [kx as i32, ky as i32, kz as i32, 3];
+            case += 1;
+        }
+        Permutes(table)
+    };
+
+    impl Ray4 {
+        /// `Ray4::new(&WatertightRay::new(ray))`, bit for bit (test
+        /// `ray4_from_ray_is_the_two_step_preparation`), with the permutation done in
+        /// registers: the case of [`WatertightRay::new`] from the same two compares, the
+        /// direction and the negated origin permuted by one `vpermilps` each
+        /// ([`PERMUTES`]), the same one division `(d[kx], d[ky], 1, 1) / d[kz]`, and the
+        /// broadcasts taken from lanes. `ray.dir` must be non-zero, as for
+        /// [`WatertightRay::new`].
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        pub fn from_ray(ray: &Ray) -> Self {
+            let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0);
+            let o = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0);
+            // `WatertightRay::new`'s compares: `|d|.xxyw > |d|.yzzw` and `d < 0`.
+            let a = _mm_andnot_ps(_mm_set1_ps(-0.0), d);
+            let greater = _mm_cmpgt_ps(
+                _mm_permute_ps::<0b11_01_00_00>(a),
+                _mm_permute_ps::<0b11_10_10_01>(a),
+            );
+            let negative = _mm_cmplt_ps(d, _mm_setzero_ps());
+            let case = (_mm_movemask_ps(greater) | _mm_movemask_ps(negative) << 3) as usize & 63;
+            let [kx, ky, kz] = AXES[case];
+            // SAFETY: `PERMUTES.0[case]` is a readable, 16-byte aligned `[i32; 4]`.
+            let perm = unsafe { _mm_load_si128(PERMUTES.0[case].as_ptr().cast()) };
+            // `(d[kx], d[ky], d[kz], 0)`; then `(d[kx], d[ky], 1, 1) / d[kz]`: the lanes of
+            // `WatertightRay::new`'s division, the same operands.
+            let dp = _mm_permutevar_ps(d, perm);
+            let s = _mm_div_ps(
+                _mm_blend_ps::<0b1100>(dp, _mm_set1_ps(1.0)),
+                _mm_permute_ps::<0b10_10_10_10>(dp),
+            );
+            // `−o` (the sign bit flipped, as `Neg`), permuted.
+            let neg_o = _mm_permutevar_ps(_mm_xor_ps(o, _mm_set1_ps(-0.0)), perm);
+            let mut sl = [0.0f32; 4];
+            // SAFETY: `sl` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+            unsafe { _mm_storeu_ps(sl.as_mut_ptr(), s) };
+            Self {
+                ray: WatertightRay {
+                    origin: ray.origin,
+                    kx,
+                    ky,
+                    kz,
+                    sx: sl[0],
+                    sy: sl[1],
+                    sz: sl[2],
+                },
+                neg_o: [
+                    _mm_permute_ps::<0b00_00_00_00>(neg_o),
+                    _mm_permute_ps::<0b01_01_01_01>(neg_o),
+                    _mm_permute_ps::<0b10_10_10_10>(neg_o),
+                ],
+                sx: _mm_permute_ps::<0b00_00_00_00>(s),
+                sy: _mm_permute_ps::<0b01_01_01_01>(s),
+                sz: _mm_permute_ps::<0b10_10_10_10>(s),
+                rows: [RowOffset::of(kx), RowOffset::of(ky), RowOffset::of(kz)],
             }
         }
     }

@@ -40,7 +40,7 @@ impl Axis {
 /// holds, `z` when none does, as for a NaN), `kx`, `ky` the next two cyclically, swapped when
 /// `d[kz] < 0` to keep the winding. A table, so that preparing a ray costs six comparisons
 /// and a load instead of a chain of dependent selects.
-const AXES: [[Axis; 3]; 64] = {
+pub(crate) const AXES: [[Axis; 3]; 64] = {
     let mut table = [[Axis::X; 3]; 64];
     let mut case = 0;
     while case < 64 {
