@@ -186,11 +186,17 @@ impl BoxRay {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn new(ray: &Ray) -> Self {
-        let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0);
-        let mut inv = [0.0f32; 4];
-        // SAFETY: `inv` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
-        // IEEE division, as `RayBox::new`'s scalar `1.0 / d` (zero components give ±∞).
-        unsafe { _mm_storeu_ps(inv.as_mut_ptr(), _mm_div_ps(_mm_set1_ps(1.0), d)) };
+        Self::from_inv(ray, inv_dir(ray))
+    }
+
+    /// The box ray of `ray` with `inv = inv_dir(ray)` (computed once when the FMA form
+    /// needs it too).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn from_inv(ray: &Ray, inv: __m128) -> Self {
+        let mut inv_l = [0.0f32; 4];
+        // SAFETY: `inv_l` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+        unsafe { _mm_storeu_ps(inv_l.as_mut_ptr(), inv) };
         Self {
             o: [
                 _mm256_set1_ps(ray.origin.x),
@@ -198,13 +204,24 @@ impl BoxRay {
                 _mm256_set1_ps(ray.origin.z),
             ],
             inv: [
-                _mm256_set1_ps(inv[0]),
-                _mm256_set1_ps(inv[1]),
-                _mm256_set1_ps(inv[2]),
+                _mm256_set1_ps(inv_l[0]),
+                _mm256_set1_ps(inv_l[1]),
+                _mm256_set1_ps(inv_l[2]),
             ],
             rows: Rows::new(ray),
         }
     }
+}
+
+/// `(1/dx, 1/dy, 1/dz, 1)`: the IEEE quotients, as `RayBox::new`'s scalar `1.0 / d` (zero
+/// components give ±∞), in one division; what [`BoxRay`] and [`FmaRay`] share.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn inv_dir(ray: &Ray) -> __m128 {
+    _mm_div_ps(
+        _mm_set1_ps(1.0),
+        _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0),
+    )
 }
 
 /// Per axis, where a node's bounds row of the near plane (`min` row, or `max` for a direction
@@ -282,11 +299,16 @@ impl FmaRay {
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     fn new(ray: &Ray) -> Option<Self> {
+        Self::from_inv(ray, inv_dir(ray))
+    }
+
+    /// [`FmaRay::new`] with `inv = inv_dir(ray)` (the division [`BoxRay::from_inv`] made).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn from_inv(ray: &Ray, inv: __m128) -> Option<Self> {
         let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0);
         let o = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0);
         let abs = |v: __m128| _mm_andnot_ps(_mm_set1_ps(-0.0), v);
-        // IEEE division, as `BoxRay::new` (the same `1/d` bits).
-        let inv = _mm_div_ps(_mm_set1_ps(1.0), d);
         let p = _mm_mul_ps(o, inv);
         // `e = |p|·FMA_REL + FMA_ABS`, `q = p ± e`: the operations of `raybox::fma_terms`.
         let e = _mm_add_ps(
@@ -532,25 +554,6 @@ pub(crate) fn closest<T: GroupTally>(
     closest_from_root(nodes, groups, ray, &br, mask, tn, tally)
 }
 
-/// [`closest`] with the FMA form of the box test below the root for every ray it applies to
-/// ([`FmaRay::new`]; the others take [`closest`]'s loop). The root is tested in the subtract
-/// form, so that a ray that misses it costs what it costs in [`closest`]. Both forms are
-/// conservative, so the hit is the same; the FMA form may visit a few more boxes (those the
-/// ray misses by less than its error bound) and order children entered at nearly the same
-/// distance differently.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-pub(crate) fn closest_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> Option<GroupHit> {
-    let br = BoxRay::new(ray);
-    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
-    if mask == 0 {
-        return None;
-    }
-    // Not `br`: passing it would spill it to memory on every ray, also on those that miss
-    // the root; the loop below prepares its own ray.
-    closest_from_root_fma(nodes, groups, ray, mask, tn)
-}
-
 /// The closest-hit traversal loop below the root, whose hit lanes are `$mask` (entry
 /// distances `$tn`), with the box test `$test` on the prepared ray `$br` and the group test
 /// `$lane` (a macro, for the reason given at [`node_test`]); evaluates to the answer.
@@ -644,19 +647,31 @@ fn closest_from_root<T: GroupTally>(
     )
 }
 
-/// The loop of [`closest_fma`] below the root (the subtract form's for a ray the FMA form
-/// does not apply to).
-#[inline(never)]
+/// [`closest`] with the FMA form of the box test below the root for every ray it applies to
+/// ([`FmaRay::new`]; the others take [`closest`]'s loop). The root is tested in the subtract
+/// form, so that a ray that misses it costs what it costs in [`closest`]. Both forms are
+/// conservative, so the hit is the same; the FMA form may visit a few more boxes (those the
+/// ray misses by less than its error bound) and order children entered at nearly the same
+/// distance differently.
+///
+/// One function with its loop (not a call of the loop below the root, as before): the root
+/// test's `1/d` is the FMA form's too, and a ray that enters the root pays no call, no
+/// second frame and no result through memory (crate README, "Issue 3, ninth round (one-ray
+/// closest): the ray's setup").
+#[inline]
 #[target_feature(enable = "avx2,fma")]
-fn closest_from_root_fma(
-    nodes: &[Node8],
-    groups: &[Tri4],
-    ray: &Ray,
-    mask: u32,
-    tn: __m256,
-) -> Option<GroupHit> {
-    let Some(br) = FmaRay::new(ray) else {
-        return closest_from_root(nodes, groups, ray, &BoxRay::new(ray), mask, tn, &mut ());
+pub(crate) fn closest_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> Option<GroupHit> {
+    let inv = inv_dir(ray);
+    let br = BoxRay::from_inv(ray, inv);
+    let (mask, tn) = node_test!(&br, &nodes[0], ray.t_max);
+    if mask == 0 {
+        return None;
+    }
+    let Some(br) = FmaRay::from_inv(ray, inv) else {
+        // A box ray made here, not `&br`: a reference to `br` would have it stored to memory
+        // before the root test, also for the rays that miss the root.
+        let br = BoxRay::from_inv(ray, inv);
+        return closest_from_root(nodes, groups, ray, &br, mask, tn, &mut ());
     };
     closest_loop!(
         node_test_fma,
