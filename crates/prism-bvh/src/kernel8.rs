@@ -303,6 +303,9 @@ impl FmaRay {
     }
 
     /// [`FmaRay::new`] with `inv = inv_dir(ray)` (the division [`BoxRay::from_inv`] made).
+    /// Its own rows, not the box ray's (the same offsets): handed the box ray's, LLVM kept
+    /// them in the form the root test used and reloaded four of them from the stack at every
+    /// node test (bunny diffuse +1 % instructions).
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     fn from_inv(ray: &Ray, inv: __m128) -> Option<Self> {

@@ -195,7 +195,10 @@ pub(crate) mod sse {
         #[inline]
         #[target_feature(enable = "avx2")]
         pub fn from_ray(ray: &Ray) -> Self {
-            let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 0.0);
+            // The fourth lane 1, as in `kernel8`'s `inv_dir` (one vector for both): it
+            // compares false in both compares below, as `WatertightRay::new`'s 0 does, and
+            // the permutes never select it.
+            let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0);
             let o = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0);
             // `WatertightRay::new`'s compares: `|d|.xxyw > |d|.yzzw` and `d < 0`.
             let a = _mm_andnot_ps(_mm_set1_ps(-0.0), d);
