@@ -116,7 +116,7 @@ pub(crate) mod sse {
     impl RowOffset {
         /// The row offset of `axis`.
         #[inline]
-        pub fn of(axis: Axis) -> Self {
+        pub const fn of(axis: Axis) -> Self {
             match axis {
                 Axis::X => Self::X,
                 Axis::Y => Self::Y,
@@ -166,22 +166,37 @@ pub(crate) mod sse {
         }
     }
 
-    /// Per case of [`crate::triangle::AXES`], the lane indices `kx, ky, kz, 3` for
-    /// `vpermilps` (`_mm_permutevar_ps`): a vector `(a[kx], a[ky], a[kz], a[3])` in one
-    /// instruction, where [`WatertightRay::new`] indexes arrays in memory.
-    #[repr(align(16))]
-    struct Permutes([[i32; 4]; 64]);
+    /// One case of [`crate::triangle::AXES`] ready for [`Ray4::from_ray`]: the lane indices
+    /// `kx, ky, kz, 3` for `vpermilps` (`_mm_permutevar_ps`: a vector
+    /// `(a[kx], a[ky], a[kz], a[3])` in one instruction, where [`WatertightRay::new`] indexes
+    /// arrays in memory), the axes, and their rows (copied as they are, not shifted per ray).
+    #[repr(C, align(16))]
+    struct Prep {
+        perm: [i32; 4],
+        axes: [Axis; 3],
+        rows: [RowOffset; 3],
+    }
 
-    /// The [`Permutes`] of [`crate::triangle::AXES`].
-    static PERMUTES: Permutes = {
-        let mut table = [[0; 4]; 64];
+    /// The [`Prep`] of each case of [`crate::triangle::AXES`].
+    static PREP: [Prep; 64] = {
+        let mut table = [const {
+            Prep {
+                perm: [0; 4],
+                axes: [Axis::X; 3],
+                rows: [RowOffset::X; 3],
+            }
+        }; 64];
         let mut case = 0;
         while case < 64 {
             let [kx, ky, kz] = AXES[case];
-            table[case] = [kx as i32, ky as i32, kz as i32, 3];
+            table[case] = Prep {
+                perm: [kx as i32, ky as i32, kz as i32, 3],
+                axes: [kx, ky, kz],
+                rows: [RowOffset::of(kx), RowOffset::of(ky), RowOffset::of(kz)],
+            };
             case += 1;
         }
-        Permutes(table)
+        table
     };
 
     impl Ray4 {
@@ -189,7 +204,7 @@ pub(crate) mod sse {
         /// `ray4_from_ray_is_the_two_step_preparation`), with the permutation done in
         /// registers: the case of [`WatertightRay::new`] from the same two compares, the
         /// direction and the negated origin permuted by one `vpermilps` each
-        /// ([`PERMUTES`]), the same one division `(d[kx], d[ky], 1, 1) / d[kz]`, and the
+        /// ([`PREP`]), the same one division `(d[kx], d[ky], 1, 1) / d[kz]`, and the
         /// broadcasts taken from lanes. `ray.dir` must be non-zero, as for
         /// [`WatertightRay::new`].
         #[inline]
@@ -208,9 +223,11 @@ pub(crate) mod sse {
             );
             let negative = _mm_cmplt_ps(d, _mm_setzero_ps());
             let case = (_mm_movemask_ps(greater) | _mm_movemask_ps(negative) << 3) as usize & 63;
-            let [kx, ky, kz] = AXES[case];
-            // SAFETY: `PERMUTES.0[case]` is a readable, 16-byte aligned `[i32; 4]`.
-            let perm = unsafe { _mm_load_si128(PERMUTES.0[case].as_ptr().cast()) };
+            let prep = &PREP[case];
+            let [kx, ky, kz] = prep.axes;
+            // SAFETY: `prep.perm` is a readable, 16-byte aligned `[i32; 4]` (`Prep`'s first
+            // field, `repr(C, align(16))`).
+            let perm = unsafe { _mm_load_si128(prep.perm.as_ptr().cast()) };
             // `(d[kx], d[ky], d[kz], 0)`; then `(d[kx], d[ky], 1, 1) / d[kz]`: the lanes of
             // `WatertightRay::new`'s division, the same operands.
             let dp = _mm_permutevar_ps(d, perm);
@@ -241,7 +258,7 @@ pub(crate) mod sse {
                 sx: _mm_permute_ps::<0b00_00_00_00>(s),
                 sy: _mm_permute_ps::<0b01_01_01_01>(s),
                 sz: _mm_permute_ps::<0b10_10_10_10>(s),
-                rows: [RowOffset::of(kx), RowOffset::of(ky), RowOffset::of(kz)],
+                rows: prep.rows,
             }
         }
     }
