@@ -263,6 +263,89 @@ pub(crate) mod sse {
         }
     }
 
+    #[cfg(test)]
+    mod tests {
+        use prism_math::Vec3;
+
+        use super::*;
+
+        /// Every field of `r` as bits (a NaN's payload included: both preparations compute
+        /// each lane by the same operation on the same operands).
+        fn bits(r: &Ray4) -> Vec<u32> {
+            let lanes = |v: __m128| {
+                let mut a = [0.0f32; 4];
+                // SAFETY: `a` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+                unsafe { _mm_storeu_ps(a.as_mut_ptr(), v) };
+                a.map(f32::to_bits)
+            };
+            let w = &r.ray;
+            let mut out = vec![
+                w.origin.x.to_bits(),
+                w.origin.y.to_bits(),
+                w.origin.z.to_bits(),
+                w.kx as u32,
+                w.ky as u32,
+                w.kz as u32,
+                w.sx.to_bits(),
+                w.sy.to_bits(),
+                w.sz.to_bits(),
+            ];
+            for v in [r.neg_o[0], r.neg_o[1], r.neg_o[2], r.sx, r.sy, r.sz] {
+                out.extend(lanes(v));
+            }
+            out.extend(r.rows.map(|o| o as u32));
+            out
+        }
+
+        #[test]
+        fn ray4_from_ray_is_the_two_step_preparation() {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return;
+            }
+            let values = [
+                0.0,
+                -0.0,
+                0.75,
+                -0.75,
+                1.0,
+                -1.0,
+                3.0,
+                -3.0,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NAN,
+            ];
+            let mut dirs = Vec::new();
+            for &x in &values {
+                for &y in &values {
+                    for &z in &values {
+                        dirs.push(Vec3::new(x, y, z));
+                    }
+                }
+            }
+            let mut unit = crate::test_rng::unit_floats(0x5eed_0004u64);
+            let mut f = move || unit() * 2.0 - 1.0;
+            dirs.extend((0..20_000).map(|_| Vec3::new(f(), f(), f())));
+            for (i, d) in dirs.into_iter().enumerate() {
+                let o = match i % 3 {
+                    0 => Vec3::new(0.5, -2.0, -0.0),
+                    1 => Vec3::new(f() * 1e6, f(), f() * 1e-6),
+                    _ => Vec3::new(f32::NAN, f32::INFINITY, f()),
+                };
+                // `Ray::new` would normalise; the preparation takes the direction as it is.
+                let ray = Ray {
+                    origin: o,
+                    dir: d,
+                    ..Ray::new(Vec3::ZERO, Vec3::Z)
+                };
+                // SAFETY: AVX2 was detected above.
+                let (got, want) =
+                    unsafe { (Ray4::from_ray(&ray), Ray4::new(&WatertightRay::new(&ray))) };
+                assert_eq!(bits(&got), bits(&want), "ray {ray:?}");
+            }
+        }
+    }
+
     /// Row `off` of vertex `VI` of `g` (see [`RowOffset`]).
     #[inline]
     #[target_feature(enable = "avx2")]
