@@ -760,7 +760,7 @@ fn any_from_root(
 ) -> bool {
     let br = &BoxRay { ..*br };
     let t_max = ray.t_max;
-    let r4 = &Ray4::new(&WatertightRay::new(ray));
+    let r4 = &Ray4::from_ray(ray);
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, tn, &mut stack);
     any_loop!(
@@ -790,7 +790,7 @@ fn any_from_root_fma(nodes: &[Node8], groups: &[Tri4], ray: &Ray) -> bool {
     if mask == 0 {
         return false;
     }
-    let r4 = &Ray4::new(&WatertightRay::new(ray));
+    let r4 = &Ray4::from_ray(ray);
     let mut stack = Stack::new();
     let cur = order::<true>(&nodes[0], mask, tn, &mut stack);
     any_loop!(
