@@ -4,8 +4,10 @@
 //! What makes them fast (measured, see the crate README's "Performance"):
 //! - **Root early-out.** A ray is first prepared for the box test only (origin and `1/dir`,
 //!   one vector division) and tested against the root's eight boxes; the watertight shear and
-//!   permutation ([`WatertightRay`]), the stack and the traversal loop (a separate function)
-//!   are reached only by rays that enter some root box. Primary rays that miss the mesh —
+//!   permutation ([`Ray4::from_ray`]), the stack and the traversal loop are reached only by
+//!   rays that enter some root box (for [`closest_fma`] in the same function, which shares
+//!   the root test's division with the FMA box ray; [`closest`] and the any-hit queries
+//!   call a separate loop function). Primary rays that miss the mesh —
 //!   most of them in a typical frame — cost one division and one node test. The FMA any-hit
 //!   query ([`any_fma`]) is the exception: its rays (shadow rays, from a point on the mesh)
 //!   nearly all enter the root, so it prepares the FMA box ray first and tests the root with
