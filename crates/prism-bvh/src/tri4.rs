@@ -94,7 +94,9 @@ pub(crate) mod sse {
     use std::arch::x86_64::*;
 
     use super::{LaneHit, Tri4, any_scalar, closest_scalar};
-    use crate::triangle::{Axis, WatertightRay};
+    use prism_math::Ray;
+
+    use crate::triangle::{AXES, Axis, WatertightRay};
 
     /// The byte offset of an axis's row within the three rows of one vertex of a [`Tri4`]
     /// (16 bytes a row): the row of axis `k` of vertex `vi` starts at byte `48·vi + 16·k`.
@@ -114,7 +116,7 @@ pub(crate) mod sse {
     impl RowOffset {
         /// The row offset of `axis`.
         #[inline]
-        pub fn of(axis: Axis) -> Self {
+        pub const fn of(axis: Axis) -> Self {
             match axis {
                 Axis::X => Self::X,
                 Axis::Y => Self::Y,
@@ -160,6 +162,186 @@ pub(crate) mod sse {
                     RowOffset::of(ray.ky),
                     RowOffset::of(ray.kz),
                 ],
+            }
+        }
+    }
+
+    /// One case of [`crate::triangle::AXES`] ready for [`Ray4::from_ray`]: the lane indices
+    /// `kx, ky, kz, 3` for `vpermilps` (`_mm_permutevar_ps`: a vector
+    /// `(a[kx], a[ky], a[kz], a[3])` in one instruction, where [`WatertightRay::new`] indexes
+    /// arrays in memory), the axes, and their rows (copied as they are, not shifted per ray).
+    #[repr(C, align(16))]
+    struct Prep {
+        perm: [i32; 4],
+        axes: [Axis; 3],
+        rows: [RowOffset; 3],
+    }
+
+    /// The [`Prep`] of each case of [`crate::triangle::AXES`].
+    static PREP: [Prep; 64] = {
+        let mut table = [const {
+            Prep {
+                perm: [0; 4],
+                axes: [Axis::X; 3],
+                rows: [RowOffset::X; 3],
+            }
+        }; 64];
+        let mut case = 0;
+        while case < 64 {
+            let [kx, ky, kz] = AXES[case];
+            table[case] = Prep {
+                perm: [kx as i32, ky as i32, kz as i32, 3],
+                axes: [kx, ky, kz],
+                rows: [RowOffset::of(kx), RowOffset::of(ky), RowOffset::of(kz)],
+            };
+            case += 1;
+        }
+        table
+    };
+
+    impl Ray4 {
+        /// `Ray4::new(&WatertightRay::new(ray))`, bit for bit (test
+        /// `ray4_from_ray_is_the_two_step_preparation`), with the permutation done in
+        /// registers: the case of [`WatertightRay::new`] from the same two compares, the
+        /// direction and the negated origin permuted by one `vpermilps` each
+        /// ([`PREP`]), the same one division `(d[kx], d[ky], 1, 1) / d[kz]`, and the
+        /// broadcasts taken from lanes. `ray.dir` must be non-zero, as for
+        /// [`WatertightRay::new`].
+        #[inline]
+        #[target_feature(enable = "avx2")]
+        pub fn from_ray(ray: &Ray) -> Self {
+            // The fourth lane 1, as in `kernel8`'s `inv_dir` (one vector for both): it
+            // compares false in both compares below, as `WatertightRay::new`'s 0 does, and
+            // the permutes never select it.
+            let d = _mm_setr_ps(ray.dir.x, ray.dir.y, ray.dir.z, 1.0);
+            let o = _mm_setr_ps(ray.origin.x, ray.origin.y, ray.origin.z, 0.0);
+            // `WatertightRay::new`'s compares: `|d|.xxyw > |d|.yzzw` and `d < 0`.
+            let a = _mm_andnot_ps(_mm_set1_ps(-0.0), d);
+            let greater = _mm_cmpgt_ps(
+                _mm_permute_ps::<0b11_01_00_00>(a),
+                _mm_permute_ps::<0b11_10_10_01>(a),
+            );
+            let negative = _mm_cmplt_ps(d, _mm_setzero_ps());
+            let case = (_mm_movemask_ps(greater) | _mm_movemask_ps(negative) << 3) as usize & 63;
+            let prep = &PREP[case];
+            let [kx, ky, kz] = prep.axes;
+            // SAFETY: `prep.perm` is a readable, 16-byte aligned `[i32; 4]` (`Prep`'s first
+            // field, `repr(C, align(16))`).
+            let perm = unsafe { _mm_load_si128(prep.perm.as_ptr().cast()) };
+            // `(d[kx], d[ky], d[kz], 0)`; then `(d[kx], d[ky], 1, 1) / d[kz]`: the lanes of
+            // `WatertightRay::new`'s division, the same operands.
+            let dp = _mm_permutevar_ps(d, perm);
+            let s = _mm_div_ps(
+                _mm_blend_ps::<0b1100>(dp, _mm_set1_ps(1.0)),
+                _mm_permute_ps::<0b10_10_10_10>(dp),
+            );
+            // `−o` (the sign bit flipped, as `Neg`), permuted.
+            let neg_o = _mm_permutevar_ps(_mm_xor_ps(o, _mm_set1_ps(-0.0)), perm);
+            let mut sl = [0.0f32; 4];
+            // SAFETY: `sl` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+            unsafe { _mm_storeu_ps(sl.as_mut_ptr(), s) };
+            Self {
+                ray: WatertightRay {
+                    origin: ray.origin,
+                    kx,
+                    ky,
+                    kz,
+                    sx: sl[0],
+                    sy: sl[1],
+                    sz: sl[2],
+                },
+                neg_o: [
+                    _mm_permute_ps::<0b00_00_00_00>(neg_o),
+                    _mm_permute_ps::<0b01_01_01_01>(neg_o),
+                    _mm_permute_ps::<0b10_10_10_10>(neg_o),
+                ],
+                sx: _mm_permute_ps::<0b00_00_00_00>(s),
+                sy: _mm_permute_ps::<0b01_01_01_01>(s),
+                sz: _mm_permute_ps::<0b10_10_10_10>(s),
+                rows: prep.rows,
+            }
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        use prism_math::Vec3;
+
+        use super::*;
+
+        /// Every field of `r` as bits (a NaN's payload included: both preparations compute
+        /// each lane by the same operation on the same operands).
+        fn bits(r: &Ray4) -> Vec<u32> {
+            let lanes = |v: __m128| {
+                let mut a = [0.0f32; 4];
+                // SAFETY: `a` is a writable `[f32; 4]`, exactly the 16 bytes `storeu` writes.
+                unsafe { _mm_storeu_ps(a.as_mut_ptr(), v) };
+                a.map(f32::to_bits)
+            };
+            let w = &r.ray;
+            let mut out = vec![
+                w.origin.x.to_bits(),
+                w.origin.y.to_bits(),
+                w.origin.z.to_bits(),
+                w.kx as u32,
+                w.ky as u32,
+                w.kz as u32,
+                w.sx.to_bits(),
+                w.sy.to_bits(),
+                w.sz.to_bits(),
+            ];
+            for v in [r.neg_o[0], r.neg_o[1], r.neg_o[2], r.sx, r.sy, r.sz] {
+                out.extend(lanes(v));
+            }
+            out.extend(r.rows.map(|o| o as u32));
+            out
+        }
+
+        #[test]
+        fn ray4_from_ray_is_the_two_step_preparation() {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return;
+            }
+            let values = [
+                0.0,
+                -0.0,
+                0.75,
+                -0.75,
+                1.0,
+                -1.0,
+                3.0,
+                -3.0,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NAN,
+            ];
+            let mut dirs = Vec::new();
+            for &x in &values {
+                for &y in &values {
+                    for &z in &values {
+                        dirs.push(Vec3::new(x, y, z));
+                    }
+                }
+            }
+            let mut unit = crate::test_rng::unit_floats(0x5eed_0004u64);
+            let mut f = move || unit() * 2.0 - 1.0;
+            dirs.extend((0..20_000).map(|_| Vec3::new(f(), f(), f())));
+            for (i, d) in dirs.into_iter().enumerate() {
+                let o = match i % 3 {
+                    0 => Vec3::new(0.5, -2.0, -0.0),
+                    1 => Vec3::new(f() * 1e6, f(), f() * 1e-6),
+                    _ => Vec3::new(f32::NAN, f32::INFINITY, f()),
+                };
+                // `Ray::new` would normalise; the preparation takes the direction as it is.
+                let ray = Ray {
+                    origin: o,
+                    dir: d,
+                    ..Ray::new(Vec3::ZERO, Vec3::Z)
+                };
+                // SAFETY: AVX2 was detected above.
+                let (got, want) =
+                    unsafe { (Ray4::from_ray(&ray), Ray4::new(&WatertightRay::new(&ray))) };
+                assert_eq!(bits(&got), bits(&want), "ray {ray:?}");
             }
         }
     }
