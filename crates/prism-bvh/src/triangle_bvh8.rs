@@ -51,12 +51,14 @@ pub struct TriangleBvh8 {
 
 impl TriangleBvh8 {
     /// The default build: binned SAH over 16 bins, leaf cost in blocks of 4 triangles, leaves
-    /// of up to 4 triangles (one group; with the SAH collapse of `wide_sah.rs` the extra
-    /// levels cost no node tests and each ray tests fewer groups: crate README, "Issue 3,
-    /// eighth round" and "ninth round (leaves)").
+    /// of up to 8 triangles (two groups; with the SAH collapse of `wide_sah.rs` this tests
+    /// fewer groups per ray than leaves of 16, for as many node tests: crate README, "Issue 3,
+    /// eighth round"). Leaves of 4 are 3 % faster for one-ray bunny diffuse and Sponza
+    /// primary rays but 5–8 % slower for Sponza shadow rays (one-ray and packets) and bunny ×16
+    /// primary packets: "Issue 3, ninth round (lead)".
     pub fn params() -> BuildParams {
         BuildParams {
-            max_leaf_size: 4,
+            max_leaf_size: 8,
             leaf_block: 4,
             ..BuildParams::default()
         }
