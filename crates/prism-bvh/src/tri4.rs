@@ -302,30 +302,9 @@ pub(crate) mod sse {
             if !std::arch::is_x86_feature_detected!("avx2") {
                 return;
             }
-            let values = [
-                0.0,
-                -0.0,
-                0.75,
-                -0.75,
-                1.0,
-                -1.0,
-                3.0,
-                -3.0,
-                f32::INFINITY,
-                f32::NEG_INFINITY,
-                f32::NAN,
-            ];
-            let mut dirs = Vec::new();
-            for &x in &values {
-                for &y in &values {
-                    for &z in &values {
-                        dirs.push(Vec3::new(x, y, z));
-                    }
-                }
-            }
-            let mut unit = crate::test_rng::unit_floats(0x5eed_0004u64);
+            let dirs = crate::test_rng::special_directions(0x5eed_0004u64, 20_000);
+            let mut unit = crate::test_rng::unit_floats(0x5eed_0005u64);
             let mut f = move || unit() * 2.0 - 1.0;
-            dirs.extend((0..20_000).map(|_| Vec3::new(f(), f(), f())));
             for (i, d) in dirs.into_iter().enumerate() {
                 let o = match i % 3 {
                     0 => Vec3::new(0.5, -2.0, -0.0),

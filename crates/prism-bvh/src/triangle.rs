@@ -326,30 +326,7 @@ mod tests {
     /// invalid ones too), and 20 000 random ones.
     #[test]
     fn ray_preparation_is_the_papers_rule_bit_for_bit() {
-        let values = [
-            0.0,
-            -0.0,
-            0.75,
-            -0.75,
-            1.0,
-            -1.0,
-            3.0,
-            -3.0,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-        ];
-        let mut dirs = Vec::new();
-        for &x in &values {
-            for &y in &values {
-                for &z in &values {
-                    dirs.push(Vec3::new(x, y, z));
-                }
-            }
-        }
-        let mut unit = crate::test_rng::unit_floats(0x5eed_0001u64);
-        let mut f = move || unit() * 2.0 - 1.0;
-        dirs.extend((0..20_000).map(|_| Vec3::new(f(), f(), f())));
+        let dirs = crate::test_rng::special_directions(0x5eed_0001u64, 20_000);
         // A NaN quotient's payload is the hardware's either way; compare NaN as NaN.
         let bits = |s: f32| if s.is_nan() { u32::MAX } else { s.to_bits() };
         for d in dirs {
