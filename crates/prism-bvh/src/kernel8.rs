@@ -934,13 +934,7 @@ mod tests {
     /// (where the product of two `f32` is exact), down to subnormal products.
     #[test]
     fn fma_terms_bracket_the_exact_origin_product() {
-        let mut s = 0x2545_F491_4F6C_DD1Du64;
-        let mut bits = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s as u32
-        };
+        let mut bits = crate::test_rng::bits32(0x2545_F491_4F6C_DD1Du64);
         let mut checked = 0;
         while checked < 200_000 {
             // Any finite bit patterns: all exponents, subnormals included.
@@ -1007,13 +1001,7 @@ mod tests {
         if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
             return;
         }
-        let mut s = 0x9E37_79B9_7F4A_7C15u64;
-        let mut bits = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s as u32
-        };
+        let mut bits = crate::test_rng::bits32(0x9E37_79B9_7F4A_7C15u64);
         let (mut taken, mut declined) = (0, 0);
         for case in 0..100_000 {
             let mut v = || {

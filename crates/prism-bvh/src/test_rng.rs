@@ -1,15 +1,27 @@
 //! The unit tests' random numbers: a xorshift64 stream, so each test's cases are fixed by its
 //! seed and cost nothing to draw.
 
-/// Uniform `f32`s in `[0, 1)` (24 random bits each) from Marsaglia's xorshift64 (13, 7, 17)
-/// started at `seed`, which must not be zero.
-pub(crate) fn unit_floats(mut seed: u64) -> impl FnMut() -> f32 {
+/// Marsaglia's xorshift64 (13, 7, 17) started at `seed`, which must not be zero: the next
+/// state at each call.
+pub(crate) fn xorshift64(mut seed: u64) -> impl FnMut() -> u64 {
     move || {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
-        (seed >> 40) as f32 / (1u64 << 24) as f32
+        seed
     }
+}
+
+/// Uniform `f32`s in `[0, 1)` (24 random bits each) from [`xorshift64`] started at `seed`.
+pub(crate) fn unit_floats(seed: u64) -> impl FnMut() -> f32 {
+    let mut next = xorshift64(seed);
+    move || (next() >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// Random 32-bit patterns (the low half of each [`xorshift64`] state) started at `seed`.
+pub(crate) fn bits32(seed: u64) -> impl FnMut() -> u32 {
+    let mut next = xorshift64(seed);
+    move || next() as u32
 }
 
 /// The ray preparation tests' directions: every one whose components are drawn from `±0`,
