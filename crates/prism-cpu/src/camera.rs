@@ -327,13 +327,7 @@ mod tests {
             keys: vec![key(0.0, 0.0, 0.0), key(1.0, 2.0, 0.4)],
         };
         cameras.push(Camera::new(&views[0], 64, 48).with_motion(Some(moving)));
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = crate::test_rng::stream(0x2545_f491_4f6c_dd1du64);
         for cam in &cameras {
             let size = cam.image_size;
             for _ in 0..500 {

@@ -22,6 +22,8 @@ pub mod sampler;
 pub mod see_through;
 pub mod shape;
 pub mod sobol;
+#[cfg(test)]
+mod test_rng;
 pub mod texture;
 mod validate;
 pub mod world;

@@ -820,13 +820,7 @@ mod tests {
     /// normal map are plain.
     #[test]
     fn plain_triangles_shade_as_the_general_case() {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = crate::test_rng::stream(0x2545_F491_4F6C_DD1Du64);
         let textured = Albedo::Texture {
             texture: 0,
             factor: Rgb::WHITE,

@@ -197,8 +197,8 @@ pub(super) fn below_min_weight(w: Vec3x4, min_weight: f32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrator::whitted::vec3x4::test_rng::{uniform, unit};
     use crate::optics::{fresnel_dielectric, reflect, refract};
+    use crate::test_rng::{uniform, unit};
     use crate::world::SurfaceHit;
     use prism_math::{Rgb, Vec2};
 

@@ -155,8 +155,8 @@ pub(super) fn point_light4(position: Vec3, intensity: Rgb, points: &LitPoints4) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrator::whitted::vec3x4::test_rng::{uniform, unit};
     use crate::light::sample_light;
+    use crate::test_rng::{uniform, unit};
     use prism_core::Light;
 
     /// What the scalar path gives `pt` for the point light.

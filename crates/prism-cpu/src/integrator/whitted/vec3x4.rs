@@ -88,32 +88,3 @@ impl Vec3x4 {
         [self.x.to_array(), self.y.to_array(), self.z.to_array()]
     }
 }
-
-/// The lane kernels' tests' random stream (xorshift): the same values every run.
-#[cfg(test)]
-pub(super) mod test_rng {
-    use prism_math::Vec3;
-
-    /// xorshift in [0, 1): the same values every run.
-    pub fn uniform(state: &mut u64) -> f32 {
-        *state ^= *state << 13;
-        *state ^= *state >> 7;
-        *state ^= *state << 17;
-        (*state >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    /// A unit vector from the stream (rejection in the unit ball's shell `0.1 < |d| ≤ 1`).
-    pub fn unit(state: &mut u64) -> Vec3 {
-        loop {
-            let d = Vec3::new(
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-                2.0 * uniform(state) - 1.0,
-            );
-            let l = d.length();
-            if l > 0.1 && l <= 1.0 {
-                return d / l;
-            }
-        }
-    }
-}

@@ -1326,13 +1326,7 @@ mod tests {
     /// `n` rays from random points around the scene (some inside the glass) in random
     /// directions, and at random instants (xorshift: the same rays every run).
     fn random_rays(n: usize) -> Vec<Ray> {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 40) as f32 / (1u64 << 24) as f32
-        };
+        let mut next = crate::test_rng::stream(0x9E37_79B9_7F4A_7C15u64);
         (0..n)
             .map(|_| {
                 let origin = Vec3::new(8.0 * next() - 4.0, 4.0 * next() + 0.05, 8.0 * next() - 4.0);
