@@ -46,7 +46,7 @@ use std::mem::MaybeUninit;
 use prism_math::Ray;
 
 use crate::packet8::sort8;
-use crate::raybox::{FMA_ABS, FMA_REL, INLINE_STACK, ROBUST_FAR};
+use crate::raybox::{FAR_ULPS, FMA_ABS, FMA_REL, INLINE_STACK, ROBUST_FAR};
 use crate::tally::GroupTally;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane, closest_lane_fma};
@@ -357,34 +357,64 @@ impl FmaRay {
 
 /// Folds the six slab distances of a node (`$near(row, axis)`, `$far(row, axis)`, each given
 /// its bounds row, loaded) into the hit mask and the eight lanes' keys `$key(t0, t1)` of their
-/// entry and exit distances.
+/// entry and exit distances: in floating point for the subtract form (first rule), on the
+/// distances' bits for the FMA form (`@bits`, see below).
 macro_rules! fold_slabs {
     ($br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr, $key:expr) => {{
-        let (node, t_max): (&Node8, f32) = ($node, $t_max);
+        // `max_ps`/`min_ps` return their second operand when one is NaN (a ray lying in a
+        // slab's plane, subtract form only): the accumulator goes second, so NaN distances
+        // are ignored, exactly as in `wide::traverse_scalar`.
+        let (t0, t1) = fold_slabs!(
+            @fold $br, $node, $near, $far, _mm256_max_ps, _mm256_min_ps,
+            _mm256_setzero_ps(), _mm256_set1_ps($t_max)
+        );
+        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
+        (_mm256_movemask_ps(hit) as u32, ($key)(t0, t1))
+    }};
+    // The FMA form's fold on the distances' bits as signed integers (Embree's `vpmaxsd`
+    // folding; the far distance widened by `FAR_ULPS` in the same domain; see
+    // `crate::raybox`, "The fold on the bits"): no floating-point operation after the FMAs.
+    // Its slab distances are never NaN. The keys are the floating-point fold's, bit for bit,
+    // for every lane that test keeps.
+    (@bits $br:expr, $node:expr, $t_max:expr, $near:expr, $far:expr, $key:expr) => {{
+        let bits = |v: __m256| _mm256_castps_si256(v);
+        let (near, far) = (&$near, &$far);
+        let (t0, t1) = fold_slabs!(
+            @fold $br, $node, |v, k| bits(near(v, k)), |v, k| bits(far(v, k)),
+            _mm256_max_epi32, _mm256_min_epi32,
+            _mm256_setzero_si256(), bits(_mm256_set1_ps($t_max))
+        );
+        let wide = _mm256_add_epi32(t1, _mm256_set1_epi32(FAR_ULPS + 1));
+        let hit = _mm256_cmpgt_epi32(wide, t0);
+        (
+            _mm256_movemask_ps(_mm256_castsi256_ps(hit)) as u32,
+            ($key)(_mm256_castsi256_ps(t0), _mm256_castsi256_ps(t1)),
+        )
+    }};
+    // The entry `max(near…, $zero)` and exit `min(far…, $t_max)` with the given operations,
+    // the accumulator second.
+    (@fold $br:expr, $node:expr, $near:expr, $far:expr, $max:path, $min:path, $zero:expr, $t_max:expr) => {{
+        let node: &Node8 = $node;
         let Rows {
             near: near_rows,
             far: far_rows,
         } = $br.rows;
         let (near, far) = (&$near, &$far);
-        // `max_ps`/`min_ps` return their second operand when one is NaN (a ray lying in a
-        // slab's plane, subtract form only): the accumulator goes second, so NaN distances
-        // are ignored, exactly as in `wide::traverse_scalar`.
-        let t0 = _mm256_max_ps(
+        let t0 = $max(
             near(Rows::row(node, near_rows[2]), 2),
-            _mm256_max_ps(
+            $max(
                 near(Rows::row(node, near_rows[1]), 1),
-                _mm256_max_ps(near(Rows::row(node, near_rows[0]), 0), _mm256_setzero_ps()),
+                $max(near(Rows::row(node, near_rows[0]), 0), $zero),
             ),
         );
-        let t1 = _mm256_min_ps(
+        let t1 = $min(
             far(Rows::row(node, far_rows[2]), 2),
-            _mm256_min_ps(
+            $min(
                 far(Rows::row(node, far_rows[1]), 1),
-                _mm256_min_ps(far(Rows::row(node, far_rows[0]), 0), _mm256_set1_ps(t_max)),
+                $min(far(Rows::row(node, far_rows[0]), 0), $t_max),
             ),
         );
-        let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
-        (_mm256_movemask_ps(hit) as u32, ($key)(t0, t1))
+        (t0, t1)
     }};
 }
 
@@ -434,7 +464,7 @@ macro_rules! node_test_fma {
         let br: &FmaRay = $br;
         let near = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_near[k]);
         let far = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_far[k]);
-        fold_slabs!(br, $node, $t_max, near, far, $key)
+        fold_slabs!(@bits br, $node, $t_max, near, far, $key)
     }};
 }
 
@@ -1137,6 +1167,135 @@ mod tests {
         // form.
         assert!(hits > 50_000 && misses > 50_000, "{hits} {misses}");
         assert!(fma_rays > 15_000, "{fma_rays}");
+    }
+
+    /// The FMA form's fold on the bits keeps every lane its floating-point fold (the same
+    /// FMA distances, `t0 ≤ fl(t1·ROBUST_FAR)`) keeps, with the same keys bit for bit for
+    /// both queries, except a lane whose exit is `−0`, which the exact ray must miss (the
+    /// `f64` slab test; `crate::raybox`, "The fold on the bits"). Bounds at and a few ulps
+    /// around the origin's coordinates and the ray's points, ±0, huge and empty (±∞) lanes,
+    /// and `t_max` of 0, a box's entry or ∞.
+    #[test]
+    fn bits_fold_keeps_what_the_float_fold_keeps() {
+        if !(std::arch::is_x86_feature_detected!("avx2") && fma_detected()) {
+            return;
+        }
+        /// A fold's answer: the mask, the entry and the exit distances.
+        type Fold = (u32, [f32; 8], [f32; 8]);
+        /// Both folds of the FMA form: floating point, then on the bits.
+        #[target_feature(enable = "avx2,fma")]
+        fn folds(node: &Node8, ray: &Ray) -> Option<[Fold; 2]> {
+            let br = &FmaRay::new(ray)?;
+            let near = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_near[k]);
+            let far = |v: __m256, k: usize| _mm256_fmsub_ps(v, br.inv[k], br.q_far[k]);
+            let both = |t0: __m256, t1: __m256| (lanes(t0), lanes(t1));
+            let (m, (k0, k1)) = fold_slabs!(br, node, ray.t_max, near, far, both);
+            let (bm, (b0, b1)) = fold_slabs!(@bits br, node, ray.t_max, near, far, both);
+            let (cm, ck) = node_test_fma!(br, node, ray.t_max);
+            let (am, ak) = node_test_fma_any!(br, node, ray.t_max);
+            assert_eq!((cm, am), (bm, bm));
+            // The kernels' node tests are this fold, keys included.
+            let bits = |a: [f32; 8]| a.map(f32::to_bits);
+            let any_keys: [f32; 8] = std::array::from_fn(|l| b0[l] + b1[l]);
+            assert_eq!(
+                [bits(lanes(ck)), bits(lanes(ak))],
+                [bits(b0), bits(any_keys)]
+            );
+            Some([(m, k0, k1), (bm, b0, b1)])
+        }
+        let mut f = crate::test_rng::unit_floats(0x2545_F491_4F6C_DD1Du64);
+        let step = |x: f32, n: i32| {
+            (0..n.abs()).fold(x, |x, _| if n > 0 { x.next_up() } else { x.next_down() })
+        };
+        let (mut kept, mut extra, mut dropped, mut rays) = (0u32, 0u32, 0u32, 0u32);
+        for case in 0..20_001 {
+            let base = [0.0f32, 1.0, -7.5e2, 3.0e4][case % 4];
+            let mut o = Vec3::new(base + f() - 0.5, f() * 2.0 - 1.0, -base + f() - 0.5);
+            let mut d = Vec3::new(f() - 0.5, f() - 0.5, f() - 0.5);
+            if case == 20_000 {
+                // The `−0` exit (module docs of `raybox`, item 3): `p = o·inv = e`, so
+                // `q_far = +0`, and the far plane `max = −0` gives `fma(−0, 1, −0) = −0`;
+                // the origin lies beyond that plane, so the exact ray misses the box.
+                o = Vec3::new(f32::from_bits(0x0080_0002), 0.0, 0.0);
+                d = Vec3::new(1.0, 0.5, 0.25);
+            }
+            let mut node = Node8::EMPTY;
+            let mut boxes = [([0.0f32; 3], [0.0f32; 3]); 8];
+            for (lane, b) in boxes.iter_mut().enumerate() {
+                if (case + lane) % 9 == 0 {
+                    continue; // Empty: min +∞, max −∞.
+                }
+                let c = o + d * [0.0, 1.0e-6, 0.01, 1.0, 40.0][(case + lane) % 5] * f();
+                let size = [0.0f32, 1.0e-4, 0.3, 5.0][(case / 5 + lane) % 4] * f();
+                let (mut lo, mut hi) = (
+                    (c - Vec3::splat(size)).to_array(),
+                    (c + Vec3::splat(size)).to_array(),
+                );
+                let k = (case + 2 * lane) % 3;
+                match (case / 3 + lane) % 7 {
+                    0 => lo[k] = step(o[k], (case % 5) as i32 - 2),
+                    1 => hi[k] = step(o[k], (case % 5) as i32 - 2),
+                    2 => lo[k] = [0.0, -0.0][case % 2],
+                    3 => hi[k] = [0.0, -0.0][case % 2],
+                    4 => hi[k] = 1.0e30,
+                    _ => {}
+                }
+                if lo[k] > hi[k] {
+                    std::mem::swap(&mut lo[k], &mut hi[k]);
+                }
+                *b = (lo, hi);
+                node.set_lane_bounds(lane, Aabb::new(lo.into(), hi.into()));
+            }
+            if case == 20_000 {
+                boxes[0] = ([-1.0, -1.0, -1.0], [-0.0, 1.0, 1.0]);
+                let (lo, hi) = boxes[0];
+                node.set_lane_bounds(0, Aabb::new(lo.into(), hi.into()));
+            }
+            let t_max = match case % 4 {
+                0 => 0.0,
+                1 => slabs_f64(&Ray::new(o, d), boxes[1].0, boxes[1].1).0 as f32,
+                2 => f() * 3.0,
+                _ => f32::INFINITY,
+            };
+            let ray = Ray::segment(o, d, t_max);
+            // SAFETY: AVX2 and FMA were detected above.
+            let Some([(m, k0, k1), (bm, b0, b1)]) = (unsafe { folds(&node, &ray) }) else {
+                continue;
+            };
+            rays += 1;
+            for lane in 0..8 {
+                let (float_keeps, bits_keeps) = (m >> lane & 1 == 1, bm >> lane & 1 == 1);
+                if float_keeps && !bits_keeps {
+                    let (lo, hi) = boxes[lane];
+                    let (t0, t1) = slabs_f64(&ray, lo, hi);
+                    assert!(
+                        b1[lane].to_bits() == (-0.0f32).to_bits() && t0 > t1,
+                        "bits fold culls a kept box: case {case} lane {lane} {ray:?}"
+                    );
+                    dropped += 1;
+                    continue;
+                }
+                if float_keeps {
+                    assert_eq!(
+                        k0[lane].to_bits(),
+                        b0[lane].to_bits(),
+                        "case {case} lane {lane}"
+                    );
+                    assert_eq!(
+                        k1[lane].to_bits(),
+                        b1[lane].to_bits(),
+                        "case {case} lane {lane}"
+                    );
+                    kept += 1;
+                } else if bits_keeps {
+                    extra += 1;
+                }
+            }
+        }
+        assert!(
+            rays > 15_000 && kept > 30_000 && dropped == 1,
+            "{rays} {kept} {extra} {dropped}"
+        );
     }
 
     /// `Rows::new` gives, for every octant (a `−0` component counting as negative), the

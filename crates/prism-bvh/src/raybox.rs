@@ -61,6 +61,43 @@
 //! (in distance units) may be visited; no box is culled that the subtract form keeps by more
 //! than rounding. Distances in the subnormal range (below `2⁻¹²⁶`) are outside both
 //! analyses, as before.
+//!
+//! ## The fold on the bits (the FMA form's node test)
+//!
+//! The FMA form folds its six slab distances on their bits, read as signed 32-bit integers
+//! (`vpmaxsd`/`vpminsd`, as Embree does), and widens the exit on the bits too: a lane is kept
+//! when `bits(t0) < bits(t1) + FAR_ULPS + 1`. So no floating-point operation follows the six
+//! FMAs, which on Zen 1 share their two pipes with the floating-point `max`, `min`, multiply
+//! and compare (measured in the crate README, "Issue 3, tenth round"). For an FMA-form ray no
+//! slab distance is NaN (above); a NaN `t_max` finds nothing in either fold (the triangle
+//! tests compare `t < t_max`), the bits fold only visits more boxes on the way.
+//!
+//! 1. *Order.* Non-negative floats (`+0` to `+∞`) order like their bits; a negative float
+//!    (`−0` included) has negative bits, below every non-negative one. So the entry
+//!    `t0 = max(near…, +0)` is the floating-point fold's, bit for bit (`max_ps(−0, +0)` is
+//!    `+0`, the second operand, as `max(i32::MIN, 0)` is), and so is the exit
+//!    `t1 = min(far…, t_max)` whenever its terms are all `≥ +0`. When a term is negative or
+//!    `−0` the exit is such a term (perhaps not the most negative one: negative floats order
+//!    reversed on their bits), and the floating-point exit is negative or a zero.
+//! 2. *Widening.* For `x ≥ +0` the bits `x + 32` (the float 32 steps above `x`, or above
+//!    `+∞`: only compared, never a float) are at least `fl(x·ROBUST_FAR)`'s: for a normal
+//!    `x ∈ [2ᵉ, 2ᵉ⁺¹)` each step adds at least `2ᵉ⁻²³ > 2⁻²⁴·x`, so the float 32 steps up
+//!    exceeds the exact `x·(1 + 32·2⁻²⁴) = x·ROBUST_FAR` and hence its rounding; for a
+//!    subnormal or zero `x`, `x·ROBUST_FAR < x + 16·2⁻¹⁴⁹` rounds to at most 16 steps up; an
+//!    infinite or overflowing product gives `+∞`, whose bits are below `x + 32`'s. So for
+//!    `t1 ≥ +0` every lane that `t0 ≤ fl(t1·ROBUST_FAR)` keeps is kept, and item 3 of the
+//!    FMA form's proof holds as it stands.
+//! 3. *The lanes it drops.* With a negative term both folds drop the lane (`t0 ≥ +0`). What
+//!    is left is a lane whose terms are `≥ +0` but for some `−0`: the bits fold drops it,
+//!    the floating-point fold keeps it when `t0 = +0`. A far distance
+//!    `fl(bound·inv − q_far) = −0` comes from an exact value that is negative (below 2⁻¹⁵⁰
+//!    in magnitude) or from `−0 + −0` (`bound·inv = −0`, `q_far = +0`). In the first case
+//!    the exact slab distance `bound·inv − o·inv ≤ bound·inv − q_far < 0`; in the second
+//!    `o·inv ≥ q_far = +0`, and `o·inv = 0` would make `q_far = −e ≠ 0`, so
+//!    `bound·inv − o·inv < 0` again. Either way the exact ray has left that slab before
+//!    `t = 0` and enters no part of the box in `[0, t_max]`: the bits fold culls only boxes
+//!    that the exact ray misses. (`t_max = −0` is such a case too: nothing lies in
+//!    `(0, −0)`.)
 
 use std::mem::MaybeUninit;
 
@@ -72,6 +109,13 @@ pub(crate) const ROBUST_FAR: f32 = 1.0 + 16.0 * f32::EPSILON;
 
 const _: () =
     assert!(ROBUST_FAR > 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5));
+
+/// The FMA form's widening of the exit distance on its bits: 32 steps of the last place, at
+/// least [`ROBUST_FAR`]'s factor for every non-negative float (module docs, "The fold on the
+/// bits").
+pub(crate) const FAR_ULPS: i32 = 32;
+
+const _: () = assert!(FAR_ULPS as f32 * (0.5 * f32::EPSILON) >= ROBUST_FAR - 1.0);
 
 /// The relative part of the FMA form's origin term, `e = |p|·FMA_REL + FMA_ABS`: `4u = 2⁻²²`
 /// (see the module docs, "The FMA form").
@@ -217,6 +261,35 @@ pub(crate) const INLINE_STACK: usize = 128;
 mod tests {
     use super::*;
     use prism_math::Vec3;
+
+    /// `FAR_ULPS` steps above a non-negative float's bits are at least the bits of its
+    /// `ROBUST_FAR` widening, for every exponent (subnormals, zero, the largest finite and
+    /// `+∞` included), compared as the kernel compares them: as signed integers. And 31 steps
+    /// would not do (the bound is tight at the top of a binade).
+    #[test]
+    fn far_ulps_widen_at_least_as_much_as_robust_far() {
+        let mut bits = crate::test_rng::bits32(0xD1B5_4A32_D192_ED03u64);
+        let mut tight = 0;
+        for exponent in 0..=255u32 {
+            for i in 0..400u32 {
+                let mantissa = match i {
+                    0 => 0,
+                    1 => 1,
+                    2 => 0x7F_FFFF,
+                    _ => bits() & 0x7F_FFFF,
+                };
+                if exponent == 255 && mantissa != 0 {
+                    continue;
+                }
+                let x = f32::from_bits(exponent << 23 | mantissa);
+                let widened = (x * ROBUST_FAR).to_bits() as i32;
+                let stepped = x.to_bits() as i32 + FAR_ULPS;
+                assert!(stepped >= widened, "{x:e}");
+                tight += u32::from(stepped - 1 < widened);
+            }
+        }
+        assert!(tight > 100, "{tight}");
+    }
 
     #[test]
     fn octant_slab_test() {
