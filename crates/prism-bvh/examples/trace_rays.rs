@@ -5,7 +5,7 @@
 //! ```text
 //! cargo run --release -p prism-bvh --example trace_rays -- MESH.tri RAYS [closest|any]
 //!     [--reps N] [--scalar] [--max-leaf N] [--traversal-cost C] [--bins N] [--high] [--packet]
-//!     [--build-reps N] [--tally]
+//!     [--build-reps N] [--tally] [--group-cost C [--bvh2-leaf N]] [--dump PATH]
 //! ```
 //! `build_cpu_ms` is the build's CPU time summed over all threads (`RAYON_NUM_THREADS=1` for
 //! one); `--build-reps N` reports the best of `N` builds in one process (as the Embree harness
@@ -17,6 +17,10 @@
 //! (`closest_hit_packet`, `any_hit_packet`), as `prism bench rays --packet 16` does.
 //! `--tally` (closest hit only) also prints the node tests and triangle-group tests per ray
 //! (`closest_hit_tallied`, the subtract form's visits), untimed.
+//! `--group-cost C` lets the collapse choose the leaves (`WideLeaves::Chosen`: a BVH2 down to
+//! leaves of `--bvh2-leaf N`, default 4, merged into lanes of up to `--max-leaf` triangles; a
+//! group test costs `C` node tests); `--dump PATH` writes each ray's closest hit (`u32`
+//! triangle, `u32::MAX` for none, and `f32` t), to compare two trees ray by ray.
 //! `--scalar` forces the portable kernel; `--high` builds with spatial splits (SBVH). The tracing runs in `trace_all` (never inlined), so
 //! `valgrind --tool=callgrind --toggle-collect='*trace_all*'` counts the traversal alone.
 //! Formats (little-endian `f32`, no header): `.tri` 9 per triangle; rays 8 per ray
@@ -181,6 +185,14 @@ fn main() {
     if flag("--high") {
         params.quality = prism_bvh::BuildQuality::High;
     }
+    // `--group-cost C [--bvh2-leaf N]`: the collapse chooses the leaves (a BVH2 down to
+    // leaves of N, default 4; a group test costing C node tests).
+    if let Some(group_cost) = num("--group-cost") {
+        params.wide_leaves = prism_bvh::WideLeaves::Chosen {
+            bvh2_leaf_size: num("--bvh2-leaf").map_or(4, |n| n as u32),
+            group_cost,
+        };
+    }
     // `--build-reps N`: the best of N builds in this process, the previous tree dropped before
     // each (as the Embree harness releases its scene), so that both reuse freed memory alike.
     let builds = num("--build-reps").map_or(1, |n| n.max(1.0) as usize);
@@ -208,6 +220,23 @@ fn main() {
             tests.groups as f64 / rays.len() as f64
         );
     }
+    // `--dump PATH`: each ray's closest hit (triangle index, `u32::MAX` for none, and `t`,
+    // little-endian), to find the rays two trees answer differently.
+    if let Some(path) = args
+        .iter()
+        .position(|a| a == "--dump")
+        .and_then(|i| args.get(i + 1))
+    {
+        let mut out = Vec::with_capacity(8 * rays.len());
+        for ray in &rays {
+            let (p, t) = bvh
+                .closest_hit(ray)
+                .map_or((u32::MAX, 0.0), |h| (h.prim, h.t));
+            out.extend(p.to_le_bytes());
+            out.extend(t.to_le_bytes());
+        }
+        std::fs::write(path, out).unwrap_or_else(|e| panic!("{path}: {e}"));
+    }
     let mut best = f64::INFINITY;
     let mut result = (0, 0.0);
     // Each sample repeats the whole ray set for at least 0.25 s of thread CPU time (the
@@ -229,7 +258,7 @@ fn main() {
     }
     println!(
         "{{\"engine\":\"prism-bvh\",\"mode\":\"{}\",\"kernel\":\"{:?}\",\"triangles\":{},\"rays\":{},\
-         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"nodes\":{},\"groups\":{},\"tree_digest\":\"{:016x}\",\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
+         \"query\":\"{}\",\"build_ms\":{build_ms:.3},\"build_cpu_ms\":{build_cpu_ms:.3},\"references\":{},\"bytes_per_triangle\":{:.2},\"nodes\":{},\"groups\":{},\"tree_digest\":\"{:016x}\",\"mrays_per_second\":{:.3},\"hits\":{},\"sum_t\":{:.6}}}",
         if flag("--packet") {
             "packet16"
         } else {
@@ -240,6 +269,7 @@ fn main() {
         rays.len(),
         if any { "any" } else { "closest" },
         bvh.reference_count(),
+        bvh.memory_bytes() as f64 / tris.len() as f64,
         bvh.nodes().len(),
         bvh.groups().len(),
         tree_digest(&bvh),

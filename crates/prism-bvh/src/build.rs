@@ -55,6 +55,29 @@ pub struct BuildParams {
     /// Object splits only, or spatial splits too (triangle accelerators only). Default
     /// [`BuildQuality::Fast`].
     pub quality: BuildQuality,
+    /// How the 8-wide triangle BVH's collapse forms its leaf lanes ([`crate::TriangleBvh8`]
+    /// only; the BVH2 builders reject anything else). Default [`WideLeaves::Bvh2`].
+    pub wide_leaves: WideLeaves,
+}
+
+/// Which leaf lanes [`crate::TriangleBvh8`]'s SAH collapse ([`crate::wide_sah`]) makes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum WideLeaves {
+    /// Each leaf of the BVH2 (built to leaves of at most `max_leaf_size`) is one leaf lane;
+    /// the collapse chooses only the wide nodes.
+    #[default]
+    Bvh2,
+    /// The collapse chooses the leaves (Ylitie, Karras & Laine 2017, §4.1, with its leaf
+    /// term): the BVH2 is built down to leaves of at most `bvh2_leaf_size` primitives, and a
+    /// subtree of at most `max_leaf_size` triangles becomes one leaf lane where its cost
+    /// `group_cost·⌈n/4⌉·A` (groups of four) is the least, against keeping it as a wide node
+    /// (`A` + its lanes') or opening it into its children's lanes.
+    Chosen {
+        /// The BVH2's largest leaf (at least 1, at most `max_leaf_size`).
+        bvh2_leaf_size: u32,
+        /// One 4-triangle group test in units of one wide-node test (finite, above 0).
+        group_cost: f32,
+    },
 }
 
 /// Which splits the builder considers.
@@ -82,6 +105,7 @@ impl Default for BuildParams {
             max_sah_depth: 64,
             parallel_threshold: 4096,
             quality: BuildQuality::Fast,
+            wide_leaves: WideLeaves::Bvh2,
         }
     }
 }
@@ -356,6 +380,38 @@ pub(crate) fn check(params: &BuildParams, count: usize) -> Result<(), BuildError
     if !(params.traversal_cost >= 0.0 && params.intersection_cost > 0.0) {
         return Err(BuildError::InvalidParams(
             "traversal_cost must be >= 0 and intersection_cost > 0",
+        ));
+    }
+    if let WideLeaves::Chosen {
+        bvh2_leaf_size,
+        group_cost,
+    } = params.wide_leaves
+    {
+        if !(1..=params.max_leaf_size).contains(&bvh2_leaf_size) {
+            return Err(BuildError::InvalidParams(
+                "bvh2_leaf_size must be at least 1 and at most max_leaf_size",
+            ));
+        }
+        if !(group_cost > 0.0 && group_cost.is_finite()) {
+            return Err(BuildError::InvalidParams(
+                "group_cost must be finite and above 0",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses the options only [`crate::TriangleBvh8`] has (spatial splits, chosen leaves) for a
+/// plain BVH2 build.
+pub(crate) fn binary_only(params: &BuildParams) -> Result<(), BuildError> {
+    if params.quality != BuildQuality::Fast {
+        return Err(BuildError::InvalidParams(
+            "spatial splits (BuildQuality::High) need the triangles: build a TriangleBvh8",
+        ));
+    }
+    if params.wide_leaves != WideLeaves::Bvh2 {
+        return Err(BuildError::InvalidParams(
+            "leaves chosen by the collapse (WideLeaves::Chosen) need a TriangleBvh8",
         ));
     }
     Ok(())

@@ -16,7 +16,7 @@
 
 use prism_math::{Aabb, Ray, Vec3};
 
-use crate::build::{self, BuildError, BuildParams, BuildQuality};
+use crate::build::{self, BuildError, BuildParams};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
 use crate::tally::Tally;
 use crate::triangle_bvh::{Triangle, triangle_bounds};
@@ -99,11 +99,7 @@ impl Bvh {
     /// number of rayon threads.
     pub fn build(prim_bounds: &[Aabb], params: &BuildParams) -> Result<Self, BuildError> {
         build::check(params, prim_bounds.len())?;
-        if params.quality != BuildQuality::Fast {
-            return Err(BuildError::InvalidParams(
-                "spatial splits (BuildQuality::High) need the triangles: build a TriangleBvh8",
-            ));
-        }
+        build::binary_only(params)?;
         Ok(Self::from_built(build::build(prim_bounds, params)))
     }
 
@@ -114,11 +110,7 @@ impl Bvh {
         params: &BuildParams,
     ) -> Result<Self, BuildError> {
         build::check(params, triangles.len())?;
-        if params.quality != BuildQuality::Fast {
-            return Err(BuildError::InvalidParams(
-                "spatial splits (BuildQuality::High) need the triangles: build a TriangleBvh8",
-            ));
-        }
+        build::binary_only(params)?;
         let refs = build::boxes_of(triangles, triangle_bounds);
         Ok(Self::from_built(build::build_boxes(refs, params)))
     }

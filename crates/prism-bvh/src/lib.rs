@@ -44,7 +44,7 @@ pub mod validate;
 pub mod wide;
 mod wide_sah;
 
-pub use build::{BuildError, BuildParams, BuildQuality, MAX_PRIMITIVES};
+pub use build::{BuildError, BuildParams, BuildQuality, MAX_PRIMITIVES, WideLeaves};
 pub use bvh::{Bvh, BvhNode};
 pub use f32x4::{F32x4, Mask4};
 pub use tally::{Tally, TraversalCounts};

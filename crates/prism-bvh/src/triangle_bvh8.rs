@@ -2,14 +2,15 @@
 //!
 //! Built as a BVH2 with the binned SAH whose leaf cost counts blocks of four triangles
 //! (`leaf_block = 4`), collapsed into [`Node8`]s by the SAH-optimal cut ([`crate::wide_sah`]);
-//! each BVH2 leaf becomes one
-//! leaf lane whose triangles are packed into `⌈n/4⌉` consecutive [`Tri4`] groups. Hot data:
+//! each BVH2 leaf becomes one leaf lane (or, with [`WideLeaves::Chosen`], the collapse makes
+//! lanes of whole subtrees of a BVH2 built to smaller leaves), whose triangles are packed
+//! into `⌈n/4⌉` consecutive [`Tri4`] groups. Hot data:
 //! the node array (256 bytes a node) and the group array (144 bytes per four triangles); the
 //! caller's triangle indices sit in a separate `[u32; 4]` per group, read only for the hit.
 
 use prism_math::{Aabb, Ray, Vec3};
 
-use crate::build::{BuildError, BuildParams, BuildQuality};
+use crate::build::{BuildError, BuildParams, BuildQuality, WideLeaves};
 use crate::bvh::Bvh;
 #[cfg(target_arch = "x86_64")]
 use crate::tally::Lanes;
@@ -19,6 +20,7 @@ use crate::triangle::{WatertightRay, intersect_triangle};
 use crate::triangle_bvh::{Hit, RayQuery, Triangle, gather_triangles, triangle_bounds};
 use crate::validate::{Seen, ValidateError};
 use crate::wide::{Collapse, Kernel, MAX_LEAF_ITEMS, Node8, Nodes8, collapse, leaf_ref};
+use crate::wide_sah::LeafTerm;
 
 /// Whether the AVX2 kernels may use the FMA box test on this CPU.
 fn fma_detected() -> bool {
@@ -73,13 +75,32 @@ impl TriangleBvh8 {
             ));
         }
         crate::build::check(params, triangles.len())?;
-        let bvh2 = match params.quality {
-            BuildQuality::Fast => Bvh::build_triangles(triangles, params)?,
-            BuildQuality::High => Bvh::from_built(crate::sbvh::build(triangles, params)),
+        // Where the collapse chooses the leaves, the BVH2 goes down to smaller ones.
+        let (bvh2_params, term) = match params.wide_leaves {
+            WideLeaves::Bvh2 => (params.clone(), None),
+            WideLeaves::Chosen {
+                bvh2_leaf_size,
+                group_cost,
+            } => (
+                BuildParams {
+                    max_leaf_size: bvh2_leaf_size,
+                    wide_leaves: WideLeaves::Bvh2,
+                    ..params.clone()
+                },
+                Some(LeafTerm {
+                    max: params.max_leaf_size,
+                    block: 4,
+                    group_cost,
+                }),
+            ),
         };
-        let mut bvh = Self::from_bvh2(&bvh2, triangles);
-        bvh.spatial = params.quality == BuildQuality::High;
-        Ok(bvh)
+        let spatial = params.quality == BuildQuality::High;
+        let bvh2 = if spatial {
+            Bvh::from_built(crate::sbvh::build(triangles, &bvh2_params))
+        } else {
+            Bvh::build_triangles(triangles, &bvh2_params)?
+        };
+        Ok(Self::from_bvh2(&bvh2, term, spatial, triangles))
     }
 
     /// Builds over an indexed mesh; `Hit::prim` is an index into `indices`.
@@ -92,14 +113,31 @@ impl TriangleBvh8 {
     }
 
     /// Collapses a BVH2 built over `triangles` (leaves of at most 32, no triangle twice in
-    /// one leaf).
-    fn from_bvh2(bvh2: &Bvh, triangles: &[Triangle]) -> Self {
+    /// one leaf) by the SAH cut; with `term` the collapse also makes leaf lanes of whole
+    /// subtrees of at most `term.max ≤ 32` references. After `spatial` splits such a subtree
+    /// may hold a triangle twice: its lane keeps one.
+    fn from_bvh2(
+        bvh2: &Bvh,
+        term: Option<LeafTerm>,
+        spatial: bool,
+        triangles: &[Triangle],
+    ) -> Self {
         let mut groups = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let mut group_prims = crate::hugepage::vec_with_capacity(triangles.len() / 3 + 1);
         let prims = bvh2.prim_indices();
-        let nodes = collapse(bvh2, Collapse::Sah, |n| {
+        let mut unique = Vec::with_capacity(MAX_LEAF_TRIANGLES as usize);
+        let nodes = collapse(bvh2, Collapse::Sah(term), |first_prim, count| {
             let first = groups.len() as u32;
-            let range = &prims[n.left_or_first as usize..(n.left_or_first + n.count) as usize];
+            let mut range = &prims[first_prim as usize..(first_prim + count) as usize];
+            if spatial && term.is_some() {
+                unique.clear();
+                for &p in range {
+                    if !unique.contains(&p) {
+                        unique.push(p);
+                    }
+                }
+                range = &unique;
+            }
             for chunk in range.chunks(4) {
                 let mut tris = [[Vec3::ZERO; 3]; 4];
                 for (t, &p) in tris.iter_mut().zip(chunk) {
@@ -117,7 +155,7 @@ impl TriangleBvh8 {
             kernel: Kernel::detect(),
             fma: fma_detected(),
             triangles: triangles.len(),
-            spatial: false,
+            spatial,
         }
     }
 

@@ -7,7 +7,8 @@
 //! greedy collapse (`Collapse::Greedy`, [`Bvh8`]) follows their rule: starting from a BVH2
 //! node's two children, the inner child with the largest surface area is repeatedly replaced by
 //! its own two children, until there are eight or only leaves remain. [`crate::TriangleBvh8`]
-//! collapses by the SAH-optimal cut instead (`Collapse::Sah`, `wide_sah.rs`).
+//! collapses by the SAH-optimal cut instead (`Collapse::Sah`, `wide_sah.rs`), which can also
+//! choose the leaf lanes (whole BVH2 subtrees, [`crate::WideLeaves::Chosen`]).
 //!
 //! ## Node layout ([`Node8`], 256 bytes, 64-byte aligned)
 //!
@@ -37,6 +38,7 @@ use crate::bvh::{Bvh, BvhNode};
 use crate::raybox::{INLINE_STACK, InlineStack, ROBUST_FAR, RayBox, Stack, VecStack};
 use crate::tally::Tally;
 use crate::validate::{self, ValidateError};
+use crate::wide_sah::{Cuts, LeafTerm};
 
 /// A child reference meaning "no child".
 pub const EMPTY_LANE: u32 = u32::MAX;
@@ -155,30 +157,36 @@ pub(crate) struct Nodes8 {
 }
 
 /// How a BVH2 is collapsed into 8-wide nodes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Collapse {
     /// Open the inner child of largest area while a lane is free (the module docs' rule).
     Greedy,
-    /// The cut of least SAH node cost ([`crate::wide_sah`]).
-    Sah,
+    /// The cut of least SAH cost ([`crate::wide_sah`]); with a leaf term the leaf lanes are
+    /// chosen too (whole subtrees), else they are the BVH2's leaves.
+    Sah(Option<LeafTerm>),
 }
 
-/// Collapses `bvh2` into 8-wide nodes by the rule `how`. `leaf(node)` is called once per BVH2
-/// leaf, in the order the leaves are placed, and returns that leaf's reference (from
-/// [`leaf_ref`]).
-pub(crate) fn collapse(bvh2: &Bvh, how: Collapse, mut leaf: impl FnMut(&BvhNode) -> u32) -> Nodes8 {
+/// Collapses `bvh2` into 8-wide nodes by the rule `how`. `leaf(first, count)` is called once
+/// per leaf lane, in the order the lanes are placed, with the lane's range of
+/// [`Bvh::prim_indices`] (a BVH2 leaf's, or a whole subtree's where the collapse chooses the
+/// leaves), and returns that lane's reference (from [`leaf_ref`]).
+pub(crate) fn collapse(bvh2: &Bvh, how: Collapse, mut leaf: impl FnMut(u32, u32) -> u32) -> Nodes8 {
     let n2 = bvh2.nodes();
     // Each wide node but the root stands for at least one inner BVH2 node of its own.
     let mut nodes = crate::hugepage::vec_with_capacity(n2.len() / 2 + 1);
     nodes.push(Node8::EMPTY);
-    if n2[0].is_leaf() {
-        if n2[0].count > 0 {
-            nodes[0].children[0] = leaf(&n2[0]);
+    let cuts = match how {
+        Collapse::Sah(term) => Some(Cuts::new(n2, term.as_ref())),
+        Collapse::Greedy => None,
+    };
+    if n2[0].is_leaf() || cuts.as_ref().is_some_and(Cuts::root_is_leaf) {
+        let (first, count) = Cuts::range(n2, 0);
+        if count > 0 {
+            nodes[0].children[0] = leaf(first, count);
             nodes[0].set_lane_bounds(0, n2[0].bounds());
         }
         return finish(nodes);
     }
-    let cuts = (how == Collapse::Sah).then(|| crate::wide_sah::Cuts::new(n2));
     let mut kids = Vec::with_capacity(8);
     let mut todo = vec![(0usize, 0usize)];
     while let Some((i2, i8)) = todo.pop() {
@@ -188,8 +196,13 @@ pub(crate) fn collapse(bvh2: &Bvh, how: Collapse, mut leaf: impl FnMut(&BvhNode)
             None => greedy_lanes(n2, i2, &mut kids),
         }
         for (lane, &k) in kids.iter().enumerate() {
-            let r = if n2[k].is_leaf() {
-                leaf(&n2[k])
+            let is_leaf = match &cuts {
+                Some(cuts) => cuts.is_leaf(k),
+                None => n2[k].is_leaf(),
+            };
+            let r = if is_leaf {
+                let (first, count) = Cuts::range(n2, k);
+                leaf(first, count)
             } else {
                 nodes.push(Node8::EMPTY);
                 todo.push((k, nodes.len() - 1));
@@ -695,11 +708,11 @@ impl Bvh8 {
             ));
         }
         let mut prim_indices = Vec::with_capacity(bvh2.len());
-        let nodes = collapse(bvh2, Collapse::Greedy, |n| {
+        let nodes = collapse(bvh2, Collapse::Greedy, |first_prim, count| {
             let first = prim_indices.len() as u32;
-            let range = n.left_or_first as usize..(n.left_or_first + n.count) as usize;
+            let range = first_prim as usize..(first_prim + count) as usize;
             prim_indices.extend_from_slice(&bvh2.prim_indices()[range]);
-            leaf_ref(first, n.count)
+            leaf_ref(first, count)
         });
         Ok(Self {
             nodes,

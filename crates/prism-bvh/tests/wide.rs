@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use prism_bvh::{
     BuildParams, BuildQuality, Bvh, Bvh8, Kernel, RayQuery, TraversalCounts, Triangle, TriangleBvh,
-    TriangleBvh8, WatertightRay, intersect_triangle,
+    TriangleBvh8, WatertightRay, WideLeaves, intersect_triangle,
 };
 use prism_math::{Aabb, Ray, Vec3};
 use proptest::prelude::*;
@@ -39,7 +39,32 @@ fn params_variants() -> Vec<BuildParams> {
             quality: BuildQuality::High,
             ..Default::default()
         },
+        chosen(),
+        // The collapse choosing lanes of up to 32 from spatial splits down to single
+        // triangles (a merged subtree may hold a triangle twice), subtrees in parallel.
+        BuildParams {
+            max_leaf_size: 32,
+            bins: 4,
+            parallel_threshold: 2,
+            quality: BuildQuality::High,
+            wide_leaves: WideLeaves::Chosen {
+                bvh2_leaf_size: 1,
+                group_cost: 0.5,
+            },
+            ..TriangleBvh8::params()
+        },
     ]
+}
+
+/// The default wide build with the leaves chosen by the collapse (`WideLeaves::Chosen`).
+fn chosen() -> BuildParams {
+    BuildParams {
+        wide_leaves: WideLeaves::Chosen {
+            bvh2_leaf_size: 4,
+            group_cost: 1.4,
+        },
+        ..TriangleBvh8::params()
+    }
 }
 
 /// The default wide build with spatial splits (SBVH).
@@ -61,7 +86,7 @@ proptest! {
 
     /// Closest (triangle, exact t) and any hit equal brute force, for both kernels.
     #[test]
-    fn wide_equals_brute_force(seed in any::<u64>(), n in 0usize..400, p in 0usize..6) {
+    fn wide_equals_brute_force(seed in any::<u64>(), n in 0usize..400, p in 0usize..8) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 64);
@@ -97,7 +122,7 @@ proptest! {
     /// The counting query finds exactly the plain query's hit, and counts the same work with
     /// both kernels; a ray tests at least one node, and a hit at least one triangle.
     #[test]
-    fn tallied_query_equals_the_plain_one(seed in any::<u64>(), n in 1usize..400, p in 0usize..6) {
+    fn tallied_query_equals_the_plain_one(seed in any::<u64>(), n in 1usize..400, p in 0usize..8) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 48);
@@ -122,7 +147,7 @@ proptest! {
     /// filter on the primitive and on the barycentrics (a cut-out across each triangle), with
     /// both kernels; an accept-all filter gives exactly the plain query's hit.
     #[test]
-    fn filtered_queries_equal_brute_force(seed in any::<u64>(), n in 1usize..300, p in 0usize..6) {
+    fn filtered_queries_equal_brute_force(seed in any::<u64>(), n in 1usize..300, p in 0usize..8) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let rays = rays(&mut rng, &tris, 48);
@@ -157,7 +182,7 @@ proptest! {
     /// (scattered origins, one target), random packets (mostly traced one ray at a time) and
     /// partial packets, with finite segments.
     #[test]
-    fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..6) {
+    fn packets_equal_single_rays(seed in any::<u64>(), n in 1usize..400, p in 0usize..8) {
         let mut rng = Rng(seed);
         let tris = soup(&mut rng, n);
         let bvh = TriangleBvh8::new(&tris, &params_variants()[p]).unwrap();
@@ -559,12 +584,71 @@ fn spatial_splits_cut_long_triangles() {
     );
 }
 
-/// Boxes and the BVH2 over triangles have no spatial splits: asking for them is an error.
+/// Boxes and the BVH2 over triangles have neither spatial splits nor leaves chosen by a
+/// collapse: asking for them is an error.
 #[test]
 fn spatial_splits_need_triangles() {
     let boxes = [Aabb::new(Vec3::ZERO, Vec3::ONE)];
     assert!(Bvh::build(&boxes, &high()).is_err());
     assert!(TriangleBvh::new(&[[Vec3::ZERO, Vec3::X, Vec3::Y]], &high()).is_err());
+    assert!(Bvh::build(&boxes, &chosen()).is_err());
+    assert!(TriangleBvh::new(&[[Vec3::ZERO, Vec3::X, Vec3::Y]], &chosen()).is_err());
+}
+
+/// Where the collapse chooses the leaves, some lanes hold a whole subtree of the BVH2 of
+/// leaves of four (two groups), others one of its leaves; bad parameters are errors.
+#[test]
+fn chosen_leaves_merge_subtrees_and_check_their_parameters() {
+    let mut rng = Rng(9);
+    let tris = soup(&mut rng, 3000);
+    let lanes = |bvh: &TriangleBvh8| {
+        let mut groups = [0usize; 9];
+        for n in bvh.nodes() {
+            for &c in n
+                .children
+                .iter()
+                .filter(|&&c| c != prism_bvh::wide::EMPTY_LANE)
+            {
+                if c & prism_bvh::wide::LEAF_BIT != 0 {
+                    groups[prism_bvh::wide::decode_leaf(c).1 as usize] += 1;
+                }
+            }
+        }
+        groups
+    };
+    let bvh = TriangleBvh8::new(&tris, &chosen()).unwrap();
+    bvh.validate(&tris).unwrap();
+    let chosen_lanes = lanes(&bvh);
+    assert!(
+        chosen_lanes[1] > 0 && chosen_lanes[2] > 0,
+        "{chosen_lanes:?}"
+    );
+    assert_eq!(chosen_lanes[3..], [0; 6]);
+    let four = BuildParams {
+        max_leaf_size: 4,
+        ..TriangleBvh8::params()
+    };
+    let fixed_lanes = lanes(&TriangleBvh8::new(&tris, &four).unwrap());
+    assert_eq!(fixed_lanes[2..], [0; 7]);
+    for (bvh2_leaf_size, group_cost) in [
+        (0, 1.0),
+        (9, 1.0),
+        (4, 0.0),
+        (4, f32::NAN),
+        (4, f32::INFINITY),
+    ] {
+        let bad = BuildParams {
+            wide_leaves: WideLeaves::Chosen {
+                bvh2_leaf_size,
+                group_cost,
+            },
+            ..TriangleBvh8::params()
+        };
+        assert!(
+            TriangleBvh8::new(&tris, &bad).is_err(),
+            "{bvh2_leaf_size} {group_cost}"
+        );
+    }
 }
 
 /// `n` planks (two triangles each), 40 long, 0.1 wide, along the diagonal (1, 1, 0), side by
@@ -588,25 +672,27 @@ fn diagonal_planks(n: usize) -> Vec<Triangle> {
 fn fast_build_is_the_same_for_any_thread_count() {
     let mut rng = Rng(5);
     let tris = soup(&mut rng, 20_000);
-    let params = BuildParams {
-        parallel_threshold: 64,
-        ..TriangleBvh8::params()
-    };
-    let build = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| TriangleBvh8::new(&tris, &params).unwrap())
-    };
-    let one = build(1);
-    one.validate(&tris).unwrap();
-    assert!(one.nodes().len() > 100, "{} nodes", one.nodes().len());
-    for threads in [2, 3] {
-        let many = build(threads);
-        assert_eq!(one.nodes(), many.nodes(), "{threads} threads");
-        assert_eq!(one.groups(), many.groups(), "{threads} threads");
-        assert_eq!(one.group_prims(), many.group_prims(), "{threads} threads");
+    for base in [TriangleBvh8::params(), chosen()] {
+        let params = BuildParams {
+            parallel_threshold: 64,
+            ..base
+        };
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| TriangleBvh8::new(&tris, &params).unwrap())
+        };
+        let one = build(1);
+        one.validate(&tris).unwrap();
+        assert!(one.nodes().len() > 100, "{} nodes", one.nodes().len());
+        for threads in [2, 3] {
+            let many = build(threads);
+            assert_eq!(one.nodes(), many.nodes(), "{threads} threads");
+            assert_eq!(one.groups(), many.groups(), "{threads} threads");
+            assert_eq!(one.group_prims(), many.group_prims(), "{threads} threads");
+        }
     }
 }
 
