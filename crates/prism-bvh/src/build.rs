@@ -60,7 +60,7 @@ pub struct BuildParams {
     pub wide_leaves: WideLeaves,
 }
 
-/// Which leaf lanes [`crate::TriangleBvh8`]'s SAH collapse ([`crate::wide_sah`]) makes.
+/// Which leaf lanes [`crate::TriangleBvh8`]'s SAH collapse (`wide_sah.rs`) makes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum WideLeaves {
     /// Each leaf of the BVH2 (built to leaves of at most `max_leaf_size`) is one leaf lane;
