@@ -249,7 +249,8 @@ proptest! {
         let rays = rays(&mut rng, &moved, 48);
         let [a, b] = both_kernels(&tris, &TriangleBvh8::params());
         let [c, d] = both_kernels(&tris, &high());
-        for mut bvh in [a, b, c, d] {
+        let [e, f] = both_kernels(&tris, &chosen());
+        for mut bvh in [a, b, c, d, e, f] {
             bvh.refit(&moved).unwrap();
             bvh.validate(&moved).unwrap();
             check_queries(&bvh, &moved, &rays, "bvh8 refit");
@@ -411,7 +412,8 @@ fn wide_flat_grid_is_watertight_on_shared_edges() {
     let tris = flat_grid(16, 16);
     let [a, b] = both_kernels(&tris, &TriangleBvh8::params());
     let [c, d] = both_kernels(&tris, &high());
-    for bvh in [a, b, c, d] {
+    let [e, f] = both_kernels(&tris, &chosen());
+    for bvh in [a, b, c, d, e, f] {
         for j in 1..32 {
             for i in 1..32 {
                 let target = Vec3::new(i as f32 * 0.5, j as f32 * 0.5, 0.0);
@@ -457,7 +459,8 @@ fn wide_bunny_equals_bvh2_and_brute_force() {
     let [w0, w1] = both_kernels(&tris, &TriangleBvh8::params());
     let [w2, w3] = both_kernels(&tris, &high());
     assert!(w2.has_spatial_splits() && w2.reference_count() > tris.len());
-    for bvh8 in [w0, w1, w2, w3] {
+    let [w4, w5] = both_kernels(&tris, &chosen());
+    for bvh8 in [w0, w1, w2, w3, w4, w5] {
         bvh8.validate(&tris).unwrap();
         assert_eq!(bvh8.bounds(), b);
         assert_eq!(bvh2.bounds(), b);
@@ -519,6 +522,7 @@ proptest! {
         let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
         let mut wide = both_kernels(&tris, &TriangleBvh8::params()).to_vec();
         wide.extend(both_kernels(&tris, &high()));
+        wide.extend(both_kernels(&tris, &chosen()));
         for _ in 0..64 {
             let o = 0.5 * rng.vec(-1.0, 1.0);
             let t = tris[rng.below(tris.len() as u64) as usize];
@@ -783,7 +787,7 @@ proptest! {
             let ray = if i % 4 == 3 { Ray::segment(o, d, rng.range(0.0, 10.0)) } else { Ray::new(o, d) };
             rays.push(ray);
         }
-        for p in [TriangleBvh8::params(), high()] {
+        for p in [TriangleBvh8::params(), high(), chosen()] {
             for bvh in both_kernels(&tris, &p) {
                 check_queries(&bvh, &tris, &rays, &format!("bvh8 {:?} base {base}", bvh.kernel()));
             }
