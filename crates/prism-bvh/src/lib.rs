@@ -31,6 +31,8 @@ mod hugepage;
 mod kernel8;
 #[cfg(target_arch = "x86_64")]
 mod packet8;
+#[cfg(target_arch = "x86_64")]
+mod ray_lanes;
 mod raybox;
 pub mod sbvh;
 pub mod tally;

@@ -52,6 +52,7 @@ use std::mem::MaybeUninit;
 
 use prism_math::{Ray, Vec3};
 
+use crate::ray_lanes::Lanes;
 use crate::raybox::ROBUST_FAR;
 use crate::tri4::Tri4;
 use crate::tri4::sse::{self, Ray4, closest_lane_packet};
@@ -137,6 +138,8 @@ fn transpose(rays: &[Ray; PACKET]) -> ([[f32; PACKET]; 3], [[f32; PACKET]; 3]) {
 /// direction is positive and broadcast (for the interval test), and the octant.
 struct Packet {
     o: [[__m256; 2]; 3],
+    /// The directions, as `o` (for [`Rays16`]).
+    d: [[__m256; 2]; 3],
     inv: [[__m256; 2]; 3],
     o_lo: [__m256; 3],
     o_hi: [__m256; 3],
@@ -212,6 +215,7 @@ impl Packet {
             iv = inverses(&d, &o).2;
         }
         let ov = o.map(|ok| [load(&ok, 0), load(&ok, 1)]);
+        let dv = d.map(|dk| [load(&dk, 0), load(&dk, 1)]);
         // Mirrored: −o and |1/d| (exact negations).
         let mut iv_m = iv;
         let mut ov_m = ov;
@@ -241,6 +245,7 @@ impl Packet {
         Some((
             Self {
                 o: ov,
+                d: dv,
                 inv: iv,
                 o_lo,
                 o_hi,
@@ -681,10 +686,13 @@ pub(crate) fn closest(
         return 0;
     }
     let mut prepared = Prepared::new();
+    let mut lanes = Lanes::Unmade;
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
-    // Each ray's closest triangle so far, `(group, lane)` (its `t` is `t_max`).
-    let mut found = [None; PACKET];
+    // Each ray's closest triangle so far, `4·group + lane`, or −1 (its `t` is `t_max`).
+    let mut found = [-1i32; PACKET];
+    // The barycentrics of those found in the lanes ([`Rays16`]): the rays of `with_bary`.
+    let (mut bary, mut with_bary) = ([[0.0f32; PACKET]; 2], 0u32);
     stack.push_sorted::<false>(0, mask, &tn);
     while let Some((parent, lane)) = stack.pop_within(packet_t) {
         let node = &nodes[parent as usize];
@@ -699,19 +707,37 @@ pub(crate) fn closest(
         let active = packet.rays_entering(node, lane, &t_max);
         if !packet.one_origin && coherence.incoherent_after(active) {
             // Every ray may still have nearer hits in the nodes left on the stack.
-            finish_hits(groups, &prepared, &found, &t_max, best);
+            finish_hits(
+                groups,
+                rays,
+                &prepared,
+                &found,
+                &t_max,
+                (&bary, with_bary),
+                best,
+            );
             return all;
         }
         if active == 0 {
             continue;
         }
         let (first, count) = decode_leaf(child);
-        let mut improved = false;
-        for (i, r4) in prepared.each(rays, active) {
+        let (mut alone, mut improved) = (active, false);
+        let wide = many_in_half(active);
+        if wide != 0
+            && let Some(lanes) = lanes.get(&packet.o, &packet.d)
+        {
+            let leaf = &groups[first as usize..(first + count) as usize];
+            let hit = lanes.closest(rays, leaf, first, wide, &mut t_max, &mut found, &mut bary);
+            with_bary |= hit;
+            (alone, improved) = (active & !wide, hit != 0);
+        }
+        for (i, r4) in prepared.each(rays, alone) {
             for gi in first..first + count {
                 if let Some((l, t)) = closest_lane_packet(&groups[gi as usize], r4, t_max[i]) {
                     t_max[i] = t;
-                    found[i] = Some((gi, l));
+                    found[i] = (4 * gi + l) as i32;
+                    with_bary &= !(1 << i);
                     improved = true;
                 }
             }
@@ -720,41 +746,75 @@ pub(crate) fn closest(
             packet_t = max_of(&t_max);
         }
     }
-    finish_hits(groups, &prepared, &found, &t_max, best);
+    finish_hits(
+        groups,
+        rays,
+        &prepared,
+        &found,
+        &t_max,
+        (&bary, with_bary),
+        best,
+    );
     0
 }
 
-/// `best[i]` for each ray with a closest triangle `found[i]` (hit at `t[i]`), with its
-/// barycentrics ([`barycentrics`], from the ray as already prepared).
+/// `best[i]` for each ray with a closest triangle `found[i]` (`4·group + lane`, hit at
+/// `t[i]`; −1 for none), with its barycentrics: `bary`'s for the rays of `with_bary`, from
+/// [`barycentrics`] for the others.
 #[inline]
 #[target_feature(enable = "avx2")]
 fn finish_hits(
     groups: &[Tri4],
+    rays: &[Ray; PACKET],
     prepared: &Prepared,
-    found: &[Option<(u32, u32)>; PACKET],
+    found: &[i32; PACKET],
     t: &[f32; PACKET],
+    (bary, with_bary): (&[[f32; PACKET]; 2], u32),
     best: &mut [Option<GroupHit>; PACKET],
 ) {
-    for (i, f) in found.iter().enumerate() {
-        if let &Some((g, lane)) = f {
-            let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
-            // Every ray with a hit was prepared for its leaf.
-            let (b1, b2) = barycentrics(&prepared.ray(i).ray, v0, v1, v2);
+    for (i, &f) in found.iter().enumerate() {
+        if f >= 0 {
+            let (g, lane) = (f as u32 >> 2, f as u32 & 3);
+            let (b1, b2) = if with_bary >> i & 1 == 1 {
+                (bary[0][i], bary[1][i])
+            } else {
+                let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
+                // Found one ray at a time, so prepared.
+                barycentrics(&prepared.ray(i).ray, v0, v1, v2)
+            };
             debug_assert_eq!(
-                crate::triangle::intersect_triangle(
-                    &prepared.ray(i).ray,
-                    f32::INFINITY,
-                    v0,
-                    v1,
-                    v2
-                )
-                .map(|h| (h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits())),
+                {
+                    let [v0, v1, v2] = groups[g as usize].triangle(lane as usize);
+                    let ray = WatertightRay::new(&rays[i]);
+                    crate::triangle::intersect_triangle(&ray, f32::INFINITY, v0, v1, v2)
+                        .map(|h| (h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()))
+                },
                 Some((t[i].to_bits(), b1.to_bits(), b2.to_bits()))
             );
             best[i] = Some((g, lane, t[i], b1, b2));
         }
     }
 }
+
+/// The rays of `active` (bit `i` for ray `i`) in the halves of eight that at least
+/// [`MIN_RAY_LANES`] of them enter: the ones a leaf tests with the rays in the lanes
+/// ([`Rays16`]); the others are tested one at a time.
+#[inline(always)]
+fn many_in_half(active: u32) -> u32 {
+    let half = |h: u32| {
+        let bits = active & 0xFF << (8 * h);
+        if bits.count_ones() >= MIN_RAY_LANES {
+            bits
+        } else {
+            0
+        }
+    };
+    half(0) | half(1)
+}
+
+/// The fewest rays of a half of eight that a leaf tests in the lanes: below it, the
+/// one-ray group kernel's four triangles a step cost less than one triangle a step.
+const MIN_RAY_LANES: u32 = 3;
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
 /// under the entries left on the packet's `stack`, each traced alone from there: the entries
@@ -830,6 +890,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
     });
     let mut occluded = 0u32;
+    let mut lanes = Lanes::Unmade;
     let mut packet_t = max_of(&t_max);
     let (mask, tn) = packet.node_test(&nodes[0], packet_t);
     if mask == 0 {
@@ -861,7 +922,16 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
-        for (i, r4) in prepared.each(rays, active) {
+        let mut alone = active;
+        let wide = many_in_half(active);
+        if wide != 0
+            && let Some(lanes) = lanes.get(&packet.o, &packet.d)
+        {
+            let leaf = &groups[first as usize..(first + count) as usize];
+            occluded |= lanes.any(rays, leaf, wide, &t_max);
+            alone = active & !wide;
+        }
+        for (i, r4) in prepared.each(rays, alone) {
             if (first..first + count).any(|gi| sse::any_packet(&groups[gi as usize], r4, t_max[i]))
             {
                 occluded |= 1 << i;

@@ -371,7 +371,7 @@ pub(crate) mod sse {
     /// stays nonzero, with its sign, through both roundings (`2^-148` is an `f32`, rounding is
     /// monotonic); `P = Q` gives a zero `f32` edge function. And a nonzero `f32` edge
     /// function has the sign of `P − Q` (monotonic rounding again).
-    pub(super) const SIGN_KEPT: f32 = 1.0 / (1u128 << 98) as f32;
+    pub(crate) const SIGN_KEPT: f32 = 1.0 / (1u128 << 98) as f32;
 
     /// The lanes of `g` the ray hits in `(0, t_max)`: a 4-bit mask and the same as a lane
     /// mask (all ones where hit), with each lane's `t`,
