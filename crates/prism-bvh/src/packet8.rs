@@ -812,9 +812,14 @@ fn many_in_half(active: u32) -> u32 {
     half(0) | half(1)
 }
 
-/// The fewest rays of a half of eight that a leaf tests in the lanes: below it, the
-/// one-ray group kernel's four triangles a step cost less than one triangle a step.
-const MIN_RAY_LANES: u32 = 3;
+/// The fewest rays of a half of eight that a leaf tests in the lanes: all eight. The lanes
+/// test a triangle against eight rays in one step, the one-ray kernel four triangles against
+/// one ray; with fewer rays, on a mesh of triangles small against the packet's footprint
+/// (the bunny's camera packets), most of the eight lanes of a step miss, and the one-ray
+/// kernel's early exit (no lane left after the sign test) is taken more often: at 3, 4 or 6
+/// the bunny's camera packets lost 3.4 % and its shadow packets up to 2.4 %; at 8 they are
+/// even, for 4.5 % less gain on Sponza's camera packets (crate README, eleventh round).
+const MIN_RAY_LANES: u32 = 8;
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
 /// under the entries left on the packet's `stack`, each traced alone from there: the entries
