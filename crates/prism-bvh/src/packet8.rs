@@ -286,23 +286,22 @@ impl Packet {
         let mut t0 = zero;
         let mut t1 = _mm256_set1_ps(t_max);
         for k in 0..3 {
-            // Near plane: the smallest numerator; times the smallest 1/d when it is ≥ 0, the
-            // largest when negative.
+            // Near plane: the smallest numerator times the smallest 1/d when it is ≥ 0, the
+            // largest when negative: the smaller of the two products either way (rounding is
+            // monotone and 0 < inv_lo ≤ inv_hi; a NaN numerator makes both NaN), so a
+            // minimum instead of a compare and a blend.
             let (near, far) = self.rows(k);
             let n = _mm256_sub_ps(self.row(node, near, k), self.o_hi[k]);
-            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(n, zero);
-            let lower = _mm256_blendv_ps(
+            let lower = _mm256_min_ps(
                 _mm256_mul_ps(n, self.inv_hi[k]),
                 _mm256_mul_ps(n, self.inv_lo[k]),
-                ge,
             );
-            // Far plane: the largest numerator; times the largest 1/d when ≥ 0.
+            // Far plane: the largest numerator times the largest 1/d when ≥ 0: the larger
+            // product.
             let f = _mm256_sub_ps(self.row(node, far, k), self.o_lo[k]);
-            let ge = _mm256_cmp_ps::<_CMP_GE_OQ>(f, zero);
-            let upper = _mm256_blendv_ps(
+            let upper = _mm256_max_ps(
                 _mm256_mul_ps(f, self.inv_lo[k]),
                 _mm256_mul_ps(f, self.inv_hi[k]),
-                ge,
             );
             t0 = _mm256_max_ps(lower, t0);
             t1 = _mm256_min_ps(upper, t1);
@@ -415,6 +414,27 @@ impl Stack {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
+        let first = mask.trailing_zeros();
+        let rest = mask & (mask - 1);
+        if rest == 0 {
+            self.push(
+                node,
+                first,
+                f32::from_bits(tn[first as usize].to_bits() & !7),
+            );
+            return;
+        }
+        if rest & (rest - 1) == 0 {
+            let second = rest.trailing_zeros();
+            let key = |l: u32| (tn[l as usize].to_bits() & !7) | l;
+            let (a, b) = (key(first), key(second));
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            let (popped_last, popped_first) = if FAR_FIRST { (lo, hi) } else { (hi, lo) };
+            for k in [popped_last, popped_first] {
+                self.push(node, k & 7, f32::from_bits(k & !7));
+            }
+            return;
+        }
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
