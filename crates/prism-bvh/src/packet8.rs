@@ -359,10 +359,12 @@ impl Packet {
 /// callers check is below [`crate::kernel8::STACK`].
 const STACK: usize = crate::kernel8::STACK + 8;
 
-/// The traversal stack: `(lower entry distance bits << 32) | (node << 3 | lane)`.
+/// The traversal stack: `(lower entry distance bits << 32) | (node << 3 | lane)`. Its
+/// slots start uninitialised (zeroing them was a 1 KiB `memset` per packet); every slot below
+/// `len` has been written.
 struct Stack {
     len: usize,
-    items: [u64; STACK],
+    items: [MaybeUninit<u64>; STACK],
 }
 
 impl Stack {
@@ -370,21 +372,24 @@ impl Stack {
     fn new() -> Self {
         Self {
             len: 0,
-            items: [0; STACK],
+            items: [const { MaybeUninit::uninit() }; STACK],
         }
     }
 
     #[inline(always)]
     fn push(&mut self, node: u32, lane: u32, dist: f32) {
         // Bounds-checked: a wrong `stack_need` panics instead of corrupting anything.
-        self.items[self.len] = u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane);
+        self.items[self.len] =
+            MaybeUninit::new(u64::from(dist.to_bits()) << 32 | u64::from(node << 3 | lane));
         self.len += 1;
     }
 
     /// The entries, bottom first.
     #[inline(always)]
     fn entries(&self) -> &[u64] {
-        &self.items[..self.len]
+        // SAFETY: the slots below `len` have been written (`push`, `push_sorted`), and
+        // `MaybeUninit<u64>` has the layout of `u64`.
+        unsafe { &*(std::ptr::from_ref(&self.items[..self.len]) as *const [u64]) }
     }
 
     /// Pops entries until one is entered (by some ray) no later than `t_max` (widened).
@@ -393,7 +398,8 @@ impl Stack {
         let limit = t_max * ROBUST_FAR;
         while self.len != 0 {
             self.len -= 1;
-            let e = self.items[self.len];
+            // SAFETY: the slot below the old `len` has been written.
+            let e = unsafe { self.items[self.len].assume_init() };
             if f32::from_bits((e >> 32) as u32) <= limit {
                 let r = e as u32;
                 return Some((r >> 3, (r & 7) as usize));
@@ -696,7 +702,9 @@ pub(crate) fn closest(
 ) -> u32 {
     let all = (1u32 << PACKET) - 1;
     // Only packets whose rays all share one octant (every ray traced).
-    let Some((packet, _)) = Packet::new(rays).filter(|&(_, traced)| traced == all) else {
+    // Bound by reference: moving the packet out of the `Option` copied its kilobyte.
+    let new = Packet::new(rays);
+    let Some((packet, _)) = new.as_ref().filter(|&&(_, traced)| traced == all) else {
         return all;
     };
     let mut t_max: [f32; PACKET] = std::array::from_fn(|i| rays[i].t_max);
@@ -903,7 +911,8 @@ fn finish_alone(
 #[target_feature(enable = "avx2")]
 pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u32, u32) {
     let all = (1u32 << PACKET) - 1;
-    let Some((packet, traced)) = Packet::new(rays) else {
+    let new = Packet::new(rays);
+    let Some(&(ref packet, traced)) = new.as_ref() else {
         return (0, all);
     };
     // Rays of other octants enter nothing (`t_max = −∞`): the caller traces them alone.

@@ -639,7 +639,8 @@ impl TriangleBvh8 {
             let left = unsafe {
                 crate::packet8::closest(&self.nodes.nodes, &self.groups, full, &mut found)
             };
-            for (i, ((h, f), ray)) in hits.iter_mut().zip(found).zip(rays).enumerate() {
+            // `found` by reference: by value, the loop copied its 384 bytes first.
+            for (i, ((h, f), ray)) in hits.iter_mut().zip(&found).zip(rays).enumerate() {
                 let packet_hit = f.map(|(g, lane, t, b1, b2)| {
                     self.hit_from(g as usize, lane as usize, t, b1, b2)
                 });
