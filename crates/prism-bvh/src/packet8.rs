@@ -950,7 +950,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             stack.push(parent, lane as u32, 0.0);
             return (
                 occluded
-                    | finish_alone(nodes, groups, rays, &packet, &stack, &t_max, &mut prepared),
+                    | finish_alone(nodes, groups, rays, packet, &stack, &t_max, &mut prepared),
                 all & !traced,
             );
         }
