@@ -751,7 +751,7 @@ pub(crate) fn closest(
         }
         let (first, count) = decode_leaf(child);
         let (mut alone, mut improved) = (active, false);
-        let wide = many_in_half(active);
+        let wide = many_in_half(active, MIN_RAY_LANES);
         if wide != 0
             && let Some(lanes) = lanes.get(&packet.o, &packet.d)
         {
@@ -824,30 +824,31 @@ fn finish_hits(
     }
 }
 
-/// The rays of `active` (bit `i` for ray `i`) in the halves of eight that at least
-/// [`MIN_RAY_LANES`] of them enter: the ones a leaf tests with the rays in the lanes
-/// ([`Rays16`]); the others are tested one at a time.
+/// The rays of `active` (bit `i` for ray `i`) in the halves of eight that at least `min` of
+/// them enter: the ones a leaf tests with the rays in the lanes ([`Rays16`]); the others are
+/// tested one at a time.
 #[inline(always)]
-fn many_in_half(active: u32) -> u32 {
+fn many_in_half(active: u32, min: u32) -> u32 {
     let half = |h: u32| {
         let bits = active & 0xFF << (8 * h);
-        if bits.count_ones() >= MIN_RAY_LANES {
-            bits
-        } else {
-            0
-        }
+        if bits.count_ones() >= min { bits } else { 0 }
     };
     half(0) | half(1)
 }
 
-/// The fewest rays of a half of eight that a leaf tests in the lanes: all eight. The lanes
-/// test a triangle against eight rays in one step, the one-ray kernel four triangles against
-/// one ray; with fewer rays, on a mesh of triangles small against the packet's footprint
-/// (the bunny's camera packets), most of the eight lanes of a step miss, and the one-ray
-/// kernel's early exit (no lane left after the sign test) is taken more often: at 3, 4 or 6
-/// the bunny's camera packets lost 3.4 % and its shadow packets up to 2.4 %; at 8 they are
-/// even, for 4.5 % less gain on Sponza's camera packets (crate README, eleventh round).
+/// The fewest rays of a half of eight that a closest-hit leaf tests in the lanes: all eight.
+/// The lanes test a triangle against eight rays in one step, the one-ray kernel four
+/// triangles against one ray; with fewer rays, on a mesh of triangles small against the
+/// packet's footprint (the bunny's camera packets), most of the eight lanes of a step miss,
+/// and the one-ray kernel's early exit (no lane left after the sign test) is taken more
+/// often: at 3, 4 or 6 the bunny's camera packets lost 3.4 %; at 8 they are even, for 4.5 %
+/// less gain on Sponza's camera packets (crate README, eleventh round).
 const MIN_RAY_LANES: u32 = 8;
+
+/// [`MIN_RAY_LANES`] for any hit: four. A step that finds an occluder retires its rays
+/// together, and the leaf loop of a ray alone stops at its first hit anyway: Sponza's shadow
+/// packets gain 3.2 % over eight, the bunny's are even (README, eleventh round).
+const MIN_RAY_LANES_ANY: u32 = 4;
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
 /// under the entries left on the packet's `stack`, each traced alone from there: the entries
@@ -949,15 +950,14 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
             // The leaf in hand first, then the rest of the stack, one ray at a time.
             stack.push(parent, lane as u32, 0.0);
             return (
-                occluded
-                    | finish_alone(nodes, groups, rays, packet, &stack, &t_max, &mut prepared),
+                occluded | finish_alone(nodes, groups, rays, packet, &stack, &t_max, &mut prepared),
                 all & !traced,
             );
         }
         let (first, count) = decode_leaf(child);
         let before = occluded;
         let mut alone = active;
-        let wide = many_in_half(active);
+        let wide = many_in_half(active, MIN_RAY_LANES_ANY);
         if wide != 0
             && let Some(lanes) = lanes.get(&packet.o, &packet.d)
         {
@@ -1233,6 +1233,62 @@ mod tests {
             unsafe { closest(bvh.nodes(), bvh.groups(), &mixed, &mut got) },
             0xFFFF
         );
+    }
+
+    /// Camera tiles over a wall of large triangles (leaves entered by whole halves of eight)
+    /// and over a fine grid (leaves entered by a few rays, the two kinds of leaves mixed in
+    /// one packet): the first take the ray-parallel leaves ([`crate::ray_lanes`]) throughout,
+    /// and both answer as one ray at a time — the same triangle, `t` and barycentrics bit for
+    /// bit, the same occlusion.
+    #[test]
+    fn leaves_in_the_lanes_answer_as_one_ray() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let cells = |n: usize, size: f32| -> Vec<[Vec3; 3]> {
+            (0..n * n)
+                .flat_map(|i| {
+                    let (x, y) = ((i % n) as f32 * size, (i / n) as f32 * size);
+                    let p = |dx: f32, dy: f32| Vec3::new(x + dx, y + dy, -0.01 * (x + 2.0 * y));
+                    [
+                        [p(0.0, 0.0), p(size, 0.0), p(size, size)],
+                        [p(0.0, 0.0), p(size, size), p(0.0, size)],
+                    ]
+                })
+                .collect()
+        };
+        let mut f = crate::test_rng::unit_floats(11);
+        for (tris, spread, min_lanes) in [(cells(6, 2.0), 0.004, 300), (cells(48, 0.25), 0.02, 0)] {
+            let bvh = TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap();
+            crate::ray_lanes::LEAVES_IN_LANES.with(|c| c.set(0));
+            for _ in 0..200 {
+                let eye = Vec3::new(6.0, 6.0, 10.0) + Vec3::new(f() - 0.5, f() - 0.5, f());
+                let (cx, cy) = (f() - 0.5, f() - 0.5);
+                let tile: [Ray; PACKET] = std::array::from_fn(|i| {
+                    let (x, y) = ((i % 4) as f32, (i / 4) as f32);
+                    let mut r = Ray::new(
+                        eye,
+                        Vec3::new(cx + spread * x, cy + spread * y, -1.0).normalize(),
+                    );
+                    r.t_max = if i == 6 { 5.0 } else { f32::INFINITY };
+                    r
+                });
+                let mut got = [None; PACKET];
+                bvh.closest_hit_packet(&tile, &mut got);
+                let bits = |h: Option<crate::Hit>| {
+                    h.map(|h| (h.prim, h.t.to_bits(), h.b1.to_bits(), h.b2.to_bits()))
+                };
+                for (ray, g) in tile.iter().zip(got) {
+                    assert_eq!(bits(g), bits(bvh.closest_hit(ray)));
+                }
+                let occluded = bvh.any_hit_packet(&tile);
+                for (i, ray) in tile.iter().enumerate() {
+                    assert_eq!(occluded >> i & 1 == 1, bvh.any_hit(ray), "ray {i}");
+                }
+            }
+            let leaves = crate::ray_lanes::LEAVES_IN_LANES.with(|c| c.get());
+            assert!(leaves >= min_lanes, "{leaves} leaves in the lanes");
+        }
     }
 
     /// Shadow rays from scattered points of a fine grid toward one light (all directions of

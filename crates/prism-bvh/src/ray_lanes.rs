@@ -72,6 +72,20 @@ impl Lanes {
     }
 }
 
+#[cfg(test)]
+thread_local! {
+    /// Test-only count of the leaves tested in the lanes (a half of eight or all 16 rays), so
+    /// that the packet tests can show they took this path.
+    pub(crate) static LEAVES_IN_LANES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Counts a leaf tested in the lanes (tests only).
+#[inline(always)]
+fn count_leaf() {
+    #[cfg(test)]
+    LEAVES_IN_LANES.with(|c| c.set(c.get() + 1));
+}
+
 /// The lane mask (all ones or zero per `f32` lane) of the low eight bits of `bits`.
 #[inline]
 #[target_feature(enable = "avx2")]
@@ -281,6 +295,7 @@ impl Rays16 {
             if bits == 0 {
                 continue;
             }
+            count_leaf();
             let live = lane_mask(bits);
             // SAFETY: `t_max[8h..8h + 8]` and `found[8h..8h + 8]` are in bounds (h < 2): the
             // 32 bytes each `loadu` reads.
@@ -344,6 +359,7 @@ impl Rays16 {
             if bits == 0 {
                 continue;
             }
+            count_leaf();
             let mut live = lane_mask(bits);
             // SAFETY: `t_max[8h..8h + 8]` is in bounds (h < 2): the 32 bytes `loadu` reads.
             let tm_in = unsafe { _mm256_loadu_ps(t_max[8 * h..].as_ptr()) };
