@@ -19,12 +19,17 @@
 //! traced only when all its rays share one octant (partial packets of scattered rays, most
 //! diffuse ones, were slower than their rays alone); otherwise all are left to the caller.
 //!
-//! **Leaves: per ray.** A leaf the packet enters is tested against each ray with the one-ray
-//! box test (eight rays per AVX2 step, the same arithmetic as [`crate::kernel8`], with that
-//! ray's closest hit so far), and the rays that enter it test its triangle groups with the
-//! one-ray SIMD triangle kernel. Every ray therefore tests, among others, every triangle its
-//! one-ray traversal tests, with the same kernel: it finds the same closest `t`, bit for bit,
-//! and the same triangle unless two are hit at exactly that `t`. Each ray is prepared for the
+//! **Leaves: the rays that enter them.** A leaf the packet enters is tested against each ray
+//! with the one-ray box test (eight rays per AVX2 step, the same arithmetic as
+//! [`crate::kernel8`], with that ray's closest hit so far), and only the rays that enter it
+//! test its triangles. Where all eight rays of a half of the packet enter a leaf (for any hit:
+//! at least four of them), its triangles are tested one at a time against those rays in one step
+//! ([`crate::ray_lanes`]: the triangle kernel with the rays in the lanes, the same operations
+//! lane by lane, the barycentrics from the same step); the other rays test the leaf's
+//! triangle groups with the one-ray SIMD triangle kernel. Every ray therefore tests, among
+//! others, every triangle its one-ray traversal tests, with the kernel's arithmetic: it finds
+//! the same closest `t`, bit for bit, and the same triangle unless two are hit at exactly that
+//! `t`. A ray tested alone is prepared for the
 //! triangle kernel at the first leaf it enters ([`Prepared`], once per leaf for its new rays,
 //! outside the loop over rays and groups), and a closest hit's barycentrics are computed once,
 //! at the end, from the edge functions alone ([`barycentrics`], the kernel's own operations).
@@ -557,7 +562,7 @@ impl Prepared {
         while new != 0 {
             let i = new.trailing_zeros() as usize;
             new &= new - 1;
-            self.r4[i] = MaybeUninit::new(Ray4::new(&WatertightRay::new(&rays[i])));
+            self.r4[i] = MaybeUninit::new(Ray4::from_ray(&rays[i]));
         }
         self.ready |= mask;
     }
