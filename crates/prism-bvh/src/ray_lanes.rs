@@ -204,20 +204,26 @@ impl Rays16 {
         };
         let negative =
             d.map(|dk| bits(dk.map(|v| _mm256_cmp_ps::<_CMP_LT_OQ>(v, _mm256_setzero_ps()))));
-        // `WatertightRay::new`'s case: `|d|.xxy > |d|.yzz`, then `d < 0`, three bits each.
-        let flags = [
-            gt(0, 1),
-            gt(0, 2),
-            gt(1, 2),
-            negative[0],
-            negative[1],
-            negative[2],
-        ];
-        let case = |i: usize| (0..6).fold(0, |c, b| c | (flags[b] >> i & 1) << b) as usize;
-        let axes = AXES[case(0)];
-        if (1..PACKET).any(|i| AXES[case(i)] != axes) {
+        // `WatertightRay::new`'s case, a bit per ray: `|d|.xxy > |d|.yzz`, then `d < 0`.
+        let (xy, xz, yz) = (gt(0, 1), gt(0, 2), gt(1, 2));
+        // The rays' `kz` as `AXES` picks it (x where `xy && xz`, y where `!xy && yz`, z
+        // otherwise): they share `(kx, ky, kz)` exactly when they share `kz` and the sign of
+        // `d[kz]`, which alone decides whether `kx` and `ky` swap.
+        let all = (1u32 << PACKET) - 1;
+        let (on_x, on_y) = (xy & xz, !xy & yz & all);
+        let kz = [on_x, on_y, !(on_x | on_y) & all]
+            .iter()
+            .position(|&m| m == all)?;
+        if negative[kz] != 0 && negative[kz] != all {
             return None;
         }
+        // Ray 0's case, whose axes are then every ray's.
+        let case = [xy, xz, yz, negative[0], negative[1], negative[2]]
+            .iter()
+            .enumerate()
+            .fold(0, |c, (b, &m)| c | (m as usize & 1) << b);
+        let axes = AXES[case];
+        debug_assert_eq!(axes[2] as usize, kz);
         let [kx, ky, kz] = axes.map(|a| a as usize);
         let one = _mm256_set1_ps(1.0);
         Some(Self {
@@ -505,7 +511,8 @@ mod tests {
         assert!(hits > 2000, "only {hits} hits");
     }
 
-    /// Rays of two permutations are not one set of lanes.
+    /// Rays of two permutations are not one set of lanes; rays of one are, whatever case of
+    /// `AXES` each falls in.
     #[test]
     fn mixed_permutations_are_refused() {
         if !is_x86_feature_detected!("avx2") {
@@ -523,6 +530,40 @@ mod tests {
             rays[11] = Ray::new(Vec3::ZERO, Vec3::new(0.1, 0.2, -1.0));
             let (o, d) = by_axis(&rays);
             assert!(Rays16::new(&o, &d).is_none());
+            // Another order of the two minor axes (another case of the table), the same axes.
+            rays[11] = Ray::new(Vec3::ZERO, Vec3::new(0.2, 0.1, 1.0));
+            let (o, d) = by_axis(&rays);
+            assert!(Rays16::new(&o, &d).is_some());
         }
+        // Random packets near the table's boundaries (components of nearly equal magnitude,
+        // signs flipped, zeros): refused exactly when the rays' `WatertightRay`s differ in
+        // axes, and the shared axes are theirs.
+        let mut f = unit_floats(5);
+        let mut made = [0; 2];
+        for _ in 0..3000 {
+            let base = [f() - 0.5, f() - 0.5, f() - 0.5];
+            let rays: [Ray; PACKET] = std::array::from_fn(|_| {
+                let mut c = |k: usize| match (f() * 96.0) as u32 {
+                    0 => -base[k],
+                    1 => 0.0,
+                    _ => base[k] + (f() - 0.5) * 0.05,
+                };
+                let d = Vec3::new(c(0), c(1), c(2));
+                Ray::new(Vec3::ZERO, if d == Vec3::ZERO { Vec3::Z } else { d })
+            });
+            let axes = rays.map(|r| {
+                let w = WatertightRay::new(&r);
+                [w.kx as usize, w.ky as usize, w.kz as usize]
+            });
+            // SAFETY: AVX2 was detected above.
+            let lanes = unsafe {
+                let (o, d) = by_axis(&rays);
+                Rays16::new(&o, &d)
+            };
+            let shared = axes.iter().all(|a| *a == axes[0]);
+            assert_eq!(lanes.as_ref().map(|l| l.axes), shared.then_some(axes[0]));
+            made[usize::from(shared)] += 1;
+        }
+        assert!(made[0] > 300 && made[1] > 300, "{made:?}");
     }
 }
