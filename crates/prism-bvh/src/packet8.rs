@@ -22,8 +22,8 @@
 //! **Leaves: the rays that enter them.** A leaf the packet enters is tested against each ray
 //! with the one-ray box test (eight rays per AVX2 step, the same arithmetic as
 //! [`crate::kernel8`], with that ray's closest hit so far), and only the rays that enter it
-//! test its triangles. Where all eight rays of a half of the packet enter a leaf (for any hit:
-//! at least four of them), its triangles are tested one at a time against those rays in one step
+//! test its triangles. Where at least four of the eight rays of a half of the packet enter a
+//! leaf, its triangles are tested one at a time against the half's rays in one step
 //! ([`crate::ray_lanes`]: the triangle kernel with the rays in the lanes, the same operations
 //! lane by lane, the barycentrics from the same step); the other rays test the leaf's
 //! triangle groups with the one-ray SIMD triangle kernel. Every ray therefore tests, among
@@ -841,19 +841,14 @@ fn many_in_half(active: u32, min: u32) -> u32 {
     half(0) | half(1)
 }
 
-/// The fewest rays of a half of eight that a closest-hit leaf tests in the lanes: all eight.
-/// The lanes test a triangle against eight rays in one step, the one-ray kernel four
-/// triangles against one ray; with fewer rays, on a mesh of triangles small against the
-/// packet's footprint (the bunny's camera packets), most of the eight lanes of a step miss,
-/// and the one-ray kernel's early exit (no lane left after the sign test) is taken more
-/// often: at 3, 4 or 6 the bunny's camera packets lost 3.4 %; at 8 they are even, for 4.5 %
-/// less gain on Sponza's camera packets (crate README, eleventh round).
-const MIN_RAY_LANES: u32 = 8;
-
-/// [`MIN_RAY_LANES`] for any hit: four. A step that finds an occluder retires its rays
-/// together, and the leaf loop of a ray alone stops at its first hit anyway: Sponza's shadow
-/// packets gain 3.2 % over eight, the bunny's are even (README, eleventh round).
-const MIN_RAY_LANES_ANY: u32 = 4;
+/// The fewest rays of a half of eight that a leaf tests in the lanes: four. The lanes test a
+/// triangle against eight rays in one step, the one-ray kernel four triangles against one
+/// ray, so four rays are the break-even of the step counts. Measured (crate README, eleventh
+/// round): at 4, Sponza's camera packets +5.1 % over 8, its shadow packets +3.2 %, the bunny's
+/// even, the bunny ×16's camera packets −1.4 to −2.6 %; at 5 the same on Sponza and −2.9 % on
+/// the bunny ×16. (Before the lanes' permutation check lost its per-ray table lookups, 3, 4
+/// and 6 cost the bunny's camera packets 3.4 %, and closest hit took 8.)
+const MIN_RAY_LANES: u32 = 4;
 
 /// The rays of the packet (those with `t_max[i] > −∞`: not yet occluded) that hit a triangle
 /// under the entries left on the packet's `stack`, each traced alone from there: the entries
@@ -962,7 +957,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         let (first, count) = decode_leaf(child);
         let before = occluded;
         let mut alone = active;
-        let wide = many_in_half(active, MIN_RAY_LANES_ANY);
+        let wide = many_in_half(active, MIN_RAY_LANES);
         if wide != 0
             && let Some(lanes) = lanes.get(&packet.o, &packet.d)
         {
