@@ -4,7 +4,7 @@
 use crate::bench_rays::{self, FileRay};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use prism_bvh::{BuildParams, BuildQuality, RayQuery, Triangle, TriangleBvh8};
+use prism_bvh::{BuildParams, BuildQuality, RayQuery, Triangle, TriangleBvh8, WideLeaves};
 use prism_math::{Aabb, Vec3};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -108,6 +108,16 @@ pub struct BenchRaysArgs {
     #[arg(long, value_enum, default_value_t = Quality::Fast)]
     pub quality: Quality,
 
+    /// Let the collapse to 8-wide nodes choose the leaves (`WideLeaves::Chosen`): a
+    /// 4-triangle group test costs C wide-node tests (finite, above 0). Off by default: each
+    /// leaf of the binary BVH is one leaf lane.
+    #[arg(long, value_name = "C")]
+    pub group_cost: Option<f32>,
+
+    /// With --group-cost: the binary BVH's largest leaf (1 to 8).
+    #[arg(long, value_name = "N", default_value_t = 4, requires = "group_cost")]
+    pub bvh2_leaf: u32,
+
     /// Worker threads for build and traversal; 0 = one per core.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub threads: usize,
@@ -203,6 +213,13 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
         quality: match args.quality {
             Quality::Fast => BuildQuality::Fast,
             Quality::High => BuildQuality::High,
+        },
+        wide_leaves: match args.group_cost {
+            Some(group_cost) => WideLeaves::Chosen {
+                bvh2_leaf_size: args.bvh2_leaf,
+                group_cost,
+            },
+            None => WideLeaves::Bvh2,
         },
         ..TriangleBvh8::params()
     };
@@ -304,6 +321,7 @@ fn rays(args: &BenchRaysArgs) -> Result<()> {
             "sum_t": sum_t,
             "bytes_per_triangle": bytes_per_triangle,
             "quality": format!("{:?}", args.quality).to_lowercase(),
+            "group_cost": args.group_cost,
             "references": bvh.reference_count(),
             "accelerator": "TriangleBvh8",
             "packet": args.packet,

@@ -630,3 +630,64 @@ fn compare_measures_an_image_against_a_reference() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing.exr"), "{}", stderr(&o));
 }
+
+/// `prism bench rays --group-cost` builds the wide BVH with chosen leaves
+/// (`WideLeaves::Chosen`): another tree, the same answers (hits and Σt as without), the cost
+/// echoed in the JSON; a cost that is not finite and above 0, or a BVH2 leaf size out of
+/// range, is refused with status 2 and the parameter named.
+#[test]
+fn bench_rays_with_chosen_leaves_answers_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/showcase.toml");
+    let made = prism(
+        d,
+        &[
+            "bench",
+            "rays",
+            "--mesh",
+            scene,
+            "--subdivide",
+            "1",
+            "--write-tri",
+            "m.tri",
+            "--generate",
+            "primary",
+            "--out",
+            "m.rays",
+        ],
+    );
+    assert_success(&made);
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "bench", "rays", "--mesh", "m.tri", "--rays", "m.rays", "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = prism(d, &args);
+        assert_success(&o);
+        serde_json::from_str::<serde_json::Value>(stdout(&o).trim()).unwrap()
+    };
+    let plain = run(&[]);
+    let chosen = run(&["--group-cost", "0.7", "--bvh2-leaf", "2"]);
+    assert_eq!(
+        (&plain["hits"], &plain["sum_t"]),
+        (&chosen["hits"], &chosen["sum_t"])
+    );
+    assert!(plain["hits"].as_u64().unwrap() > 0);
+    assert_eq!(plain["group_cost"], serde_json::Value::Null);
+    assert!((chosen["group_cost"].as_f64().unwrap() - 0.7).abs() < 1e-6);
+    for (bad, needle) in [
+        (&["--group-cost=0"][..], "group_cost"),
+        (&["--group-cost", "inf"][..], "group_cost"),
+        (
+            &["--group-cost", "1", "--bvh2-leaf", "9"][..],
+            "bvh2_leaf_size",
+        ),
+    ] {
+        let mut args = vec!["bench", "rays", "--mesh", "m.tri", "--rays", "m.rays"];
+        args.extend_from_slice(bad);
+        let o = prism(d, &args);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(stderr(&o).contains(needle), "{bad:?}: {}", stderr(&o));
+    }
+}
