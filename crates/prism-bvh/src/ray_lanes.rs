@@ -278,10 +278,10 @@ impl Rays16 {
     }
 
     /// The closest hits of the rays in `active` (bit `i` for ray `i`: `rays[i]`, the ray the
-    /// lanes were made of) with the triangles of
-    /// `groups` (numbered from `first`), nearer than `t_max`: each ray hit nearer gets its
-    /// `t` in `t_max`, `4·group + lane` in `found` and the barycentrics `b1`, `b2` of
-    /// [`intersect_triangle`] in `bary[0]`, `bary[1]`. The rays hit nearer.
+    /// lanes were made of) with the triangles of `groups` (numbered from `first`), nearer
+    /// than `t_max`: each ray hit nearer gets its `t` in `t_max`, `4·group + lane` in `found`
+    /// and the barycentrics `b1`, `b2` of [`intersect_triangle`] in `bary[0]`, `bary[1]`.
+    /// Returns the rays hit nearer.
     #[inline]
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
