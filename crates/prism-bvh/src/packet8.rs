@@ -413,6 +413,41 @@ impl Stack {
         None
     }
 
+    /// [`Stack::push_sorted`], then the pop of the entry on top, without storing and loading
+    /// it where one or two lanes are hit: the entry the next pop would take, `(node, lane)`.
+    /// It passes the pop-time cull: a lane is hit only if its entry distance is at most
+    /// `fl(t1·ROBUST_FAR)` with `t1` at most the packet's `t_max`, and the cull keeps entries
+    /// up to `fl(t_max·ROBUST_FAR)` (rounding is monotone; the entry's distance is only
+    /// rounded down). So the traversal visits the same nodes in the same order.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn push_but_next<const FAR_FIRST: bool>(
+        &mut self,
+        node: u32,
+        mask: u32,
+        tn: &[f32; 8],
+    ) -> (u32, usize) {
+        let first = mask.trailing_zeros();
+        let rest = mask & (mask - 1);
+        if rest == 0 {
+            return (node, first as usize);
+        }
+        if rest & (rest - 1) == 0 {
+            let second = rest.trailing_zeros();
+            let key = |l: u32| (tn[l as usize].to_bits() & !7) | l;
+            let (a, b) = (key(first), key(second));
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            let (stays, next) = if FAR_FIRST { (lo, hi) } else { (hi, lo) };
+            self.push(node, stays & 7, f32::from_bits(stays & !7));
+            return (node, (next & 7) as usize);
+        }
+        self.push_sorted::<FAR_FIRST>(node, mask, tn);
+        self.len -= 1;
+        // SAFETY: `push_sorted` wrote the slot below the old `len` (three or more entries).
+        let r = unsafe { self.items[self.len].assume_init() } as u32;
+        (r >> 3, (r & 7) as usize)
+    }
+
     /// Pushes the lanes of `node` in `mask` (not empty), far first, so that the nearest is
     /// popped next (`FAR_FIRST`: near first, so that the farthest is popped next): the
     /// order of sorting the keys `(distance bits & !7) | lane` ascending (non-negative floats
@@ -726,14 +761,15 @@ pub(crate) fn closest(
     let mut found = [-1i32; PACKET];
     // The barycentrics of those found in the lanes ([`Rays16`]): the rays of `with_bary`.
     let (mut bary, mut with_bary) = ([[0.0f32; PACKET]; 2], 0u32);
-    stack.push_sorted::<false>(0, mask, &tn);
-    while let Some((parent, lane)) = stack.pop_within(packet_t) {
+    // The entry to take next without a pop ([`Stack::push_but_next`]).
+    let mut next = Some(stack.push_but_next::<false>(0, mask, &tn));
+    while let Some((parent, lane)) = next.take().or_else(|| stack.pop_within(packet_t)) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
             let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted::<false>(child, mask, &tn);
+                next = Some(stack.push_but_next::<false>(child, mask, &tn));
             }
             continue;
         }
@@ -934,14 +970,15 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
-    stack.push_sorted::<true>(0, mask, &tn);
-    while let Some((parent, lane)) = stack.pop_within(packet_t) {
+    // The entry to take next without a pop ([`Stack::push_but_next`]).
+    let mut next = Some(stack.push_but_next::<true>(0, mask, &tn));
+    while let Some((parent, lane)) = next.take().or_else(|| stack.pop_within(packet_t)) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
             let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
             if mask != 0 {
-                stack.push_sorted::<true>(child, mask, &tn);
+                next = Some(stack.push_but_next::<true>(child, mask, &tn));
             }
             continue;
         }
