@@ -1141,7 +1141,8 @@ mod tests {
     }
 
     /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
-    /// input), and `push_sorted` pushes the order of sorting the keys (the scalar reference).
+    /// input), `push_sorted` pushes the order of sorting the keys (the scalar reference), and
+    /// `push_but_next` leaves the same stack less its top, which it returns.
     #[test]
     fn sorted_push_is_the_sorted_order() {
         if !std::arch::is_x86_feature_detected!("avx2") {
@@ -1194,6 +1195,27 @@ mod tests {
                 }
                 assert_eq!(stack.entries()[0], u64::from(7u32 << 3 | 1));
                 assert_eq!(&stack.entries()[1..], &want[..], "mask {mask:#x} {tn:?}");
+                // `push_but_next`: the same stack less its top, and the top as the next entry.
+                let mut short = Stack::new();
+                short.push(7, 1, 0.0);
+                // SAFETY: AVX2 was detected above.
+                let next = unsafe {
+                    if far {
+                        short.push_but_next::<true>(node, mask, &tn)
+                    } else {
+                        short.push_but_next::<false>(node, mask, &tn)
+                    }
+                };
+                let top = want[want.len() - 1] as u32;
+                assert_eq!(
+                    next,
+                    (top >> 3, (top & 7) as usize),
+                    "mask {mask:#x} {tn:?}"
+                );
+                assert_eq!(
+                    short.entries(),
+                    &stack.entries()[..stack.entries().len() - 1]
+                );
             }
         }
     }
