@@ -460,27 +460,6 @@ impl Stack {
     #[inline]
     #[target_feature(enable = "avx2")]
     fn push_sorted<const FAR_FIRST: bool>(&mut self, node: u32, mask: u32, tn: &[f32; 8]) {
-        let first = mask.trailing_zeros();
-        let rest = mask & (mask - 1);
-        if rest == 0 {
-            self.push(
-                node,
-                first,
-                f32::from_bits(tn[first as usize].to_bits() & !7),
-            );
-            return;
-        }
-        if rest & (rest - 1) == 0 {
-            let second = rest.trailing_zeros();
-            let key = |l: u32| (tn[l as usize].to_bits() & !7) | l;
-            let (a, b) = (key(first), key(second));
-            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-            let (popped_last, popped_first) = if FAR_FIRST { (lo, hi) } else { (hi, lo) };
-            for k in [popped_last, popped_first] {
-                self.push(node, k & 7, f32::from_bits(k & !7));
-            }
-            return;
-        }
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         let hit = _mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(mask as i32), bits), bits);
@@ -763,58 +742,53 @@ pub(crate) fn closest(
     let (mut bary, mut with_bary) = ([[0.0f32; PACKET]; 2], 0u32);
     // The entry to take next without a pop ([`Stack::push_but_next`]).
     let mut next = Some(stack.push_but_next::<false>(0, mask, &tn));
-    while let Some((parent, lane)) = next.take().or_else(|| stack.pop_within(packet_t)) {
-        let node = &nodes[parent as usize];
-        let child = node.children[lane];
-        if child & LEAF_BIT == 0 {
-            let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
-            if mask != 0 {
-                next = Some(stack.push_but_next::<false>(child, mask, &tn));
+    // The rays left to the caller: all of them once the packet turns out incoherent (every
+    // ray may still have nearer hits in the nodes left on the stack), none otherwise.
+    let left = 'trace: {
+        while let Some((parent, lane)) = next.take().or_else(|| stack.pop_within(packet_t)) {
+            let node = &nodes[parent as usize];
+            let child = node.children[lane];
+            if child & LEAF_BIT == 0 {
+                let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
+                if mask != 0 {
+                    next = Some(stack.push_but_next::<false>(child, mask, &tn));
+                }
+                continue;
             }
-            continue;
-        }
-        let active = packet.rays_entering(node, lane, &t_max);
-        if !packet.one_origin && coherence.incoherent_after(active) {
-            // Every ray may still have nearer hits in the nodes left on the stack.
-            finish_hits(
-                groups,
-                rays,
-                &prepared,
-                &found,
-                &t_max,
-                (&bary, with_bary),
-                best,
-            );
-            return all;
-        }
-        if active == 0 {
-            continue;
-        }
-        let (first, count) = decode_leaf(child);
-        let (mut alone, mut improved) = (active, false);
-        let wide = many_in_half(active, MIN_RAY_LANES);
-        if wide != 0
-            && let Some(lanes) = lanes.get(&packet.o, &packet.d)
-        {
-            let leaf = &groups[first as usize..(first + count) as usize];
-            let hit = lanes.closest(rays, leaf, first, wide, &mut t_max, &mut found, &mut bary);
-            with_bary |= hit;
-            (alone, improved) = (active & !wide, hit != 0);
-        }
-        for (i, r4) in prepared.each(rays, alone) {
-            for gi in first..first + count {
-                if let Some((l, t)) = closest_lane_packet(&groups[gi as usize], r4, t_max[i]) {
-                    t_max[i] = t;
-                    found[i] = (4 * gi + l) as i32;
-                    with_bary &= !(1 << i);
-                    improved = true;
+            let active = packet.rays_entering(node, lane, &t_max);
+            if !packet.one_origin && coherence.incoherent_after(active) {
+                break 'trace all;
+            }
+            if active == 0 {
+                continue;
+            }
+            let (first, count) = decode_leaf(child);
+            let (mut alone, mut improved) = (active, false);
+            let wide = many_in_half(active);
+            if wide != 0
+                && let Some(lanes) = lanes.get(&packet.o, &packet.d)
+            {
+                let leaf = &groups[first as usize..(first + count) as usize];
+                let hit = lanes.closest(rays, leaf, first, wide, &mut t_max, &mut found, &mut bary);
+                with_bary |= hit;
+                (alone, improved) = (active & !wide, hit != 0);
+            }
+            for (i, r4) in prepared.each(rays, alone) {
+                for gi in first..first + count {
+                    if let Some((l, t)) = closest_lane_packet(&groups[gi as usize], r4, t_max[i]) {
+                        t_max[i] = t;
+                        found[i] = (4 * gi + l) as i32;
+                        with_bary &= !(1 << i);
+                        improved = true;
+                    }
                 }
             }
+            if improved {
+                packet_t = max_of(&t_max);
+            }
         }
-        if improved {
-            packet_t = max_of(&t_max);
-        }
-    }
+        0
+    };
     finish_hits(
         groups,
         rays,
@@ -824,7 +798,7 @@ pub(crate) fn closest(
         (&bary, with_bary),
         best,
     );
-    0
+    left
 }
 
 /// `best[i]` for each ray with a closest triangle `found[i]` (`4·group + lane`, hit at
@@ -865,14 +839,18 @@ fn finish_hits(
     }
 }
 
-/// The rays of `active` (bit `i` for ray `i`) in the halves of eight that at least `min` of
-/// them enter: the ones a leaf tests with the rays in the lanes ([`Rays16`]); the others are
-/// tested one at a time.
+/// The rays of `active` (bit `i` for ray `i`) in the halves of eight that at least
+/// [`MIN_RAY_LANES`] of them enter: the ones a leaf tests with the rays in the lanes
+/// ([`Rays16`]); the others are tested one at a time.
 #[inline(always)]
-fn many_in_half(active: u32, min: u32) -> u32 {
+fn many_in_half(active: u32) -> u32 {
     let half = |h: u32| {
         let bits = active & 0xFF << (8 * h);
-        if bits.count_ones() >= min { bits } else { 0 }
+        if bits.count_ones() >= MIN_RAY_LANES {
+            bits
+        } else {
+            0
+        }
     };
     half(0) | half(1)
 }
@@ -994,7 +972,7 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         let (first, count) = decode_leaf(child);
         let before = occluded;
         let mut alone = active;
-        let wide = many_in_half(active, MIN_RAY_LANES);
+        let wide = many_in_half(active);
         if wide != 0
             && let Some(lanes) = lanes.get(&packet.o, &packet.d)
         {
