@@ -672,10 +672,33 @@ impl Coherence {
     }
 }
 
-/// The largest of `t`.
-#[inline(always)]
+/// The largest of `t`, NaNs ignored (−∞ when all are NaN): `fold(−∞, f32::max)`, eight
+/// lanes per step. (The scalar fold was 6.6 % of Sponza's camera packets, `perf`: each
+/// `f32::max` is a compare, a maximum and a blend, in one dependent chain of 16.)
+#[inline]
+#[target_feature(enable = "avx2")]
 fn max_of(t: &[f32; PACKET]) -> f32 {
-    t.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+    // SAFETY: `t[0..8]` and `t[8..16]` are 8 readable floats each: the 32 bytes `loadu` reads.
+    let (lo, hi) = unsafe {
+        (
+            _mm256_loadu_ps(t.as_ptr()),
+            _mm256_loadu_ps(t[8..].as_ptr()),
+        )
+    };
+    // `maxps(x, m)` is `m` where `x` is NaN (the second operand is taken when either is), so
+    // the data go first and the running maximum, never NaN, second.
+    let m = _mm256_max_ps(hi, _mm256_max_ps(lo, _mm256_set1_ps(f32::NEG_INFINITY)));
+    horizontal_max(m)
+}
+
+/// The largest of the eight lanes of `m` (none NaN).
+#[inline]
+#[target_feature(enable = "avx2")]
+fn horizontal_max(m: __m256) -> f32 {
+    let m = _mm256_max_ps(m, _mm256_permute2f128_ps::<1>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
+    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
+    _mm256_cvtss_f32(m)
 }
 
 /// Sets `t_max[i]` to −∞ for the rays `i` in `occluded` and returns the largest of the
@@ -694,13 +717,10 @@ fn retire(t_max: &mut [f32; PACKET], occluded: u32) -> f32 {
         let t = _mm256_blendv_ps(t, _mm256_set1_ps(f32::NEG_INFINITY), done);
         // SAFETY: as above.
         unsafe { _mm256_storeu_ps(half.as_mut_ptr(), t) };
-        m = _mm256_max_ps(m, t);
+        // NaNs ignored, as in `max_of`.
+        m = _mm256_max_ps(t, m);
     }
-    // The horizontal maximum (no NaN: every `t_max` is a number or −∞).
-    let m = _mm256_max_ps(m, _mm256_permute2f128_ps::<1>(m, m));
-    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b01_00_11_10>(m, m));
-    let m = _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m));
-    _mm256_cvtss_f32(m)
+    horizontal_max(m)
 }
 
 /// The closest hit of each ray of the packet into `best` (all `None` on entry), and the
@@ -1121,6 +1141,52 @@ mod tests {
     /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
     /// input), `push_sorted` pushes the order of sorting the keys (the scalar reference), and
     /// `push_but_next` leaves the same stack less its top, which it returns.
+    #[test]
+    fn max_of_is_the_scalar_fold() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let special = [
+            f32::NAN,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            -0.0,
+            0.0,
+            1.0,
+            3.5e-3,
+        ];
+        let mut seed = 7u32;
+        for round in 0..3000 {
+            let mut next = || {
+                seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                seed
+            };
+            let t: [f32; PACKET] = std::array::from_fn(|_| match next() % 3 {
+                0 => special[next() as usize % special.len()],
+                _ => (next() >> 8) as f32 * 1e-2,
+            });
+            // All NaN, once.
+            let t = if round == 0 { [f32::NAN; PACKET] } else { t };
+            let want = t.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            // SAFETY: AVX2 was detected above.
+            let got = unsafe { max_of(&t) };
+            // Equal as numbers (`f32::max` may return either zero of ±0).
+            assert!(got == want && !got.is_nan(), "{t:?}: {got} != {want}");
+            let occluded = next() & 0xFFFF;
+            let mut retired = t;
+            // SAFETY: as above.
+            let got = unsafe { retire(&mut retired, occluded) };
+            let kept = (0..PACKET)
+                .filter(|&i| occluded >> i & 1 == 0)
+                .map(|i| t[i]);
+            let want = kept.fold(f32::NEG_INFINITY, f32::max);
+            assert!(
+                got == want && !got.is_nan(),
+                "{t:?} {occluded:#x}: {got} != {want}"
+            );
+        }
+    }
+
     #[test]
     fn sorted_push_is_the_sorted_order() {
         if !std::arch::is_x86_feature_detected!("avx2") {
