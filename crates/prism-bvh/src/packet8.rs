@@ -146,12 +146,13 @@ struct Packet {
     /// The directions, as `o` (for [`Rays16`]).
     d: [[__m256; 2]; 3],
     inv: [[__m256; 2]; 3],
-    o_lo: [__m256; 3],
-    o_hi: [__m256; 3],
-    inv_lo: [__m256; 3],
-    inv_hi: [__m256; 3],
-    /// `-0.0` on a mirrored axis (XOR flips the bounds), `0.0` otherwise.
-    flip: [__m256; 3],
+    /// Per axis, broadcast: the origin bound subtracted from the near plane (the largest
+    /// origin; the smallest where the directions are negative) and the two inverse
+    /// directions it is multiplied by (the extremes, largest |1/d| first).
+    near: [[__m256; 3]; 3],
+    /// As `near`, for the far plane (the smallest origin, or the largest; smallest |1/d|
+    /// first).
+    far: [[__m256; 3]; 3],
     /// Per axis: the directions are negative (enter through the `max` plane).
     neg: [bool; 3],
     /// Whether all rays start at one point (camera rays): then the shared box test is loose
@@ -245,18 +246,24 @@ impl Packet {
             _mm256_max_ps(m, _mm256_shuffle_ps::<0b10_11_00_01>(m, m))
         };
         let (o_lo, o_hi) = (ov_m.map(hmin), ov_m.map(hmax));
+        let (inv_lo, inv_hi) = (iv_m.map(hmin), iv_m.map(hmax));
         let one_origin = (0..3)
             .all(|k| _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(o_lo[k], o_hi[k])) == 0xFF);
+        // The interval test's operands unmirrored (see `node_test`): the mirrored bounds
+        // negated back on mirrored axes.
+        let flip = neg.map(|n| if n { sign } else { _mm256_setzero_ps() });
+        let back = |v: __m256, k: usize| _mm256_xor_ps(v, flip[k]);
+        let near =
+            std::array::from_fn(|k| [back(o_hi[k], k), back(inv_hi[k], k), back(inv_lo[k], k)]);
+        let far =
+            std::array::from_fn(|k| [back(o_lo[k], k), back(inv_lo[k], k), back(inv_hi[k], k)]);
         Some((
             Self {
                 o: ov,
                 d: dv,
                 inv: iv,
-                o_lo,
-                o_hi,
-                inv_lo: iv_m.map(hmin),
-                inv_hi: iv_m.map(hmax),
-                flip: neg.map(|n| if n { sign } else { _mm256_setzero_ps() }),
+                near,
+                far,
                 neg,
                 one_origin,
             },
@@ -272,45 +279,53 @@ impl Packet {
         (2 * k + neg, 2 * k + 1 - neg)
     }
 
-    /// Row `row` of `node`'s bounds, mirrored along axis `k` when the packet is.
+    /// Row `row` of `node`'s bounds.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn row(&self, node: &Node8, row: usize, k: usize) -> __m256 {
+    fn row(&self, node: &Node8, row: usize) -> __m256 {
         // SAFETY: `bounds[row]` is a readable `[f32; 8]`: the 32 bytes `loadu` reads.
-        let v = unsafe { _mm256_loadu_ps(node.bounds[row].as_ptr()) };
-        _mm256_xor_ps(v, self.flip[k])
+        unsafe { _mm256_loadu_ps(node.bounds[row].as_ptr()) }
     }
 
     /// The mask of `node`'s lanes that some ray of the packet may enter before `t_max` (the
     /// largest closest-hit distance of the packet), and lower bounds of their entry
     /// distances: interval arithmetic (see the module docs).
+    ///
+    /// In the mirrored frame (all directions positive) the entry bound along an axis is
+    /// `min(n·inv_hi, n·inv_lo)` with `n = b' − o'_hi`: the smallest numerator times the
+    /// smallest 1/d when it is ≥ 0, the largest when negative, the smaller of the two products
+    /// either way (rounding is monotone and 0 < inv_lo ≤ inv_hi; a NaN numerator makes both
+    /// NaN); the exit bound `max(f·inv_lo, f·inv_hi)`, `f = b' − o'_lo`. On a mirrored axis
+    /// it is computed unmirrored, on the bounds as stored: `b' − o'` is `−(b − o)` exactly
+    /// and the products are the same numbers, so no bound row is negated. (Only an exact
+    /// zero `b − o` differs, +0 instead of −0, and its products are ±0: the entry
+    /// distance, at least +0, is the same, and ±0 compare equal.) The three axes' bounds are
+    /// combined as a tree (two steps deep, not three), NaNs dropped as before: every bound
+    /// goes first into a maximum or minimum whose second operand is never NaN.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn node_test(&self, node: &Node8, t_max: f32) -> (u32, [f32; 8]) {
         let zero = _mm256_setzero_ps();
-        let mut t0 = zero;
-        let mut t1 = _mm256_set1_ps(t_max);
-        for k in 0..3 {
-            // Near plane: the smallest numerator times the smallest 1/d when it is ≥ 0, the
-            // largest when negative: the smaller of the two products either way (rounding is
-            // monotone and 0 < inv_lo ≤ inv_hi; a NaN numerator makes both NaN), so a
-            // minimum instead of a compare and a blend.
+        let t_max = _mm256_set1_ps(t_max);
+        let bounds = |k: usize| {
             let (near, far) = self.rows(k);
-            let n = _mm256_sub_ps(self.row(node, near, k), self.o_hi[k]);
-            let lower = _mm256_min_ps(
-                _mm256_mul_ps(n, self.inv_hi[k]),
-                _mm256_mul_ps(n, self.inv_lo[k]),
-            );
-            // Far plane: the largest numerator times the largest 1/d when ≥ 0: the larger
-            // product.
-            let f = _mm256_sub_ps(self.row(node, far, k), self.o_lo[k]);
-            let upper = _mm256_max_ps(
-                _mm256_mul_ps(f, self.inv_lo[k]),
-                _mm256_mul_ps(f, self.inv_hi[k]),
-            );
-            t0 = _mm256_max_ps(lower, t0);
-            t1 = _mm256_min_ps(upper, t1);
-        }
+            let [o, a, b] = self.near[k];
+            let n = _mm256_sub_ps(self.row(node, near), o);
+            let lower = _mm256_min_ps(_mm256_mul_ps(n, a), _mm256_mul_ps(n, b));
+            let [o, a, b] = self.far[k];
+            let f = _mm256_sub_ps(self.row(node, far), o);
+            let upper = _mm256_max_ps(_mm256_mul_ps(f, a), _mm256_mul_ps(f, b));
+            (lower, upper)
+        };
+        let [(l0, u0), (l1, u1), (l2, u2)] = [bounds(0), bounds(1), bounds(2)];
+        let t0 = _mm256_max_ps(
+            _mm256_max_ps(l2, _mm256_max_ps(l0, zero)),
+            _mm256_max_ps(l1, zero),
+        );
+        let t1 = _mm256_min_ps(
+            _mm256_min_ps(u2, _mm256_min_ps(u0, t_max)),
+            _mm256_min_ps(u1, t_max),
+        );
         let hit = _mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR)));
         let mut tn = [0.0f32; 8];
         // SAFETY: `tn` is a writable `[f32; 8]`, exactly the 32 bytes `storeu` writes.
@@ -1090,16 +1105,27 @@ mod tests {
             // SAFETY: AVX2 was detected above.
             if let Some((packet, traced)) = unsafe { Packet::new(&rays) } {
                 let t_max = rays.map(|r| r.t_max);
+                let packet_t = (0..PACKET)
+                    .filter(|&i| traced >> i & 1 == 1)
+                    .map(|i| t_max[i])
+                    .fold(f32::NEG_INFINITY, f32::max);
                 for node in bvh.nodes() {
+                    // SAFETY: as above.
+                    let (mask, tn) = unsafe { packet.node_test(node, packet_t) };
                     for lane in 0..8 {
                         // SAFETY: as above.
                         let got = unsafe { packet.rays_entering(node, lane, &t_max) };
                         let b = node.lane_bounds(lane);
                         for i in (0..PACKET).filter(|&i| traced >> i & 1 == 1) {
-                            let want = RayBox::new(&rays[i])
-                                .hit_box(&b.min.to_array(), &b.max.to_array(), t_max[i])
-                                .is_some();
-                            prop_assert_eq!(got >> i & 1 == 1, want, "ray {} lane {}", i, lane);
+                            let entry = RayBox::new(&rays[i])
+                                .hit_box(&b.min.to_array(), &b.max.to_array(), t_max[i]);
+                            prop_assert_eq!(got >> i & 1 == 1, entry.is_some(), "ray {} lane {}", i, lane);
+                            // The interval test is conservative: it enters every box a ray
+                            // enters, no later than that ray.
+                            if let Some(t) = entry {
+                                prop_assert!(mask >> lane & 1 == 1, "ray {} lane {}: interval test missed", i, lane);
+                                prop_assert!(tn[lane] <= t, "ray {} lane {}: entry {} > {}", i, lane, tn[lane], t);
+                            }
                         }
                     }
                 }
