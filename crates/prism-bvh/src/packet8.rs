@@ -1112,7 +1112,7 @@ mod tests {
                 for node in bvh.nodes() {
                     // SAFETY: as above.
                     let (mask, tn) = unsafe { packet.node_test(node, packet_t) };
-                    for lane in 0..8 {
+                    for (lane, &lane_entry) in tn.iter().enumerate() {
                         // SAFETY: as above.
                         let got = unsafe { packet.rays_entering(node, lane, &t_max) };
                         let b = node.lane_bounds(lane);
@@ -1124,7 +1124,7 @@ mod tests {
                             // enters, no later than that ray.
                             if let Some(t) = entry {
                                 prop_assert!(mask >> lane & 1 == 1, "ray {} lane {}: interval test missed", i, lane);
-                                prop_assert!(tn[lane] <= t, "ray {} lane {}: entry {} > {}", i, lane, tn[lane], t);
+                                prop_assert!(lane_entry <= t, "ray {} lane {}: entry {} > {}", i, lane, lane_entry, t);
                             }
                         }
                     }
