@@ -687,6 +687,35 @@ impl Coherence {
     }
 }
 
+/// Trees of more nodes than this (2 MiB of nodes, a common L2's size) have the inner nodes
+/// a packet enters prefetched ([`prefetch_children`]). Measured (crate README, twelfth
+/// round, best of 5 × 8 runs): on the bunny ×16 (44 082 nodes, 11 MiB) camera packets
+/// +7.4 %; on Sponza (2 933 nodes) −1.5 % and on the bunny (2 745) −3 %, whose nodes stay
+/// in the caches, so not there.
+const PREFETCH_ABOVE: usize = (2 << 20) / size_of::<Node8>();
+
+/// Prefetches the inner nodes among the children of `node` in `mask` (the lanes the packet
+/// enters), all four cache lines of each, as Embree's packet traversal does: a packet
+/// visits most children it enters, and the loads of their bounds are the traversal's
+/// latency when the nodes are not in the caches.
+#[inline]
+#[target_feature(enable = "avx2")]
+fn prefetch_children(nodes: &[Node8], node: &Node8, mut mask: u32) {
+    while mask != 0 {
+        let c = node.children[mask.trailing_zeros() as usize];
+        mask &= mask - 1;
+        if c & LEAF_BIT == 0 {
+            let p = std::ptr::from_ref(&nodes[c as usize]).cast::<i8>();
+            for line in 0..size_of::<Node8>() / 64 {
+                // SAFETY: a prefetch reads nothing and cannot fault; `p + 64·line` is inside
+                // the node (bounds-checked index above), so the pointer arithmetic stays in
+                // one allocation.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(64 * line)) };
+            }
+        }
+    }
+}
+
 /// The largest of `t`, NaNs ignored (−∞ when all are NaN): `fold(−∞, f32::max)`, eight
 /// lanes per step. (The scalar fold was 6.6 % of Sponza's camera packets, `perf`: each
 /// `f32::max` is a compare, a maximum and a blend, in one dependent chain of 16.)
@@ -771,6 +800,7 @@ pub(crate) fn closest(
     let mut lanes = Lanes::Unmade;
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
+    let prefetch = nodes.len() > PREFETCH_ABOVE;
     // Each ray's closest triangle so far, `4·group + lane`, or −1 (its `t` is `t_max`).
     let mut found = [-1i32; PACKET];
     // The barycentrics of those found in the lanes ([`Rays16`]): the rays of `with_bary`.
@@ -784,8 +814,12 @@ pub(crate) fn closest(
             let node = &nodes[parent as usize];
             let child = node.children[lane];
             if child & LEAF_BIT == 0 {
-                let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
+                let inner = &nodes[child as usize];
+                let (mask, tn) = packet.node_test(inner, packet_t);
                 if mask != 0 {
+                    if prefetch {
+                        prefetch_children(nodes, inner, mask);
+                    }
                     next = Some(stack.push_but_next::<false>(child, mask, &tn));
                 }
                 continue;
@@ -983,14 +1017,19 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
     let mut prepared = Prepared::new();
     let mut coherence = Coherence::new();
     let mut stack = Stack::new();
+    let prefetch = nodes.len() > PREFETCH_ABOVE;
     // The entry to take next without a pop ([`Stack::push_but_next`]).
     let mut next = Some(stack.push_but_next::<true>(0, mask, &tn));
     while let Some((parent, lane)) = next.take().or_else(|| stack.pop_within(packet_t)) {
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
-            let (mask, tn) = packet.node_test(&nodes[child as usize], packet_t);
+            let inner = &nodes[child as usize];
+            let (mask, tn) = packet.node_test(inner, packet_t);
             if mask != 0 {
+                if prefetch {
+                    prefetch_children(nodes, inner, mask);
+                }
                 next = Some(stack.push_but_next::<true>(child, mask, &tn));
             }
             continue;
