@@ -601,6 +601,7 @@ macro_rules! closest_loop {
         let r4 = &Ray4::from_ray(ray);
         let mut stack = Stack::new();
         let mut cur = order::<false>(&nodes[0], $mask, $tn, &mut stack);
+        let prefetch = nodes.len() > crate::packet8::PREFETCH_ABOVE;
         let found = 'query: loop {
             while cur & LEAF_BIT == 0 {
                 let node = &nodes[cur as usize];
@@ -614,6 +615,11 @@ macro_rules! closest_loop {
                         }
                         None => break 'query best,
                     }
+                }
+                // Large trees: the children entered, which the ray may visit after the
+                // nearest one, prefetched (`packet8::PREFETCH_ABOVE`).
+                if prefetch {
+                    crate::packet8::prefetch_children(nodes, node, mask);
                 }
                 cur = order_net(node, mask, tn, &mut stack);
             }

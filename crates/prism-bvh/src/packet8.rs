@@ -688,11 +688,12 @@ impl Coherence {
 }
 
 /// Trees of more nodes than this (2 MiB of nodes, a common L2's size) have the inner nodes
-/// a packet enters prefetched ([`prefetch_children`]). Measured (crate README, twelfth
-/// round, best of 5 × 8 runs): on the bunny ×16 (44 082 nodes, 11 MiB) camera packets
-/// +7.4 %; on Sponza (2 933 nodes) −1.5 % and on the bunny (2 745) −3 %, whose nodes stay
-/// in the caches, so not there.
-const PREFETCH_ABOVE: usize = (2 << 20) / size_of::<Node8>();
+/// a packet or a closest-hit ray enters prefetched ([`prefetch_children`]). Measured (crate
+/// README, twelfth round, interleaved best of 5 × 5–8 runs): on the bunny ×16 (44 082 nodes,
+/// 11 MiB) camera packets +6.7 %, one-ray diffuse rays +11 %, camera rays +6 %, one-ray
+/// shadow rays (any hit) even, so not there; on Sponza (2 933 nodes) and the bunny (2 745),
+/// whose nodes stay in the caches, −1.5 to −6 %, so not there either.
+pub(crate) const PREFETCH_ABOVE: usize = (2 << 20) / size_of::<Node8>();
 
 /// Prefetches the inner nodes among the children of `node` in `mask` (the lanes the packet
 /// enters), all four cache lines of each, as Embree's packet traversal does: a packet
@@ -700,7 +701,7 @@ const PREFETCH_ABOVE: usize = (2 << 20) / size_of::<Node8>();
 /// latency when the nodes are not in the caches.
 #[inline]
 #[target_feature(enable = "avx2")]
-fn prefetch_children(nodes: &[Node8], node: &Node8, mut mask: u32) {
+pub(crate) fn prefetch_children(nodes: &[Node8], node: &Node8, mut mask: u32) {
     while mask != 0 {
         let c = node.children[mask.trailing_zeros() as usize];
         mask &= mask - 1;
