@@ -870,3 +870,69 @@ fn a_grazing_sliver_outside_its_box_leaves_the_exact_nearest_hit() {
         }
     }
 }
+
+/// A tree large enough that the traversals prefetch the nodes they enter (more than 2 MiB of
+/// nodes, `packet8::PREFETCH_ABOVE`): a rippled grid of 288 800 triangles. Its one-ray
+/// closest hits are the BVH2's, and its packets answer as its single rays.
+#[test]
+fn a_tree_that_prefetches_answers_as_the_bvh2() {
+    let n = 380;
+    let at = |i: usize, j: usize| {
+        let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+        Vec3::new(x, y, 0.02 * (40.0 * x).sin() * (33.0 * y).cos())
+    };
+    let mut tris = Vec::with_capacity(2 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        }
+    }
+    let bvh8 = TriangleBvh8::new(&tris, &TriangleBvh8::params()).unwrap();
+    let bvh2 = TriangleBvh::new(&tris, &BuildParams::default()).unwrap();
+    let node_bytes = bvh8.nodes().len() * size_of_val(&bvh8.nodes()[0]);
+    assert!(node_bytes > 2 << 20, "{node_bytes} bytes of nodes");
+    let mut rng = Rng(17);
+    let eye = Vec3::new(0.5, -0.4, 0.6);
+    // Camera rays in 4 × 4 tiles, then rays from points on the grid in random directions.
+    let mut rays: Vec<Ray> = (0..512)
+        .map(|k| {
+            let (tile, i) = (k / 16, k % 16);
+            let x = (tile % 8 * 4 + i % 4) as f32 / 32.0;
+            let y = (tile / 8 * 4 + i / 4) as f32 / 16.0;
+            Ray::new(eye, (Vec3::new(x, y, 0.0) - eye).normalize())
+        })
+        .collect();
+    rays.extend((0..512).map(|_| {
+        let o = at(rng.below(n as u64) as usize, rng.below(n as u64) as usize) + Vec3::Z * 0.05;
+        Ray::new(o, rng.vec(-1.0, 1.0).normalize())
+    }));
+    for ray in &rays {
+        let (a, b) = (bvh2.closest_hit(ray), bvh8.closest_hit(ray));
+        assert_eq!(
+            a.map(|h| h.t.to_bits()),
+            b.map(|h| h.t.to_bits()),
+            "{ray:?}"
+        );
+        assert_eq!(bvh2.any_hit(ray), bvh8.any_hit(ray), "{ray:?}");
+    }
+    let mut hit_count = 0;
+    for packet in rays.chunks(16) {
+        let mut hits = [None; 16];
+        bvh8.closest_hit_packet(packet, &mut hits);
+        let occluded = bvh8.any_hit_packet(packet);
+        for (i, (ray, got)) in packet.iter().zip(hits).enumerate() {
+            let want = bvh8.closest_hit(ray);
+            assert_eq!(
+                got.map(|h| h.t.to_bits()),
+                want.map(|h| h.t.to_bits()),
+                "{ray:?}"
+            );
+            assert_eq!(occluded >> i & 1 == 1, bvh8.any_hit(ray), "{ray:?}");
+            hit_count += usize::from(got.is_some());
+        }
+    }
+    // Every camera ray hits the grid; the test is not vacuous.
+    assert!(hit_count >= 512, "{hit_count} hits");
+}
