@@ -1025,6 +1025,14 @@ pub(crate) fn any(nodes: &[Node8], groups: &[Tri4], rays: &[Ray; PACKET]) -> (u3
         let node = &nodes[parent as usize];
         let child = node.children[lane];
         if child & LEAF_BIT == 0 {
+            // An inner node no unoccluded ray enters (the one-ray box test) is skipped: the
+            // shadow packets' scattered origins make the interval test loose, and their
+            // rays' paths part. Sponza's shadow packets +2.5 to +4 %, the bunny's +1 to
+            // +3 %; for closest hit the same test cost Sponza's camera packets 5 % (crate
+            // README, twelfth round).
+            if packet.rays_entering(node, lane, &t_max) == 0 {
+                continue;
+            }
             let inner = &nodes[child as usize];
             let (mask, tn) = packet.node_test(inner, packet_t);
             if mask != 0 {
