@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # One-ray against 16-ray packets against Embree's rtcIntersect16/rtcOccluded16, one thread,
-# best of 3, in one sitting, on the bunny, the Sponza interior and the bunny subdivided twice
-# (issue 3). Prints one line per case: Mrays/s of each and the packet/one-ray ratio.
+# best of REPS passes (default 3) for every engine alike, in one sitting, on the bunny, the
+# Sponza interior and the bunny subdivided twice (issue 3). Prints one line per case: Mrays/s
+# of each and the packet/one-ray ratio. (On the memory-bound sets both engines read higher
+# with more passes: on the bunny ×16's diffuse rays 10 passes gave both 10–35 % more than 3.)
 # Set PRISM_BEFORE to another prism binary to add its packet16 column (e.g. a build of the
 # previous commit). Set PRISM_QUALITY=high to trace Prism's SBVH (`--quality high`) instead of
 # its default build. Needs Embree 3 (see run.sh).
@@ -37,12 +39,13 @@ for name in bunny-s0 sponza-in bunny-s2; do
   for set in primary diffuse shadow; do
     q=closest; [ $set = shadow ] && q=any
     args=(bench rays --mesh "$out/$name.tri" --rays "$out/$name.$set" --query $q --threads 1 --json
+          --reps "${REPS:-3}"
           --quality "${PRISM_QUALITY:-fast}")
     one=$("$prism" "${args[@]}" | mrays)
     pk=$("$prism" "${args[@]}" --packet 16 | mrays)
     before=-
     [ -n "${PRISM_BEFORE:-}" ] && before=$("$PRISM_BEFORE" "${args[@]}" --packet 16 | mrays)
-    em=$("$out/trace" "$out/$name.tri" "$out/$name.$set" $q)
+    em=$(TRACE_REPS="${REPS:-3}" "$out/trace" "$out/$name.tri" "$out/$name.$set" $q)
     em1=$(mrays single <<<"$em"); em16=$(mrays packet16 <<<"$em")
     printf '%-10s %-8s %8s %8s %8s %8s %8s  %.2f\n' $name $set "$one" "$before" "$pk" "$em1" "$em16" \
       "$(awk "BEGIN{print $pk / $one}")"

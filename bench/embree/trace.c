@@ -72,11 +72,16 @@ int main(int argc, char **argv) {
     if (dc < best_build_cpu) best_build_cpu = dc;
   }
   struct RTCIntersectContext ctx;
+  /* Passes over the rays per mode, the best reported: TRACE_REPS, default 3 (as
+   * `prism bench rays --reps`). */
+  const char *reps_env = getenv("TRACE_REPS");
+  int reps = reps_env ? atoi(reps_env) : 3;
+  if (reps < 1) reps = 1;
   for (int packet = 0; packet < 2; packet++) {
     double best = 1e30;
     unsigned long hits = 0;
     double sum_t = 0;
-    for (int rep = 0; rep < 3; rep++) {
+    for (int rep = 0; rep < reps; rep++) {
       hits = 0;
       sum_t = 0;
       double t0 = now();
