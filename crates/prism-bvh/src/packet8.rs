@@ -33,6 +33,9 @@
 //! triangle kernel at the first leaf it enters ([`Prepared`], once per leaf for its new rays,
 //! outside the loop over rays and groups), and a closest hit's barycentrics are computed once,
 //! at the end, from the edge functions alone ([`barycentrics`], the kernel's own operations).
+//! An any-hit packet also tests each inner node it pops with the one-ray box test of its
+//! unoccluded rays and skips it when none enters (a box no ray enters holds no triangle any
+//! of them hits before its `t_max`: the box test is conservative, so this changes no answer).
 //! The FMA form of the per-ray box test (Embree's `b·inv − o·inv`, made conservative) was
 //! measured and dropped: the crate README has its proof and figures.
 //!
