@@ -6,7 +6,9 @@
 # with more passes: on the bunny ×16's diffuse rays 10 passes gave both 10–35 % more than 3.)
 # Set PRISM_BEFORE to another prism binary to add its packet16 column (e.g. a build of the
 # previous commit). Set PRISM_QUALITY=high to trace Prism's SBVH (`--quality high`) instead of
-# its default build. Needs Embree 3 (see run.sh).
+# its default build. Set EMBREE_ROBUST=1 to trace Embree in its watertight mode
+# (RTC_SCENE_FLAG_ROBUST: Pluecker triangle test), the guarantee Prism's kernels always give;
+# the default compares Embree's default mode (Moeller-Trumbore). Needs Embree 3 (see run.sh).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=target/bench-embree

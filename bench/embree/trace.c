@@ -58,6 +58,11 @@ int main(int argc, char **argv) {
     double t0 = now(), c0 = thread_cpu();
     scene = rtcNewScene(dev);
     rtcSetSceneBuildQuality(scene, high ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_MEDIUM);
+    /* EMBREE_ROBUST=1: RTC_SCENE_FLAG_ROBUST, Embree's watertight mode (its Pluecker triangle
+     * test and robust box test instead of Moeller-Trumbore), the guarantee Prism's kernels
+     * always give. Not the default: the table compares Embree's default mode. */
+    if (getenv("EMBREE_ROBUST") && atoi(getenv("EMBREE_ROBUST")))
+      rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
     RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
     float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 12, 3 * ntri);
     unsigned *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, ntri);
