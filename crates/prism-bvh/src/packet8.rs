@@ -1215,9 +1215,8 @@ mod tests {
         })
     }
 
-    /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
-    /// input), `push_sorted` pushes the order of sorting the keys (the scalar reference), and
-    /// `push_but_next` leaves the same stack less its top, which it returns.
+    /// `max_of` and `retire` give the scalar `fold(−∞, f32::max)` of the rays' `t_max` (of the
+    /// rays not retired), NaNs ignored, on random values with NaN, ±∞ and ±0 among them.
     #[test]
     fn max_of_is_the_scalar_fold() {
         if !std::arch::is_x86_feature_detected!("avx2") {
@@ -1264,6 +1263,9 @@ mod tests {
         }
     }
 
+    /// `sort8` sorts every input of zeros and ones (so, by the zero-one principle, every
+    /// input), `push_sorted` pushes the order of sorting the keys (the scalar reference), and
+    /// `push_but_next` leaves the same stack less its top, which it returns.
     #[test]
     fn sorted_push_is_the_sorted_order() {
         if !std::arch::is_x86_feature_detected!("avx2") {
